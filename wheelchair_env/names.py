@@ -41,5 +41,13 @@ ACCELEROMETER_SENSOR = "imu_accelerometer"
 ENCODER_SENSORS = ("left_wheel_encoder", "right_wheel_encoder")
 WHEEL_SPEED_SENSORS = ("left_wheel_speed", "right_wheel_speed")
 FRAME_ORIENTATION_SENSOR = "frame_orientation"
+CASTER_CONTACT_SENSORS = ("left_caster_contact", "right_caster_contact")
+FALL_CONTACT_SENSORS = (
+    "push_handle_contact",
+    "backrest_contact",
+    "footrest_contact",
+    "rider_head_contact",
+)
+"""Contact sensors of the parts that touch the ground only in a fall (BODY_COLLISION_GEOMS)."""
 
 HOME_KEY = "home"

@@ -176,6 +176,14 @@
     <jointvel name="left_wheel_speed" joint="left_drive_wheel_joint"/>
     <jointvel name="right_wheel_speed" joint="right_drive_wheel_joint"/>
     <framequat name="frame_orientation" objtype="body" objname="frame"/>
+    <!-- Contact flags (1 = touching anything): casters on the ground, and parts that only touch
+         the ground in a fall. -->
+    <contact name="left_caster_contact" geom1="left_caster_wheel_collision" data="found" num="1"/>
+    <contact name="right_caster_contact" geom1="right_caster_wheel_collision" data="found" num="1"/>
+    <contact name="push_handle_contact" geom1="push_handle_collision" data="found" num="1"/>
+    <contact name="backrest_contact" geom1="backrest_collision" data="found" num="1"/>
+    <contact name="footrest_contact" geom1="footrest_collision" data="found" num="1"/>
+    <contact name="rider_head_contact" geom1="rider_head_collision" data="found" num="1"/>
   </sensor>
 
   <keyframe>

@@ -1,0 +1,22 @@
+"""Gymnasium env of a power-assisted wheelchair on slopes; ``import wheelchair_env`` registers it.
+
+Registration only: no MuJoCo import happens here, so ``controllers`` may import the pure modules
+(``wheelchair_env.chair_summary``, ``wheelchair_env.errors``, ``wheelchair_env.phase_plane``).
+"""
+
+from __future__ import annotations
+
+from gymnasium.envs.registration import register, registry
+
+ENV_ID = "WheelchairSlope-v0"
+CONTROL_HZ = 1000
+EPISODE_SECONDS = 20
+
+if ENV_ID not in registry:
+    register(
+        id=ENV_ID,
+        entry_point="wheelchair_env.env:WheelchairEnv",
+        max_episode_steps=EPISODE_SECONDS * CONTROL_HZ,
+    )
+
+__all__ = ["ENV_ID"]

@@ -1,0 +1,333 @@
+"""``WheelchairSlope-v0``: a power-assisted manual wheelchair with rider on slopes and steps."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from wheelchair_env.chair_config import ChairConfig, RiderConfig, make_chair_config
+from wheelchair_env.errors import ConfigError, check_range
+from wheelchair_env.phase_plane import classify_region
+from wheelchair_env.physics import MAX_PHYSICS_TIMESTEP_S, ChairPhysics
+from wheelchair_env.push import PushModel, make_push
+from wheelchair_env.reward import RewardConfig
+from wheelchair_env.sensors import SensorConfig, SensorSuite, TrueSignals, make_sensor_config
+from wheelchair_env.terrain import Terrain, make_terrain
+
+TIP_MARGIN_RAD = 0.35
+"""The chair counts as tipped once θp exceeds θtip by this much, rad (20°): far inside region C,
+where neither rider nor motor can bring the CoM back in front of the axle; the handles or head
+touching the ground also count."""
+
+_WARNINGS = tuple(mujoco.mjtWarning(i).name for i in range(int(mujoco.mjtWarning.mjNWARNING)))
+
+
+class WheelchairEnv(gym.Env):
+    """A power-assisted manual wheelchair with rider, driven by its hub motors.
+
+    ## Description
+    A rear-wheel-drive manual wheelchair (24-inch drive wheels with hub motors, two swivel
+    casters with trail) carrying a 75 kg rider drives along a terrain path (flat, ramp, step,
+    cross slope, or a course). The rider pushes the hand rims (a push model); the agent or
+    controller commands the two hub motors, as in the power-assisted chairs of Oh, Hata and
+    Hori (ACC 2005). Both drive torques react on the frame and pitch it nose-up: a hard push,
+    multiplied by assistance, lifts the casters and can tip the chair over backwards.
+
+    ## Action Space
+    ``Box(-1, 1, (2,), float32)``: hub-motor command of the left and right wheel as a fraction
+    of the peak motor torque ``env.unwrapped.chair.peak_motor_torque_nm`` (N·m), + forward.
+    Out-of-range values are clipped; the applied torque is ``info["motor_torque_nm"]``.
+
+    | Num | Action                 | Min | Max | XML name         | Unit            |
+    |-----|------------------------|-----|-----|------------------|-----------------|
+    | 0   | left hub-motor torque  | -1  | 1   | left_hub_motor   | fraction of peak|
+    | 1   | right hub-motor torque | -1  | 1   | right_hub_motor  | fraction of peak|
+
+    ## Observation Space
+    ``Dict`` of what a real controller measures (noise, bias, quantisation, saturation and
+    faults from ``sensors``), never ground truth:
+
+    | Key              | Shape | Meaning                                                   | Unit  |
+    |------------------|-------|-----------------------------------------------------------|-------|
+    | encoder          | (2,)  | wheel angle relative to the frame (= θf + θp), quantised   | rad   |
+    | gyro             | (3,)  | frame angular velocity, frame axes x fwd, y left, z up;    | rad/s |
+    |                  |       | the pitch rate ωp (+ nose-up) is ``-gyro[1]``              |       |
+    | accelerometer    | (3,)  | specific force in frame axes (reads (0, 0, g) level, rest) | m/s²  |
+    | pushrim_torque   | (2,)  | rider's hand-rim torque, left and right, + forward         | N·m   |
+
+    A ``Dropout`` sensor fault makes a reading NaN (outside the space on purpose: "missing").
+
+    ## Rewards
+    ``reward = reward_progress + reward_rider_effort + reward_tip`` (see :class:`RewardConfig`):
+    metres travelled along the path, minus 0.01 per joule of rider work, minus 100 on tipping.
+
+    ## Starting State
+    The chair stands at rest on the terrain at path coordinate 0 (on the slope for ``ramp``),
+    settled for 0.3 s with its parking brakes on, which are then released; the clock reads 0.
+
+    ## Episode End
+    ``terminated`` when the chair has tipped (θp > θtip + 0.35 rad, or the push handles,
+    backrest, footrest or rider's head touch the ground) or on a MuJoCo warning (bad
+    qpos/qvel/qacc, contact or constraint buffer full; ``info["physics_error"]`` names it).
+    Truncation after ``max_episode_steps`` (20 s at 1 kHz for ``WheelchairSlope-v0``).
+
+    ## Arguments
+    | Parameter      | Type                        | Default     | Description                  |
+    |----------------|-----------------------------|-------------|------------------------------|
+    | terrain        | str, Terrain                | "flat"      | preset name or a Terrain     |
+    | terrain_params | dict                        | None        | preset parameters, e.g.      |
+    |                |                             |             | ``{"angle_deg": 6}``         |
+    | push           | str, PushModel, callable    | "default"   | "none", "default" (strokes), |
+    |                |                             |             | a PushModel, f(t, obs)->(2,) |
+    | rider          | RiderConfig, dict           | None        | rider mass, CoM, inertia     |
+    | chair          | ChairConfig                 | None        | wheels, axle, motor, anti-tip|
+    | sensors        | str, SensorConfig           | "default"   | "ideal" turns noise off      |
+    | control_hz     | float                       | 1000        | control rate, Hz [50, 4000]  |
+    | reward         | RewardConfig                | None        | reward weights               |
+    | render_mode    | str                         | None        | "rgb_array" or "human"       |
+    | width, height  | int                         | 640, 480    | rgb_array image size, pixels |
+
+    ## Version History
+    * v0: initial version.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}  # noqa: RUF012
+
+    def __init__(
+        self,
+        terrain: str | Terrain | None = "flat",
+        terrain_params: Mapping[str, Any] | None = None,
+        push: str | PushModel | Callable | None = "default",
+        rider: RiderConfig | Mapping[str, float] | None = None,
+        chair: ChairConfig | None = None,
+        sensors: str | SensorConfig | None = "default",
+        control_hz: float = 1000.0,
+        reward: RewardConfig | None = None,
+        render_mode: str | None = None,
+        width: int = 640,
+        height: int = 480,
+    ) -> None:
+        check_range("control_hz", control_hz, 50.0, 4000.0, "Hz")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ConfigError("render_mode", render_mode, "None, 'human' or 'rgb_array'")
+        check_range("width", width, 16, 4096, "pixels")
+        check_range("height", height, 16, 4096, "pixels")
+        self.control_hz = float(control_hz)
+        self.control_dt = 1.0 / self.control_hz
+        self.n_substeps = math.ceil(self.control_dt / MAX_PHYSICS_TIMESTEP_S - 1e-9)
+        self.terrain = make_terrain(terrain, **dict(terrain_params or {}))
+        self.chair_config = make_chair_config(chair, dict(rider) if isinstance(rider, Mapping)
+                                              else rider)
+        self.physics = ChairPhysics(self.chair_config, self.terrain,
+                                    self.control_dt / self.n_substeps)
+        self.chair = self.physics.summary
+        self._check_terrain_supported()
+        self.model = self.physics.model
+        self.data = self.physics.data
+        self.sensor_config = make_sensor_config(sensors)
+        self.sensors = SensorSuite(self.sensor_config, self.control_dt)
+        self.push_model = make_push(push)
+        self.reward_config = reward if reward is not None else RewardConfig()
+        if not isinstance(self.reward_config, RewardConfig):
+            raise ConfigError("reward", reward, "a RewardConfig or None")
+        self.render_mode = render_mode
+        self.width, self.height = int(width), int(height)
+        self._renderer: Any = None
+        self._viewer: Any = None
+
+        lo, hi = self.model.actuator_ctrlrange[self.physics.motor_ids].T
+        self.action_space = spaces.Box(lo.astype(np.float32), hi.astype(np.float32),
+                                       dtype=np.float32)
+        self.observation_space = spaces.Dict(
+            {
+                key: spaces.Box(low, high, dtype=np.float64)
+                for key, (low, high) in self.sensors.bounds().items()
+            }
+        )
+        self._peak = self.chair.peak_motor_torque_nm
+        self._theta_tip = self.chair.theta_tip_rad
+        self._k = self.chair.k_rad_s
+        self._radius = self.chair.wheel_radius_m
+        self._push_limit = self.physics.push_limit_nm
+        self._warning_numbers = self.data.warning.number  # a live view
+        self._no_warnings = bytes(self._warning_numbers.nbytes)
+        self._obs: dict[str, np.ndarray] = {}
+        self._push = np.zeros(2)
+        self._motor = np.zeros(2)
+        self._distance = 0.0
+
+    def _check_terrain_supported(self) -> None:
+        """Reject terrain so steep that the chair, parked facing uphill, would tip backwards."""
+        limit = self.chair.static_stability_braked_rad
+        steepest = max((abs(p.slope) for p in self.terrain.profile.pieces), default=0.0)
+        if steepest >= limit:
+            raise ConfigError(
+                "terrain slope",
+                f"{math.degrees(steepest):.2f}°",
+                f"below {math.degrees(limit):.2f}°, this chair's static rear stability "
+                "(steeper, the parked chair tips over backwards)",
+            )
+
+    # --- Gymnasium API ------------------------------------------------------------------
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        self.physics.place_at_start(0.0)
+        self.physics.settle()
+        self.sensors.reset(self.np_random)
+        self.push_model.reset(self.np_random)
+        self._push[:] = 0.0
+        self._motor[:] = 0.0
+        x = float(self.physics.axle_position()[0])
+        self._distance = self.terrain.distance_along(x)
+        self._obs = self._observe()
+        info = self._info(tipped=False, error=None)
+        return self._obs, info
+
+    def step(self, action):
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (2,):
+            raise ValueError(f"action must have shape (2,), got {a.shape}")
+        a0, a1 = float(a[0]), float(a[1])
+        if not (math.isfinite(a0) and math.isfinite(a1)):
+            raise ValueError(f"action must be finite, got {a.tolist()}")
+        d = self.data
+        m = self._motor
+        m[0] = self._peak * min(1.0, max(-1.0, a0))
+        m[1] = self._peak * min(1.0, max(-1.0, a1))
+        p = self._push
+        p[:] = self.push_model(d.time, self._obs)
+        lim = self._push_limit
+        p[0] = min(lim, max(-lim, p[0]))
+        p[1] = min(lim, max(-lim, p[1]))
+        ctrl = d.ctrl
+        ctrl[0] = m[0] / self._peak
+        ctrl[1] = m[1] / self._peak
+        ctrl[2] = p[0]
+        ctrl[3] = p[1]
+        t_expected = d.time + self.control_dt
+        mujoco.mj_step(self.model, d, nstep=self.n_substeps)
+
+        error = None
+        if self._warning_numbers.tobytes() != self._no_warnings or d.time < 0.5 * t_expected:
+            error = self._warning_name()
+        phi = self.physics.frame_angles()[0] - self._theta_tip
+        tipped = error is None and (phi > TIP_MARGIN_RAD or self.physics.fallen_part_on_ground())
+        self._obs = self._observe()
+        info = self._info(tipped=tipped, error=error)
+        reward = info["reward_progress"] + info["reward_rider_effort"] + info["reward_tip"]
+        if self.render_mode == "human":
+            self.render()
+        return self._obs, reward, bool(tipped or error), False, info
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; set render_mode=...")
+            return None
+        from wheelchair_env.rendering import render_frame, sync_viewer
+
+        if self.render_mode == "rgb_array":
+            if self._renderer is None:
+                from wheelchair_env.rendering import make_renderer
+
+                self._renderer = make_renderer(self.model, self.width, self.height)
+            return render_frame(self._renderer, self.data)
+        self._viewer = sync_viewer(self._viewer, self.model, self.data)
+        return None
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
+
+    # --- parts ----------------------------------------------------------------------------
+
+    def set_parking_brake(self, on: bool) -> None:
+        """Engage or release both parking brakes (wheels held relative to the frame)."""
+        self.physics.set_parking_brake(on)
+
+    def _warning_name(self) -> str:
+        numbers = self._warning_numbers
+        found = [_WARNINGS[i] for i in range(len(numbers)) if numbers[i] > 0]
+        return ", ".join(found) if found else "simulation reset by MuJoCo (bad state)"
+
+    def _observe(self) -> dict[str, np.ndarray]:
+        s = self.data.sensordata
+        ph = self.physics
+        truth = TrueSignals(
+            encoder_rad=s[ph.encoder],
+            gyro_rad_s=s[ph.gyro],
+            accel_m_s2=s[ph.accel],
+            pushrim_torque_nm=self._push,
+        )
+        return self.sensors.measure(self.data.time, truth)
+
+    def _info(self, *, tipped: bool, error: str | None) -> dict[str, Any]:
+        ph = self.physics
+        d = self.data
+        pitch, roll, heading = ph.frame_angles()
+        rate = ph.pitch_rate()
+        phi = pitch - self._theta_tip
+        s = d.sensordata
+        rel = s[ph.wheel_speed]
+        wheel = rel - rate  # ground-referenced wheel spin: relative speed minus frame pitch rate
+        axle = ph.axle_position()
+        x = float(axle[0])
+        terrain = self.terrain
+        slope = terrain.slope(x)
+        vel = d.qvel
+        q = ph.root_dof
+        ch, sh = math.cos(heading), math.sin(heading)
+        forward = (vel[q] * ch + vel[q + 1] * sh) / math.cos(slope)
+        distance = terrain.distance_along(x)
+        progress = distance - self._distance
+        self._distance = distance
+        p = self._push
+        rider_power = max(0.0, p[0] * rel[0]) + max(0.0, p[1] * rel[1])
+        rc = self.reward_config
+        info = {
+            "time_s": float(d.time),
+            "pitch_rad": pitch,
+            "pitch_rate_rad_s": rate,
+            "phi_rad": phi,
+            "region": classify_region(phi, rate, self._k),
+            "roll_rad": roll,
+            "heading_rad": heading,
+            "wheel_speed_rad_s": wheel,
+            "forward_speed_m_s": forward,
+            "distance_m": distance,
+            "lateral_deviation_m": float(axle[1]),
+            "slope_rad": slope,
+            "casters_on_ground": ph.casters_on_ground(),
+            "push_torque_nm": p.copy(),
+            "motor_torque_nm": self._motor.copy(),
+            "rider_power_w": rider_power,
+            "tipped": tipped,
+            "reward_progress": rc.progress_weight * progress,
+            "reward_rider_effort": -rc.effort_weight * rider_power * self.control_dt,
+            "reward_tip": -rc.tip_penalty if tipped else 0.0,
+        }
+        if error is not None:
+            info["physics_error"] = error
+        return info
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        state["_viewer"] = None
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        # MjData unpickles as a copy: rebind the views that point into it.
+        self.data = self.physics.data
+        self._warning_numbers = self.data.warning.number

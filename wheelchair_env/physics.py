@@ -1,0 +1,147 @@
+"""The chair in its scene: compiled model + data, named indices, placement, brakes, truth.
+
+Speaks the domain's language (pitch, wheel speed, casters on the ground) so the env loop never
+touches raw MuJoCo indices. Sign conventions: SPEC §2 (θp + nose-up, ωf + rolling forward).
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from wheelchair_env import names
+from wheelchair_env.chair_config import ChairConfig
+from wheelchair_env.chair_model import build_chair_spec, check_standing
+from wheelchair_env.chair_summary import ChairSummary
+from wheelchair_env.errors import check_range
+from wheelchair_env.summarize import summarize
+from wheelchair_env.terrain import Terrain, add_terrain
+
+MAX_PHYSICS_TIMESTEP_S = 0.001
+"""Largest physics step, s: the contact time constant (20 ms default solref) needs ≥ 10 steps,
+and 1 kHz is the control rate of power-assist units; finer steps are used for faster control."""
+
+SETTLE_TIME_S = 0.3
+"""Time the chair is left braked on its start pose at reset so tyres settle into contact, s
+(≈ 15 contact time constants)."""
+
+
+def _sensor_slice(model: mujoco.MjModel, name: str) -> slice:
+    sensor = model.sensor(name)
+    return slice(int(sensor.adr[0]), int(sensor.adr[0] + sensor.dim[0]))
+
+
+def _quat_from_matrix(rot: np.ndarray) -> np.ndarray:
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(rot).ravel())
+    return quat
+
+
+class ChairPhysics:
+    """Builds the scene from a chair variant and a terrain, and reads it back in SI units.
+
+    Args:
+        chair: the chair + rider variant.
+        terrain: the path.
+        timestep_s: physics time step, s, in (0, 0.001].
+    """
+
+    def __init__(self, chair: ChairConfig, terrain: Terrain, timestep_s: float) -> None:
+        check_range("timestep_s", timestep_s, 0.0, MAX_PHYSICS_TIMESTEP_S, "s",
+                    low_inclusive=False)
+        spec = build_chair_spec(chair)
+        spec.delete(spec.geom("floor"))
+        spec.delete(spec.material("ground"))
+        spec.delete(spec.texture("grid"))
+        add_terrain(spec, terrain)
+        spec.option.timestep = timestep_s
+        self.model: mujoco.MjModel = spec.compile()
+        check_standing(self.model, chair)
+        self.data = mujoco.MjData(self.model)
+        self.terrain = terrain
+        self.config = chair
+        self.summary: ChairSummary = summarize(self.model)
+        m = self.model
+        self.frame_id = m.body(names.FRAME_BODY).id
+        root = m.joint(names.ROOT_JOINT)
+        self.root_qpos = int(root.qposadr[0])
+        self.root_dof = int(root.dofadr[0])
+        self.wheel_qpos = np.array([m.joint(j).qposadr[0] for j in names.DRIVE_WHEEL_JOINTS])
+        self.wheel_dof = np.array([m.joint(j).dofadr[0] for j in names.DRIVE_WHEEL_JOINTS])
+        self.motor_ids = np.array([m.actuator(a).id for a in names.HUB_MOTORS])
+        self.push_ids = np.array([m.actuator(a).id for a in names.PUSHRIMS])
+        if not (np.array_equal(self.motor_ids, [0, 1]) and np.array_equal(self.push_ids, [2, 3])):
+            raise RuntimeError("actuator order in the MJCF must be hub motors, then push rims")
+        self.push_limit_nm = float(m.actuator(names.PUSHRIMS[0]).ctrlrange[1])
+        self.brake_ids = np.array([m.equality(e).id for e in names.PARKING_BRAKES])
+        self.gyro = _sensor_slice(m, names.GYRO_SENSOR)
+        self.accel = _sensor_slice(m, names.ACCELEROMETER_SENSOR)
+        enc = [_sensor_slice(m, s) for s in names.ENCODER_SENSORS]
+        self.encoder = slice(enc[0].start, enc[1].stop)
+        spd = [_sensor_slice(m, s) for s in names.WHEEL_SPEED_SENSORS]
+        self.wheel_speed = slice(spd[0].start, spd[1].stop)
+        self.caster_contact = [_sensor_slice(m, s).start for s in names.CASTER_CONTACT_SENSORS]
+        self.fall_contact = [_sensor_slice(m, s).start for s in names.FALL_CONTACT_SENSORS]
+        self.home_key = m.key(names.HOME_KEY).id
+
+    # --- state setting ---------------------------------------------------------------------
+
+    def place_at_start(self, x_m: float = 0.0) -> None:
+        """Reset to ``home`` and put the chair on the terrain surface with its axle above x_m.
+
+        The frame takes the local surface orientation (pitch = slope, roll = cross slope).
+        """
+        m, d = self.model, self.data
+        mujoco.mj_resetDataKeyframe(m, d, self.home_key)
+        point, rot = self.terrain.surface_frame(x_m)
+        axle = point + self.summary.wheel_radius_m * rot[:, 2]
+        q = self.root_qpos
+        d.qpos[q:q + 3] = axle
+        d.qpos[q + 3:q + 7] = _quat_from_matrix(rot)
+        mujoco.mj_forward(m, d)
+
+    def set_parking_brake(self, on: bool) -> None:
+        """Engage (hold each wheel at its current angle relative to the frame) or release."""
+        for eq, adr in zip(self.brake_ids, self.wheel_qpos, strict=True):
+            self.model.eq_data[eq, 0] = self.data.qpos[adr]
+            self.data.eq_active[eq] = 1 if on else 0
+
+    def settle(self, seconds: float = SETTLE_TIME_S) -> None:
+        """Step with brakes on and no torque for ``seconds``, then release and zero the clock."""
+        d = self.data
+        d.ctrl[:] = 0.0
+        self.set_parking_brake(True)
+        mujoco.mj_step(self.model, d, nstep=max(1, round(seconds / self.model.opt.timestep)))
+        self.set_parking_brake(False)
+        d.time = 0.0
+        mujoco.mj_forward(self.model, d)
+
+    # --- truth -----------------------------------------------------------------------------
+
+    def frame_angles(self) -> tuple[float, float, float]:
+        """(pitch θp + nose-up, roll + left side up, heading + turning left), rad."""
+        r = self.data.xmat[self.frame_id]
+        pitch = math.atan2(r[6], math.hypot(r[0], r[3]))
+        roll = math.atan2(r[7], r[8])
+        heading = math.atan2(r[3], r[0])
+        return pitch, roll, heading
+
+    def pitch_rate(self) -> float:
+        """ωp, frame pitch rate about its lateral axis, + nose-up, rad/s (= −gyro_y)."""
+        return -float(self.data.sensordata[self.gyro.start + 1])
+
+    def axle_position(self) -> np.ndarray:
+        """World position of the rear-axle centre, m."""
+        return self.data.xpos[self.frame_id]
+
+    def casters_on_ground(self) -> bool:
+        """True when both caster wheels touch something (the ground)."""
+        s = self.data.sensordata
+        return bool(s[self.caster_contact[0]] > 0 and s[self.caster_contact[1]] > 0)
+
+    def fallen_part_on_ground(self) -> bool:
+        """True when a part that only touches the ground in a fall does (handles, head...)."""
+        s = self.data.sensordata
+        return any(s[i] > 0 for i in self.fall_contact)
