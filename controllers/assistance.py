@@ -1,0 +1,163 @@
+"""Power assistance, eq. 8, with the assistance-ratio laws (SPEC §4).
+
+Per wheel: T_assist = α · L(s) · T_human with L(s) = 1/(1 + τ s), τ = ``rise_time_constant_s``
+while the lagged push grows in magnitude toward its target and ``fall_time_constant_s`` while it
+fades, so the assist follows a push quickly and decays slowly, like inertia.
+
+**[decision]** α multiplies the *output* of the lag (T_assist = α · L·T_human), not its input:
+eq. 8 is ambiguous for a time-varying α, and only this order lets the α law cut assistance
+instantly when the chair heads for the balance point (inside the lag the cut would fade with
+τ = 1 s). For a constant α (the conventional unit) the two orders are identical.
+
+The lag is discretised exactly for a push held over each control period:
+y[k] = a·y[k−1] + (1 − a)·x[k], a = exp(−dt/τ), with x[k] the push measured at step k (the push
+applied over the period that just ended), so y[k] is the continuous lag's value at t_k.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+from controllers.phase_plane import alpha_law, balance_offset
+from wheelchair_env.errors import check_range
+
+_INF = math.inf
+
+
+@dataclass(frozen=True)
+class LagParams:
+    """Eq. 8's first-order lag.
+
+    Attributes:
+        rise_time_constant_s: τ while the push grows, s. Default 0.08 s (paper, Fig. 6).
+        fall_time_constant_s: τ while it fades, s. Default 1.0 s (paper, Fig. 6).
+    """
+
+    rise_time_constant_s: float = 0.08
+    fall_time_constant_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        check_range("rise_time_constant_s", self.rise_time_constant_s, 0.0, _INF, "s",
+                    low_inclusive=False)
+        check_range("fall_time_constant_s", self.fall_time_constant_s, 0.0, _INF, "s",
+                    low_inclusive=False)
+
+
+class SwitchedLag:
+    """One wheel's eq. 8 lag with the rise/fall switch (exact at the period)."""
+
+    def __init__(self, params: LagParams, dt: float) -> None:
+        self._a_rise = math.exp(-dt / params.rise_time_constant_s)
+        self._a_fall = math.exp(-dt / params.fall_time_constant_s)
+        self.y = 0.0
+
+    def step(self, x: float) -> float:
+        """Advance with the push x (N·m) and return the lagged push (N·m).
+
+        Rising when x·(x − y) > 0: the output moves toward x in x's direction (growing in
+        magnitude, or crossing zero toward an opposite push).
+        """
+        a = self._a_rise if x * (x - self.y) > 0.0 else self._a_fall
+        self.y = a * self.y + (1.0 - a) * x
+        return self.y
+
+
+class RatioLaw(Protocol):
+    """An assistance-ratio law: α from the observer's estimate (or None without observer)."""
+
+    def reset(self, chair) -> None:
+        """Take θtip, k, … from a ChairSummary."""
+
+    def ratio(self, estimate) -> float:
+        """α, dimensionless, ≥ 0."""
+
+
+@dataclass(frozen=True)
+class ConstantRatio:
+    """The conventional unit: a fixed α that ignores slope and pitch.
+
+    Attributes:
+        alpha: assistance ratio, dimensionless. Default 3.0: the largest ratio in the paper's
+            plots, and the same as :attr:`PhasePlaneRatio.alpha_max`, so the two differ only in
+            the law.
+    """
+
+    alpha: float = 3.0
+
+    def __post_init__(self) -> None:
+        check_range("alpha", self.alpha, 0.0, 10.0)
+
+    def reset(self, chair) -> None:
+        """Nothing to take from the chair."""
+
+    def ratio(self, estimate) -> float:
+        """α (constant)."""
+        return self.alpha
+
+
+@dataclass(frozen=True)
+class PhasePlaneRatioParams:
+    """Eq. 9 tuning.
+
+    Attributes:
+        alpha_max: largest assistance ratio, dimensionless. Default 3.0: the paper does not state
+            it; its plots show ratios up to about 3 (SPEC §4).
+        beta: β, s. Default 3.0 s: the paper's safe value (0.5 s is too weak).
+    """
+
+    alpha_max: float = 3.0
+    beta: float = 3.0
+
+    def __post_init__(self) -> None:
+        check_range("alpha_max", self.alpha_max, 0.0, 10.0)
+        check_range("beta", self.beta, 0.0, 100.0, "s")
+
+
+class PhasePlaneRatio:
+    """Eq. 9: α = α_max·exp(β ω̂p/φ̂), φ̂ = θ̂p − θtip, θtip from the chair summary."""
+
+    def __init__(self, params: PhasePlaneRatioParams | None = None) -> None:
+        self.params = params if params is not None else PhasePlaneRatioParams()
+        self.theta_tip = math.nan
+
+    def reset(self, chair) -> None:
+        """θtip from the chair summary, rad."""
+        self.theta_tip = chair.theta_tip_rad
+
+    def ratio(self, estimate) -> float:
+        """α from the observer's θ̂p, ω̂p (0 when there is no estimate: safe)."""
+        if estimate is None:
+            return 0.0
+        phi = balance_offset(estimate.theta_p, self.theta_tip)
+        return alpha_law(phi, estimate.omega_p, self.params.alpha_max, self.params.beta)
+
+
+class PowerAssist:
+    """Eq. 8 per wheel with a ratio law: T_assist,i = α · L(s) T_human,i.
+
+    Args:
+        law: the ratio law (:class:`ConstantRatio`, :class:`PhasePlaneRatio`, …).
+        lag: :class:`LagParams`.
+    """
+
+    def __init__(self, law: RatioLaw, lag: LagParams | None = None) -> None:
+        self.law = law
+        self.lag_params = lag if lag is not None else LagParams()
+        self._lags = (SwitchedLag(self.lag_params, 1.0), SwitchedLag(self.lag_params, 1.0))
+        self.alpha = 0.0
+
+    def reset(self, chair, dt: float) -> None:
+        """Rebuild the lags at period dt (s) and reset the law for ``chair``."""
+        self._lags = (SwitchedLag(self.lag_params, dt), SwitchedLag(self.lag_params, dt))
+        self.law.reset(chair)
+        self.alpha = 0.0
+
+    def torque(self, push: tuple[float, float], estimate) -> tuple[float, float]:
+        """Assist torques (left, right), N·m, + forward, for the measured pushes (N·m)."""
+        yl = self._lags[0].step(push[0])
+        yr = self._lags[1].step(push[1])
+        a = self.law.ratio(estimate)
+        self.alpha = a
+        return a * yl, a * yr

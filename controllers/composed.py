@@ -1,0 +1,122 @@
+"""The paper's controller, assembled from replaceable parts (observer, assistance, compensators).
+
+    motor torque = assist + Σ compensators, clipped to ±peak_motor_torque_nm per wheel.
+
+Timing. At step k the observation holds the sensors at t_k and the push applied over
+[t_{k−1}, t_k]; the observer is advanced with the total torque of that period (that push plus the
+motor torque commanded at step k−1, as clipped here), then the parts compute the torque held
+over [t_k, t_{k+1}].
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Protocol
+
+import numpy as np
+
+from controllers.assistance import PowerAssist
+from controllers.base import Controller, ControllerRecord
+from controllers.measurements import read_measurements
+from controllers.observer import KalmanObserver
+from controllers.phase_plane import balance_offset, region
+from wheelchair_env.errors import ConfigError
+
+
+class Compensator(Protocol):
+    """A torque added to the assistance from the observer's estimate."""
+
+    name: str
+
+    def reset(self, chair, dt: float) -> None:
+        """Prepare for ``chair`` at period ``dt`` (s)."""
+
+    def torque(self, estimate) -> tuple[float, float]:
+        """(left, right) torque, N·m, + forward."""
+
+
+class PaperController(Controller):
+    """Observer + assistance + compensators (SPEC §3-§6).
+
+    Args:
+        observer: the estimator, or None (then the assistance law gets no estimate and no
+            compensator may be used).
+        assistance: eq. 8 with a ratio law.
+        compensators: e.g. ``[GravityCompensator(), LateralCompensator()]``; each has a ``name``
+            (``"gravity"`` and ``"lateral"`` are recorded separately).
+    """
+
+    def __init__(self, observer: KalmanObserver | None, assistance: PowerAssist,
+                 compensators: Sequence[Compensator] = ()) -> None:
+        if observer is None and compensators:
+            raise ConfigError("compensators", [c.name for c in compensators],
+                              "none without an observer")
+        self.observer = observer
+        self.assistance = assistance
+        self.compensators = tuple(compensators)
+        self._chair = None
+        self._peak = 0.0
+        self._prev = (0.0, 0.0)
+        self._last = {}
+
+    def reset(self, chair, dt: float) -> None:
+        """Reset every part for ``chair`` at period ``dt`` (s)."""
+        self._chair = chair
+        self._peak = chair.peak_motor_torque_nm
+        if self.observer is not None:
+            self.observer.reset(chair, dt)
+        self.assistance.reset(chair, dt)
+        for c in self.compensators:
+            c.reset(chair, dt)
+        self._prev = (0.0, 0.0)
+        self._last = {}
+
+    def act(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Motor torques (left, right), N·m, + forward."""
+        m = read_measurements(observation)
+        pl, pr = m.push
+        est = self.observer
+        if est is not None:
+            tl, tr = pl + self._prev[0], pr + self._prev[1]
+            est.step(m, tl + tr, 0.5 * (tl - tr))
+        al, ar = self.assistance.torque(m.push, est)
+        ul, ur = al, ar
+        comps = {}
+        for c in self.compensators:
+            cl, cr = c.torque(est)
+            comps[c.name] = (cl, cr)
+            ul += cl
+            ur += cr
+        peak = self._peak
+        cl_, cr_ = min(peak, max(-peak, ul)), min(peak, max(-peak, ur))
+        self._prev = (cl_, cr_)
+        self._last = {"m": m, "assist": (al, ar), "comps": comps,
+                      "saturated": cl_ != ul or cr_ != ur}
+        return np.array([cl_, cr_])
+
+    @property
+    def record(self) -> ControllerRecord:
+        """Snapshot built on demand (cheap ``act()``, logging pays only when it reads)."""
+        if not self._last:
+            return ControllerRecord()
+        m = self._last["m"]
+        comps = self._last["comps"]
+        extra = {}
+        missing = (False, False, False)
+        est = self.observer
+        if est is not None:
+            phi = balance_offset(est.theta_p, self._chair.theta_tip_rad)
+            extra = dict(theta_p=est.theta_p, omega_p=est.omega_p, omega_f=est.omega_f,
+                         d_p=est.d_p, d_f=est.d_f, d_wheels=est.d_wheels, phi=phi,
+                         region=region(phi, est.omega_p, self._chair.k_rad_s))
+            missing = est.missing
+        return ControllerRecord(
+            alpha=self.assistance.alpha,
+            torque_assist=self._last["assist"],
+            torque_gravity=comps.get("gravity", (0.0, 0.0)),
+            torque_lateral=comps.get("lateral", (0.0, 0.0)),
+            torque_total=self._prev,
+            saturated=self._last["saturated"],
+            missing=(*missing, m.push_missing),
+            **extra,
+        )

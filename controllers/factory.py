@@ -1,0 +1,97 @@
+"""Named controllers: ``none``, ``conventional`` and ``paper`` (SPEC §3-§6).
+
+>>> ctrl = make_controller("paper", chair, dt=0.001, beta=0.5)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+
+from controllers.assistance import (
+    ConstantRatio,
+    LagParams,
+    PhasePlaneRatio,
+    PhasePlaneRatioParams,
+    PowerAssist,
+)
+from controllers.composed import PaperController
+from controllers.gravity import GravityCompensator, GravityParams
+from controllers.lateral import LateralCompensator, LateralParams
+from controllers.observer import KalmanObserver, KalmanTuning, ObserverParams
+from wheelchair_env.errors import ConfigError, check_choice
+
+_LAG = ("rise_time_constant_s", "fall_time_constant_s")
+_GRAVITY = {"damping_nms": "Bd", "inertia_kgm2": "Jd", "stiffness_nm_rad": "Kd",
+            "nominal_inertia_kgm2": None, "nominal_damping_nms": None}
+
+
+def _split(params: Mapping, allowed: set[str], name: str) -> None:
+    unknown = sorted(set(params) - allowed)
+    if unknown:
+        raise ConfigError(f"{name}.{unknown[0]}", params[unknown[0]],
+                          "parameters " + ", ".join(sorted(allowed)))
+
+
+def _pick(params: Mapping, keys) -> dict:
+    return {k: params[k] for k in keys if k in params}
+
+
+def _none(**params) -> PaperController:
+    _split(params, set(), "none")
+    return PaperController(None, PowerAssist(ConstantRatio(0.0)))
+
+
+def _conventional(**params) -> PaperController:
+    """Eq. 8 with constant α; params: alpha, rise/fall time constants."""
+    _split(params, {"alpha", *_LAG}, "conventional")
+    law = ConstantRatio(**_pick(params, ("alpha",)))
+    return PaperController(None, PowerAssist(law, LagParams(**_pick(params, _LAG))))
+
+
+def _paper(**params) -> PaperController:
+    """Observer + α law + gravity + lateral.
+
+    params: alpha_max, beta; rise/fall time constants; the GravityParams fields; lateral_gain;
+    gravity, lateral (bool, default True); encoder_form, mode; tuning (a KalmanTuning);
+    law ("phase_plane" default, or "constant" with ``alpha_max`` as the constant α).
+    """
+    allowed = {"alpha_max", "beta", *_LAG, *_GRAVITY, "lateral_gain", "gravity", "lateral",
+               "encoder_form", "mode", "tuning", "law"}
+    _split(params, allowed, "paper")
+    law_name = params.get("law", "phase_plane")
+    check_choice("paper.law", law_name, ("phase_plane", "constant"))
+    ratio = PhasePlaneRatioParams(**_pick(params, ("alpha_max", "beta")))
+    law = PhasePlaneRatio(ratio) if law_name == "phase_plane" else ConstantRatio(ratio.alpha_max)
+    obs = KalmanObserver(ObserverParams(tuning=params.get("tuning", KalmanTuning()),
+                                        **_pick(params, ("encoder_form", "mode"))))
+    comps = []
+    if params.get("gravity", True):
+        comps.append(GravityCompensator(GravityParams(**_pick(params, _GRAVITY))))
+    if params.get("lateral", True):
+        lat = {"gain": params["lateral_gain"]} if "lateral_gain" in params else {}
+        comps.append(LateralCompensator(LateralParams(**lat)))
+    return PaperController(obs, PowerAssist(law, LagParams(**_pick(params, _LAG))), comps)
+
+
+CONTROLLERS: Mapping[str, Callable[..., PaperController]] = {
+    "none": _none, "conventional": _conventional, "paper": _paper}
+
+
+def make_controller(name: str, chair=None, dt: float | None = None, **params) -> PaperController:
+    """Build a named controller; reset it when ``chair`` and ``dt`` are both given.
+
+    Args:
+        name: ``"none"`` (no assistance), ``"conventional"`` (eq. 8, constant α, ignores slope and
+            pitch) or ``"paper"`` (observer + α law + gravity + lateral compensation).
+        chair: optional ChairSummary.
+        dt: control period, s (needed with ``chair``).
+        **params: tuning of the named controller (see each factory); unknown names raise
+            :class:`ConfigError` listing the allowed ones.
+    """
+    check_choice("controller", name, tuple(CONTROLLERS))
+    ctrl = CONTROLLERS[name](**params)
+    if chair is not None:
+        if dt is None:
+            raise ConfigError("dt", dt, "the control period in s when chair is given")
+        ctrl.reset(chair, dt)
+    return ctrl

@@ -1,0 +1,129 @@
+"""Gravity compensation by flexible disturbance attenuation (SPEC §5, Fig. 13, eq. 10-11).
+
+Two-degree-of-freedom structure u = r + C(s)(Pn r − y), P = Pn = 1/(J s + B), C = Jd s + Bd
+(+ Kd/s, optional). With Pn = P the response to r is untouched and the disturbance sees
+
+    y = 1/((J + Jd) s + (B + Bd)) · d          (Kd = 0, eq. 11)
+    y = s/((J + Jd) s² + (B + Bd) s + Kd) · d  (Kd > 0: the chair is held on the hill)
+
+**Realisation** (one SPEC allows): from the observer's wheel-axis disturbance d̂f, whose model
+*is* Pn (Jf, Bf from the chair summary) and whose input is the total applied torque (so u does
+not leak into d̂f):
+
+    u_fb = −F(s) d̂f,   F = C Pn/(1 + C Pn) = (Jd s + Bd)/((J+Jd) s + (B+Bd))
+                       (Kd > 0: (Jd s² + Bd s + Kd)/((J+Jd) s² + (B+Bd) s + Kd)).
+
+Then P(d − F d) = d/(Pn⁻¹ + C) exactly when d̂f = d; with the observer the response equals eq. 11
+within the observer's disturbance bandwidth (tens of Hz with the default tuning, far above
+(B+Bd)/(J+Jd)). F is biproper and discretised by zero-order hold at the control period
+(d̂f is held between samples); the output at step k uses d̂f[k], so it is causal.
+The compensation is split equally between the wheels.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.signal import cont2discrete, tf2ss
+
+from wheelchair_env.errors import check_range
+
+_INF = math.inf
+
+
+@dataclass(frozen=True)
+class GravityParams:
+    """C(s) = Jd s + Bd + Kd/s and the nominal plant.
+
+    Attributes:
+        damping_nms: Bd, N·m·s/rad. Default 40: on a 5° ramp a 100 kg chair feels
+            d ≈ m g R sin γ ≈ 26 N·m; it then creeps at d/(B+Bd) ≈ 0.64 rad/s ≈ 0.2 m/s (a slow,
+            controllable roll) and the motors give Bd/(B+Bd)·d ≈ 25 N·m (≈ 1/3 of 2 × 40 N·m).
+        inertia_kgm2: Jd, kg·m². Default 5: about half of Jf ≈ 9.6 kg·m², so the disturbance
+            response time constant (J+Jd)/(B+Bd) ≈ 0.36 s: the motor takes up a slope within
+            about a second without reacting to every bump.
+        stiffness_nm_rad: Kd, N·m/rad. Default 0 (off, as in the paper): the chair creeps.
+        nominal_inertia_kgm2: J of Pn, kg·m²; None (default) = Jf of the chair summary.
+        nominal_damping_nms: B of Pn, N·m·s/rad; None (default) = Bf of the chair summary.
+    """
+
+    damping_nms: float = 40.0
+    inertia_kgm2: float = 5.0
+    stiffness_nm_rad: float = 0.0
+    nominal_inertia_kgm2: float | None = None
+    nominal_damping_nms: float | None = None
+
+    def __post_init__(self) -> None:
+        check_range("damping_nms", self.damping_nms, 0.0, 1e4, "N·m·s/rad")
+        check_range("inertia_kgm2", self.inertia_kgm2, 0.0, 1e3, "kg·m²")
+        check_range("stiffness_nm_rad", self.stiffness_nm_rad, 0.0, 1e5, "N·m/rad")
+        if self.nominal_inertia_kgm2 is not None:
+            check_range("nominal_inertia_kgm2", self.nominal_inertia_kgm2, 0.0, _INF, "kg·m²",
+                        low_inclusive=False)
+        if self.nominal_damping_nms is not None:
+            check_range("nominal_damping_nms", self.nominal_damping_nms, 0.0, _INF, "N·m·s/rad")
+
+
+def attenuation_filter(J: float, B: float, p: GravityParams) -> tuple[np.ndarray, np.ndarray]:
+    """Numerator and denominator (descending powers of s) of F(s) = C Pn/(1 + C Pn)."""
+    jd, bd, kd = p.inertia_kgm2, p.damping_nms, p.stiffness_nm_rad
+    if kd > 0.0:
+        return np.array([jd, bd, kd]), np.array([J + jd, B + bd, kd])
+    return np.array([jd, bd]), np.array([J + jd, B + bd])
+
+
+def disturbance_response(J: float, B: float, p: GravityParams) -> tuple[np.ndarray, np.ndarray]:
+    """Target closed loop d → ωf: 1/((J+Jd)s + B+Bd), or s/((J+Jd)s² + (B+Bd)s + Kd)."""
+    jd, bd, kd = p.inertia_kgm2, p.damping_nms, p.stiffness_nm_rad
+    if kd > 0.0:
+        return np.array([1.0, 0.0]), np.array([J + jd, B + bd, kd])
+    return np.array([1.0]), np.array([J + jd, B + bd])
+
+
+class GravityCompensator:
+    """u_fb = −F(z) d̂f, split over the wheels (module docstring).
+
+    Args:
+        params: :class:`GravityParams`.
+    """
+
+    name = "gravity"
+
+    def __init__(self, params: GravityParams | None = None) -> None:
+        self.params = params if params is not None else GravityParams()
+        self.nominal = (math.nan, math.nan)
+        self._A = np.zeros((1, 1))
+        self._B = np.zeros(1)
+        self._C = np.zeros(1)
+        self._D = 0.0
+        self._z = np.zeros(1)
+
+    def reset(self, chair, dt: float) -> None:
+        """Discretise F at period dt (s) with the nominal J, B (default: the chair's Jf, Bf)."""
+        p = self.params
+        J = chair.wheel_axis_inertia_kgm2 if p.nominal_inertia_kgm2 is None \
+            else p.nominal_inertia_kgm2
+        B = chair.wheel_axis_damping_nms if p.nominal_damping_nms is None \
+            else p.nominal_damping_nms
+        self.nominal = (J, B)
+        num, den = attenuation_filter(J, B, p)
+        A, Bm, C, D = tf2ss(num, den)
+        Ad, Bd, Cd, Dd, _ = cont2discrete((A, Bm, C, D), dt, method="zoh")
+        self._A, self._B = Ad, Bd[:, 0]
+        self._C, self._D = Cd[0], float(Dd[0, 0])
+        self._z = np.zeros(Ad.shape[0])
+
+    def total(self, d_hat: float) -> float:
+        """Advance F with d̂f (N·m) and return the total compensation −F·d̂f, N·m (+ forward)."""
+        if not math.isfinite(d_hat):
+            d_hat = 0.0
+        y = float(self._C @ self._z) + self._D * d_hat
+        self._z = self._A @ self._z + self._B * d_hat
+        return -y
+
+    def torque(self, estimate) -> tuple[float, float]:
+        """Per-wheel compensation (left, right), N·m, from the observer's d̂f."""
+        u = self.total(estimate.d_f)
+        return 0.5 * u, 0.5 * u

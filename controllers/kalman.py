@@ -1,0 +1,168 @@
+"""Two interchangeable linear Kalman filters over the same discrete model (SPEC §3).
+
+Model, discrete at the control period (exact, :mod:`controllers.linear_model`)::
+
+    x[k] = F x[k−1] + G u[k−1] + w,   w ~ N(0, Q)
+    z[k] = H x[k]   + D u[k−1] + v,   v ~ N(0, R)
+
+* :class:`TimeVaryingKalman` — the reference: ``filterpy.kalman.KalmanFilter`` (predict, then the
+  Joseph-form update ``P = (I−KH)P(I−KH)ᵀ + KRKᵀ``, which keeps P symmetric positive definite for
+  any gain), with P symmetrised after each step.
+* :class:`SteadyStateKalman` — the fast default: the gain of the converged filter, from the
+  discrete algebraic Riccati equation of the *same* (F, H, Q, R). The one-step recursion is folded
+  into x[k] = Ā x[k−1] + b̄ u[k−1] + K z[k] with Ā = (I−KH)F, b̄ = (I−KH)G − KD.
+
+Missing measurements (NaN/inf entries of z) are dropped from that step's update: the rows of H,
+D, R for the valid channels only; with none valid the step is predict-only. The steady-state
+filter uses, for each subset of valid channels, the optimal one-step gain from the steady-state
+prior covariance (precomputed for every subset).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+from filterpy.kalman import KalmanFilter
+from scipy.linalg import solve_discrete_are
+
+
+def _mask(z: np.ndarray) -> int:
+    """Bit i set when z[i] is finite."""
+    m = 0
+    for i, v in enumerate(z.tolist()):
+        if math.isfinite(v):
+            m |= 1 << i
+    return m
+
+
+def _rows(mask: int, n: int) -> list[int]:
+    return [i for i in range(n) if mask >> i & 1]
+
+
+def steady_state_prior_covariance(F, H, Q, R) -> np.ndarray:
+    """P∞ of the prior (after predict): P = F(P − PHᵀ(HPHᵀ+R)⁻¹HP)Fᵀ + Q."""
+    P = solve_discrete_are(F.T, H.T, Q, R)
+    return 0.5 * (P + P.T)
+
+
+def gain_from_prior(P: np.ndarray, H: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """K = P Hᵀ (H P Hᵀ + R)⁻¹."""
+    S = H @ P @ H.T + R
+    return np.linalg.solve(S.T, (P @ H.T).T).T
+
+
+class SteadyStateKalman:
+    """Constant-gain Kalman filter (the converged gain of :class:`TimeVaryingKalman`).
+
+    Args:
+        F, G, H, D, Q, R: discrete model (see module docstring); G, D have one column.
+    """
+
+    def __init__(self, F, G, H, D, Q, R) -> None:
+        n, nz = F.shape[0], H.shape[0]
+        self.n, self.nz = n, nz
+        self.F, self.G, self.H, self.D = F, G.reshape(n), H, D.reshape(nz)
+        self.prior_covariance = steady_state_prior_covariance(F, H, Q, R)
+        eye = np.eye(n)
+        self._tables = {}
+        for k in range(nz + 1):
+            for rows in itertools.combinations(range(nz), k):
+                mask = sum(1 << i for i in rows)
+                if rows:
+                    r = list(rows)
+                    K = gain_from_prior(self.prior_covariance, H[r], R[np.ix_(r, r)])
+                    IKH = eye - K @ H[r]
+                    self._tables[mask] = (IKH @ F, IKH @ self.G - K @ self.D[r], K, r)
+                else:
+                    self._tables[mask] = (F, self.G, np.zeros((n, 0)), [])
+        full = (1 << nz) - 1
+        self.gain = self._tables[full][2]
+        IKH = eye - self.gain @ H
+        P = IKH @ self.prior_covariance @ IKH.T + self.gain @ R @ self.gain.T
+        self._posterior = 0.5 * (P + P.T)
+        self._full = full
+        self.x = np.zeros(n)
+        self.valid_mask = full
+
+    @property
+    def P(self) -> np.ndarray:
+        """Posterior covariance of the converged filter (constant)."""
+        return self._posterior
+
+    def initialise(self, x0: np.ndarray) -> None:
+        """Set the state estimate."""
+        self.x = np.array(x0, dtype=float)
+
+    def step(self, u: float, z: np.ndarray) -> None:
+        """Predict with u[k−1], update with z[k] (NaN entries dropped)."""
+        mask = _mask(z)
+        self.valid_mask = mask
+        if mask == self._full:
+            A, b, K, _ = self._tables[mask]
+            # x = (I−KH)F x + ((I−KH)G − KD) u + K z
+            self.x = A @ self.x + b * u + K @ z
+            return
+        A, b, K, r = self._tables[mask]
+        self.x = A @ self.x + b * u
+        if r:
+            self.x = self.x + K @ z[r]
+
+
+class TimeVaryingKalman:
+    """filterpy's Kalman filter on the same model (reference implementation).
+
+    Args:
+        F, G, H, D, Q, R: discrete model (see module docstring).
+        P0: initial covariance.
+    """
+
+    def __init__(self, F, G, H, D, Q, R, P0) -> None:
+        n, nz = F.shape[0], H.shape[0]
+        self.n, self.nz = n, nz
+        kf = KalmanFilter(dim_x=n, dim_z=nz, dim_u=1)
+        kf.F = np.array(F, dtype=float)  # state transition
+        kf.B = np.array(G, dtype=float).reshape(n, 1)  # input matrix
+        kf.H = np.array(H, dtype=float)  # measurement matrix
+        kf.Q = np.array(Q, dtype=float)  # process noise per step
+        kf.R = np.array(R, dtype=float)  # measurement noise
+        kf.P = np.array(P0, dtype=float)
+        self.kf = kf
+        self.D = np.array(D, dtype=float).reshape(nz)
+        self.valid_mask = (1 << nz) - 1
+
+    @property
+    def x(self) -> np.ndarray:
+        """State estimate (n,)."""
+        return self.kf.x[:, 0]
+
+    @property
+    def P(self) -> np.ndarray:
+        """Current posterior covariance (n, n)."""
+        return self.kf.P
+
+    @property
+    def gain(self) -> np.ndarray:
+        """Gain of the last full update (n, nz)."""
+        return self.kf.K
+
+    def initialise(self, x0: np.ndarray) -> None:
+        """Set the state estimate (covariance unchanged)."""
+        self.kf.x = np.array(x0, dtype=float).reshape(self.n, 1)
+
+    def step(self, u: float, z: np.ndarray) -> None:
+        """Predict with u[k−1], update with z[k] (NaN entries dropped)."""
+        kf = self.kf
+        # x = F x + G u ;  P = F P Fᵀ + Q
+        kf.predict(u=np.array([[u]]))
+        mask = _mask(z)
+        self.valid_mask = mask
+        r = _rows(mask, self.nz)
+        if not r:
+            kf.update(None)
+        else:
+            # y = (z − D u) − H x, Joseph-form covariance update inside filterpy
+            zc = (z[r] - self.D[r] * u).reshape(len(r), 1)
+            kf.update(zc, R=kf.R[np.ix_(r, r)], H=kf.H[r])
+        kf.P = 0.5 * (kf.P + kf.P.T)

@@ -1,0 +1,285 @@
+"""The paper's Kalman observer (SPEC §3) plus a per-wheel (differential) disturbance observer.
+
+Mean axis: the 6-state filter of :mod:`controllers.linear_model`, measurements gyro ωp, encoder
+(mean of left and right) and forward specific force a_x, input τf = total drive torque.
+
+Left/right (SPEC §6 needs d per wheel): a 3-state differential observer (ωΔ, θΔ, dΔ) for the
+half-difference of the two wheel axes, each wheel modelled as (Jf/2) ω̇ᵢ = −(Bf/2) ωᵢ + τᵢ + dᵢ:
+
+    (Jf/2) ω̇Δ = −(Bf/2) ωΔ + τΔ + dΔ,  θ̇Δ = ωΔ,  ḋΔ = 0,  y = θΔ = (θenc,L − θenc,R)/2
+
+with XΔ = (X_L − X_R)/2. Frame pitch moves both encoders alike, so it cancels in θΔ whatever the
+encoder form. Per wheel: dL = df/2 + dΔ, dR = df/2 − dΔ. The chair's yaw inertia is not in this
+model (the summary has none); during turning accelerations its difference lands in dΔ.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from controllers.kalman import SteadyStateKalman, TimeVaryingKalman
+from controllers.linear_model import (
+    ACC,
+    D_F,
+    D_P,
+    ENC,
+    ENCODER_FORMS,
+    GYRO,
+    OMEGA_F,
+    OMEGA_P,
+    THETA_F,
+    THETA_P,
+    AxisParameters,
+    continuous_model,
+    discretize,
+    discretize_noise,
+)
+from controllers.measurements import ENCODER_PITCH_SIGN, Measurements
+from wheelchair_env.errors import ConfigError, check_choice, check_range
+
+#: Filter implementations.
+FILTER_MODES: tuple[str, ...] = ("steady_state", "time_varying")
+
+_INF = math.inf
+
+
+@dataclass(frozen=True)
+class KalmanTuning:
+    """Noise levels of the observer, from the sensors and the expected model error.
+
+    Measurement noise R (per sample, standard deviations; R = σ²):
+
+    Attributes:
+        gyro_noise_rad_s: σ of the gyro pitch rate, rad/s. Default 0.005: the env's gyro white
+            noise (``wheelchair_env.faults``: burst = 10× the default 0.005 rad/s). Kept fixed
+            during the t = 10 s burst, as in the paper.
+        encoder_counts_per_rev: encoder resolution, counts per wheel revolution; R_enc = q²/12,
+            q = 2π/counts (uniform quantisation). Default 4096: a 12-bit magnetic hub encoder.
+        accel_noise_m_s2: σ of a_x, m/s². Default 0.05: sensor white noise (≈0.02) inflated for
+            the linearisation sin θp ≈ θp and seat vibration (paper: larger R_acc → smoother).
+
+    Process noise Qc (continuous white noise driving each state, σ per √s; Qc = σ², discretised
+    exactly by Van Loan):
+
+    Attributes:
+        omega_p: on ωp, rad/s/√s. Default 0 (dp carries all pitch-axis model error).
+        omega_f: on ωf, rad/s/√s. Default 0 (df carries all wheel-axis model error).
+        theta_p: on θp, rad/√s. Default 1e-3: lets the accelerometer slowly correct gyro
+            integration (paper: small Q_θp → less noise in θ̂p).
+        theta_f: on θf, rad/√s. Default 1e-4: wheel slip only (paper: small Q_θf → smooth ω̂f).
+        d_p: on dp, N·m/√s. Default 2000: the pitch disturbance holds the gravity torque
+            m g l sin φ and the drive-torque reaction, which change by ~100 N·m within ~0.05 s
+            during a push; gives a pitch-axis estimator bandwidth of tens of Hz.
+        d_f: on df, N·m/√s. Default 300: gravity on a slope changes by m g R sin γ ≈ 26 N·m (5°)
+            over a chair length, and the pitch coupling m l R θ̈p during a lift reaches ~100 N·m;
+            gives a disturbance-estimate time constant of about 10-20 ms.
+        d_diff: on dΔ (differential observer), N·m/√s. Default 150 (half of d_f per wheel).
+    """
+
+    gyro_noise_rad_s: float = 0.005
+    encoder_counts_per_rev: float = 4096.0
+    accel_noise_m_s2: float = 0.05
+    omega_p: float = 0.0
+    omega_f: float = 0.0
+    theta_p: float = 1e-3
+    theta_f: float = 1e-4
+    d_p: float = 2000.0
+    d_f: float = 300.0
+    d_diff: float = 150.0
+
+    def __post_init__(self) -> None:
+        check_range("gyro_noise_rad_s", self.gyro_noise_rad_s, 0.0, _INF, "rad/s",
+                    low_inclusive=False)
+        check_range("encoder_counts_per_rev", self.encoder_counts_per_rev, 1.0, _INF)
+        check_range("accel_noise_m_s2", self.accel_noise_m_s2, 0.0, _INF, "m/s²",
+                    low_inclusive=False)
+        for name in ("omega_p", "omega_f", "theta_p", "theta_f", "d_p", "d_f", "d_diff"):
+            check_range(name, getattr(self, name), 0.0, _INF)
+
+    @property
+    def encoder_variance_rad2(self) -> float:
+        """Quantisation variance of one encoder, rad²: q²/12."""
+        q = 2.0 * math.pi / self.encoder_counts_per_rev
+        return q * q / 12.0
+
+    def measurement_covariance(self) -> np.ndarray:
+        """R = diag(σ_gyro², σ_enc,mean², σ_acc²); the mean of two encoders halves the variance."""
+        return np.diag([self.gyro_noise_rad_s**2, self.encoder_variance_rad2 / 2.0,
+                        self.accel_noise_m_s2**2])
+
+    def process_density(self) -> np.ndarray:
+        """Qc = diag(σ²) in state order (ωp, ωf, θp, θf, dp, df)."""
+        s = [self.omega_p, self.omega_f, self.theta_p, self.theta_f, self.d_p, self.d_f]
+        return np.diag(np.square(s))
+
+
+@dataclass(frozen=True)
+class ObserverParams:
+    """Structure of the observer.
+
+    Attributes:
+        tuning: noise levels (:class:`KalmanTuning`).
+        encoder_form: ``"relative"`` (default; physically honest, y = θf + θp) or ``"paper"``
+            (y = θf, the paper's eq. 5).
+        mode: ``"steady_state"`` (default, constant DARE gain, fast) or ``"time_varying"``
+            (filterpy reference).
+        initial_std: σ of the initial estimate for the time-varying filter, state order
+            (rad/s, rad/s, rad, rad, N·m, N·m). Default: (0.1, 0.1, 0.05, 0.01, 50, 50), a
+            chair at rest whose pitch is first read from the accelerometer.
+    """
+
+    tuning: KalmanTuning = field(default_factory=KalmanTuning)
+    encoder_form: str = "relative"
+    mode: str = "steady_state"
+    initial_std: tuple[float, ...] = (0.1, 0.1, 0.05, 0.01, 50.0, 50.0)
+
+    def __post_init__(self) -> None:
+        check_choice("encoder_form", self.encoder_form, ENCODER_FORMS)
+        check_choice("mode", self.mode, FILTER_MODES)
+        if len(self.initial_std) != 6:
+            raise ConfigError("initial_std", self.initial_std, "6 values")
+        for i, s in enumerate(self.initial_std):
+            check_range(f"initial_std[{i}]", s, 0.0, _INF, low_inclusive=False)
+
+
+def build_discrete_model(params: AxisParameters, tuning: KalmanTuning, encoder_form: str,
+                         dt: float):
+    """(F, G, H, D, Q, R) of the 6-state observer at period dt (exact discretisation)."""
+    A, B, C, D = continuous_model(params, encoder_form)
+    F, G = discretize(A, B, dt)
+    Q = discretize_noise(A, tuning.process_density(), dt)
+    return F, G, C, D, Q, tuning.measurement_covariance()
+
+
+def build_differential_model(params: AxisParameters, tuning: KalmanTuning, dt: float):
+    """(F, G, H, D, Q, R) of the 3-state differential observer (ωΔ, θΔ, dΔ)."""
+    j, b = params.wheel_inertia_kgm2 / 2.0, params.wheel_damping_nms / 2.0
+    A = np.array([[-b / j, 0.0, 1.0 / j], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    B = np.array([[1.0 / j], [0.0], [0.0]])
+    F, G = discretize(A, B, dt)
+    Qc = np.diag([0.0, tuning.theta_f**2, tuning.d_diff**2])
+    Q = discretize_noise(A, Qc, dt)
+    H = np.array([[0.0, 1.0, 0.0]])
+    R = np.array([[tuning.encoder_variance_rad2 / 2.0]])
+    return F, G, H, np.zeros((1, 1)), Q, R
+
+
+class KalmanObserver:
+    """Estimates (ωp, ωf, θp, θf, dp, df) and the per-wheel disturbances (SPEC §3, §6).
+
+    Call :meth:`reset`, then :meth:`step` once per control period with that period's sample and
+    the torques applied during the period that just ended.
+
+    Args:
+        params: :class:`ObserverParams`.
+    """
+
+    def __init__(self, params: ObserverParams | None = None) -> None:
+        self.params = params if params is not None else ObserverParams()
+        self.mean_filter: SteadyStateKalman | TimeVaryingKalman | None = None
+        self.diff_filter: SteadyStateKalman | TimeVaryingKalman | None = None
+        self._started = False
+        self._g = 9.81
+        self._enc_pitch = 0.0
+
+    def reset(self, chair, dt: float) -> None:
+        """Build both filters for ``chair`` (a ChairSummary) at control period ``dt`` (s)."""
+        p = self.params
+        axis = AxisParameters.from_chair(chair)
+        self._g = axis.gravity_m_s2
+        self._enc_pitch = ENCODER_PITCH_SIGN if p.encoder_form == "relative" else 0.0
+        mean = build_discrete_model(axis, p.tuning, p.encoder_form, dt)
+        diff = build_differential_model(axis, p.tuning, dt)
+        if p.mode == "steady_state":
+            self.mean_filter = SteadyStateKalman(*mean)
+            self.diff_filter = SteadyStateKalman(*diff)
+        else:
+            p0 = np.diag(np.square(p.initial_std))
+            s = p.initial_std
+            self.mean_filter = TimeVaryingKalman(*mean, P0=p0)
+            self.diff_filter = TimeVaryingKalman(
+                *diff, P0=np.diag(np.square([s[OMEGA_F], s[THETA_F], s[D_F] / 2.0])))
+        self._started = False
+
+    def step(self, m: Measurements, torque_total: float, torque_diff: float) -> None:
+        """Advance both filters by one period.
+
+        Args:
+            m: this period's measurements (NaN = missing).
+            torque_total: τf applied during the period that just ended, N·m (+ forward),
+                both wheels, human + motor.
+            torque_diff: τΔ = (τL − τR)/2 over the same period, N·m.
+        """
+        enc_mean = 0.5 * (m.encoder[0] + m.encoder[1])
+        enc_diff = 0.5 * (m.encoder[0] - m.encoder[1])
+        if not self._started:
+            self._initialise(m, enc_mean, enc_diff)
+            return
+        self.mean_filter.step(torque_total, np.array([m.gyro_pitch_rate, enc_mean,
+                                                      m.accel_forward]))
+        self.diff_filter.step(torque_diff, np.array([enc_diff]))
+
+    def _initialise(self, m: Measurements, enc_mean: float, enc_diff: float) -> None:
+        """First sample: pitch from the accelerometer (chair assumed at rest), θf from it."""
+        x0 = np.zeros(6)
+        if math.isfinite(m.accel_forward):
+            x0[THETA_P] = math.asin(max(-1.0, min(1.0, m.accel_forward / self._g)))
+        if math.isfinite(m.gyro_pitch_rate):
+            x0[OMEGA_P] = m.gyro_pitch_rate
+        if math.isfinite(enc_mean):
+            x0[THETA_F] = enc_mean - self._enc_pitch * x0[THETA_P]
+        self.mean_filter.initialise(x0)
+        self.diff_filter.initialise(np.array([0.0, enc_diff if math.isfinite(enc_diff) else 0.0,
+                                              0.0]))
+        self._started = True
+
+    # ---- estimates -----------------------------------------------------------------------
+    @property
+    def state(self) -> np.ndarray:
+        """(ωp, ωf, θp, θf, dp, df): rad/s, rad/s, rad, rad, N·m, N·m (a copy)."""
+        return np.array(self.mean_filter.x)
+
+    @property
+    def omega_p(self) -> float:
+        """ω̂p, rad/s, + nose-up."""
+        return float(self.mean_filter.x[OMEGA_P])
+
+    @property
+    def theta_p(self) -> float:
+        """θ̂p, rad, + nose-up, from the horizon."""
+        return float(self.mean_filter.x[THETA_P])
+
+    @property
+    def omega_f(self) -> float:
+        """ω̂f, rad/s, + forward."""
+        return float(self.mean_filter.x[OMEGA_F])
+
+    @property
+    def d_p(self) -> float:
+        """d̂p, N·m."""
+        return float(self.mean_filter.x[D_P])
+
+    @property
+    def d_f(self) -> float:
+        """d̂f, N·m, + forward (negative when gravity pulls back uphill)."""
+        return float(self.mean_filter.x[D_F])
+
+    @property
+    def d_diff(self) -> float:
+        """d̂Δ = (d̂L − d̂R)/2, N·m."""
+        return float(self.diff_filter.x[2])
+
+    @property
+    def d_wheels(self) -> tuple[float, float]:
+        """(d̂L, d̂R) = (d̂f/2 + d̂Δ, d̂f/2 − d̂Δ), N·m."""
+        half, dd = 0.5 * self.d_f, self.d_diff
+        return half + dd, half - dd
+
+    @property
+    def missing(self) -> tuple[bool, bool, bool]:
+        """Whether (gyro, encoder, accelerometer) was missing at the last step."""
+        mask = self.mean_filter.valid_mask if self._started else 7
+        return (not mask >> GYRO & 1, not mask >> ENC & 1, not mask >> ACC & 1)

@@ -1,0 +1,67 @@
+"""The pitch phase plane of SPEC §4 (Fig. 8): balance-point offset, regions, the α law.
+
+Pure functions of floats (no state, no MuJoCo), so the env may use them for ground truth.
+
+Coordinates: φ = θp − θtip (rad; negative in normal stance, 0 at the balance point) and ωp
+(rad/s, + nose-up). Linearised about the balance point with τf = 0, φ̈ = k²φ; the stable
+separatrix ω = −kφ is the paper's "negative slope asymptote".
+"""
+
+from __future__ import annotations
+
+import math
+
+#: Region labels (SPEC §4).
+REGION_A = "A"  # proper safety: ωp < 0, below the asymptote
+REGION_B = "B"  # semi-safety: φ < 0, ωp ≥ 0, below the asymptote
+REGION_C = "C"  # dangerous: above the asymptote (left alone, the chair goes over)
+REGIONS: tuple[str, ...] = (REGION_A, REGION_B, REGION_C)
+
+
+def balance_offset(theta_p: float, theta_tip: float) -> float:
+    """φ = θp − θtip, rad."""
+    return theta_p - theta_tip
+
+
+def region(phi: float, omega_p: float, k: float) -> str:
+    """Phase-plane region of (φ, ωp) for separatrix slope ``k`` (1/s, > 0).
+
+    C when ωp > −kφ (above the asymptote) and at the balance point itself (φ ≥ 0 with ωp ≥ 0:
+    at or past the balance point and not falling back); otherwise A when ωp < 0, else B.
+
+    Args:
+        phi: φ, rad.
+        omega_p: ωp, rad/s, + nose-up.
+        k: separatrix slope, 1/s (``ChairSummary.k_rad_s``).
+
+    Returns:
+        ``"A"``, ``"B"`` or ``"C"``.
+    """
+    if omega_p + k * phi > 0.0 or (phi >= 0.0 and omega_p >= 0.0):
+        return REGION_C
+    if omega_p < 0.0:
+        return REGION_A
+    return REGION_B
+
+
+def alpha_law(phi: float, omega_p: float, alpha_max: float, beta: float) -> float:
+    """Assistance ratio of eq. 9 with SPEC §4's domain decisions, dimensionless.
+
+    α = α_max · exp(β · ωp / φ) for φ < 0 and ωp ≥ 0 (moving toward the balance point);
+    α = α_max for φ < 0 and ωp < 0 (ωp/φ > 0: moving away from it, capped);
+    α = 0 for φ ≥ 0 (at or past the balance point).
+
+    The result lies in [0, α_max], is continuous in ωp at ωp = 0, non-increasing in ωp for
+    φ < 0, and tends to 0 as φ → 0⁻ with ωp > 0.
+
+    Args:
+        phi: φ̂ = θ̂p − θtip, rad.
+        omega_p: ω̂p, rad/s, + nose-up.
+        alpha_max: largest assistance ratio, dimensionless (≥ 0).
+        beta: β, s (β·ωp/φ is dimensionless); larger β = earlier cut.
+    """
+    if not (phi < 0.0 and math.isfinite(omega_p)):  # NaN estimates → no assistance (safe)
+        return 0.0
+    if omega_p <= 0.0:
+        return alpha_max
+    return alpha_max * math.exp(beta * omega_p / phi)

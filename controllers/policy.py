@@ -1,0 +1,31 @@
+"""Use any :class:`~controllers.base.Controller` as a Gymnasium policy."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+
+import numpy as np
+
+from controllers.base import Controller
+
+
+def as_policy(controller: Controller, chair, dt: float
+              ) -> Callable[[Mapping[str, np.ndarray]], np.ndarray]:
+    """Reset ``controller`` and return ``policy(obs) -> action``.
+
+    The action is the motor torque over the chair's peak torque (``chair.torque_to_action``),
+    clipped to [−1, 1], float32 like the env's action space.
+
+    Args:
+        controller: any controller.
+        chair: the env's ChairSummary (``env.unwrapped.chair``).
+        dt: control period, s.
+    """
+    controller.reset(chair, dt)
+    scale = chair.torque_to_action(1.0)
+
+    def policy(observation: Mapping[str, np.ndarray]) -> np.ndarray:
+        torque = controller.act(observation)
+        return np.clip(torque * scale, -1.0, 1.0).astype(np.float32)
+
+    return policy

@@ -1,0 +1,177 @@
+"""Tests of the observer's model, discretisation and Kalman filters (SPEC §3)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.signal import cont2discrete
+
+from controllers.kalman import SteadyStateKalman, TimeVaryingKalman
+from controllers.linear_model import (
+    ACC,
+    D_F,
+    ENC,
+    OMEGA_F,
+    THETA_F,
+    THETA_P,
+    AxisParameters,
+    continuous_model,
+    discretize,
+    discretize_noise,
+)
+from controllers.measurements import read_measurements
+from controllers.observer import (
+    KalmanObserver,
+    KalmanTuning,
+    ObserverParams,
+    build_discrete_model,
+)
+from controllers.synthetic import LinearPlant, synthetic_chair
+from wheelchair_env.errors import ConfigError
+
+DT = 1e-3
+CHAIR = synthetic_chair()
+AXIS = AxisParameters.from_chair(CHAIR)
+
+
+def test_wheel_axis_discretisation_matches_the_closed_form():
+    """Asserts that the ZOH wheel-axis entries equal e^{−B dt/J} and (1 − e^{−B dt/J})/B."""
+    A, B, _, _ = continuous_model(AXIS)
+    F, G = discretize(A, B, DT)
+    a = math.exp(-AXIS.wheel_damping_nms * DT / AXIS.wheel_inertia_kgm2)
+    assert F[OMEGA_F, OMEGA_F] == pytest.approx(a, rel=1e-12)
+    assert G[OMEGA_F, 0] == pytest.approx((1 - a) / AXIS.wheel_damping_nms, rel=1e-9)
+
+
+def test_discretisation_equals_scipy_zoh():
+    """Asserts that (F, G) equal scipy.signal.cont2discrete's ZOH result (independent code)."""
+    A, B, C, D = continuous_model(AXIS)
+    F, G = discretize(A, B, DT)
+    Fs, Gs, *_ = cont2discrete((A, B, C, D), DT, method="zoh")
+    np.testing.assert_allclose(F, Fs, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(G, Gs, rtol=0, atol=1e-12)
+
+
+def test_van_loan_noise_equals_the_integral():
+    """Asserts that Qd equals ∫ e^{Aτ} Qc e^{Aᵀτ} dτ by Simpson quadrature (error ≪ 1e-6)."""
+    A, _, _, _ = continuous_model(AXIS)
+    Qc = KalmanTuning().process_density()
+    Qd = discretize_noise(A, Qc, DT)
+    taus = np.linspace(0.0, DT, 201)
+    from scipy.integrate import simpson
+    from scipy.linalg import expm
+
+    vals = np.array([expm(A * t) @ Qc @ expm(A * t).T for t in taus])
+    ref = simpson(vals, x=taus, axis=0)
+    np.testing.assert_allclose(Qd, ref, rtol=1e-6, atol=1e-12 * np.abs(ref).max())
+
+
+def test_relative_encoder_row_adds_the_pitch_and_paper_row_does_not():
+    """Asserts that y_enc = θf + θp (relative) and y_enc = θf (paper's eq. 5)."""
+    _, _, C_rel, _ = continuous_model(AXIS, "relative")
+    _, _, C_pap, _ = continuous_model(AXIS, "paper")
+    assert C_rel[ENC, THETA_F] == 1.0 and C_rel[ENC, THETA_P] == 1.0
+    assert C_pap[ENC, THETA_P] == 0.0
+    assert C_rel[ACC, D_F] == pytest.approx(AXIS.wheel_radius_m / AXIS.wheel_inertia_kgm2)
+
+
+@pytest.mark.parametrize("form", ["relative", "paper"])
+def test_steady_state_gain_equals_converged_filterpy_gain(form):
+    """Asserts that the DARE gain equals filterpy's gain after 5 s of updates (rel. 1e-6)."""
+    model = build_discrete_model(AXIS, KalmanTuning(), form, DT)
+    ss = SteadyStateKalman(*model)
+    tv = TimeVaryingKalman(*model, P0=np.eye(6))
+    z = np.zeros(3)
+    for _ in range(5000):
+        tv.step(0.0, z)
+    np.testing.assert_allclose(tv.gain, ss.gain, rtol=1e-6, atol=1e-9 * np.abs(ss.gain).max())
+
+
+def _run_observer(mode: str, seconds: float = 3.0, nan_gyro: tuple[float, float] | None = None):
+    plant = LinearPlant(CHAIR, DT, gyro_std=0.005, accel_std=0.05, counts_per_rev=4096, seed=3)
+    obs = KalmanObserver(ObserverParams(mode=mode))
+    obs.reset(CHAIR, DT)
+    errs, covs, flags = [], [], []
+    n = int(seconds / DT)
+    for k in range(n):
+        t = k * DT
+        push = (8.0, 8.0) if 0.5 <= t < 1.0 else (0.0, 0.0)
+        d_f = -20.0 if t >= 1.5 else 0.0  # a slope appears at 1.5 s
+        d_p = 5.0 * math.sin(2 * math.pi * 0.5 * t)
+        ob = plant.observe()
+        if nan_gyro and nan_gyro[0] <= t < nan_gyro[1]:
+            ob["gyro"] = np.array([0.0, np.nan, 0.0])
+        m = read_measurements(ob)
+        obs.step(m, plant.last_u, 0.0)
+        errs.append(obs.state - plant.x)
+        if mode == "time_varying":
+            covs.append(obs.mean_filter.P.copy())
+        flags.append(obs.missing[0])
+        plant.step(np.zeros(2), push, d_f, d_p)
+    return np.array(errs), covs, np.array(flags)
+
+
+@pytest.mark.parametrize("mode", ["steady_state", "time_varying"])
+def test_observer_converges_on_data_from_the_linear_model(mode):
+    """Asserts that after 1 s the errors stay within 5σ of the steady-state posterior."""
+    errs, _, _ = _run_observer(mode)
+    model = build_discrete_model(AXIS, KalmanTuning(), "relative", DT)
+    sigma = np.sqrt(np.diag(SteadyStateKalman(*model).P))
+    late = errs[1000:]
+    # disturbance steps are rare events outside the random-walk model: skip 0.2 s after each
+    t = np.arange(len(errs)) * DT
+    quiet = ~(((t >= 1.5) & (t < 1.7)) | ((t >= 0.5) & (t < 0.7)) | ((t >= 1.0) & (t < 1.2)))
+    late = errs[quiet & (t >= 1.0)]
+    assert np.all(np.abs(late[:, [0, 1, 2, 5]]) < 5 * sigma[[0, 1, 2, 5]] + 1e-4)
+    # and the slope's disturbance is found without bias: mean error over the last 0.5 s below
+    # 5 % of the 20 N·m step (the per-sample noise of d̂f is ≈ 1.5 N·m, from σ_acc·Jf/R)
+    assert abs(errs[-500:, D_F].mean()) < 0.05 * 20.0
+
+
+def test_steady_state_and_time_varying_filters_agree_after_convergence():
+    """Asserts that both modes give the same θ̂p, ω̂f, d̂f within 1 % of their ranges after 3 s.
+
+    3 s: the slowest estimator pole (accelerometer correction of θ̂p) is at ≈ 0.4 Hz, so the
+    different initial covariances are forgotten (e^{-3/0.4} ≈ 6e-4).
+    """
+    a, _, _ = _run_observer("steady_state", seconds=4.0)
+    b, _, _ = _run_observer("time_varying", seconds=4.0)
+    for i, rng in ((THETA_P, 0.05), (OMEGA_F, 1.0), (D_F, 20.0)):
+        assert np.max(np.abs(a[3000:, i] - b[3000:, i])) < 0.01 * rng
+
+
+@pytest.mark.parametrize("mode", ["steady_state", "time_varying"])
+def test_nan_gyro_is_treated_as_missing_and_never_poisons_the_state(mode):
+    """Asserts that a 0.3 s gyro dropout keeps the state finite, flags it, and P stays SPD."""
+    errs, covs, flags = _run_observer(mode, seconds=2.0, nan_gyro=(1.2, 1.5))
+    t = np.arange(len(errs)) * DT
+    assert np.all(np.isfinite(errs))
+    assert flags[(t >= 1.2) & (t < 1.5)].all() and not flags[t < 1.2].any()
+    # estimates remain usable through the dropout: accelerometer and encoder still inform θp
+    assert np.max(np.abs(errs[(t >= 1.2) & (t < 1.6), THETA_P])) < 0.01
+    for P in covs:
+        np.testing.assert_array_equal(P, P.T)
+        assert np.linalg.eigvalsh(P).min() > 0.0
+
+
+def test_all_measurements_missing_is_a_pure_prediction():
+    """Asserts that with every channel NaN the steady-state filter does x = F x + G u exactly."""
+    F, G, H, D, Q, R = build_discrete_model(AXIS, KalmanTuning(), "relative", DT)
+    ss = SteadyStateKalman(F, G, H, D, Q, R)
+    x0 = np.array([0.1, 1.0, 0.05, 2.0, 3.0, -4.0])
+    ss.initialise(x0)
+    ss.step(7.0, np.full(3, np.nan))
+    np.testing.assert_allclose(ss.x, F @ x0 + G[:, 0] * 7.0, rtol=1e-14)
+    assert ss.valid_mask == 0
+
+
+def test_observer_params_reject_unknown_choices():
+    """Asserts that a bad encoder form or mode raises ConfigError naming the field."""
+    with pytest.raises(ConfigError, match="encoder_form"):
+        ObserverParams(encoder_form="absolute")
+    with pytest.raises(ConfigError, match="mode"):
+        ObserverParams(mode="fast")
+    with pytest.raises(ConfigError, match="gyro_noise_rad_s"):
+        KalmanTuning(gyro_noise_rad_s=-1.0)
