@@ -1,0 +1,263 @@
+"""Rider push models: the hand-rim torque the rider applies (pure numpy, no MuJoCo import).
+
+A push model is called once per control step with the time and the current sensor readings and
+returns the (2,) hand-rim torque ``(left, right)``, N·m, + forward; the env applies it to the
+wheels and reports it as the ``pushrim_torque`` truth. Scripted models ignore the readings; a
+:class:`CallablePush` may use them (a rider who reacts to speed or pitch).
+
+Every model here is picklable (no lambdas stored), so scenarios can be shipped to worker
+processes; a :class:`CallablePush` pickles iff its function does.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from wheelchair_env.errors import ConfigError, check_choice, check_range
+
+#: Stroke shapes of :class:`PushStrokes`.
+PUSH_SHAPES: tuple[str, ...] = ("half-sine", "trapezoid")
+#: Upper limit of a scripted peak torque, N·m: the default push-rim sensor full scale
+#: (:class:`wheelchair_env.sensors.SensorConfig`); a human does not push harder.
+MAX_PEAK_TORQUE_NM = 200.0
+#: Upper limit of the left/right steering scales (dimensionless).
+MAX_SIDE_SCALE = 3.0
+
+
+class PushModel(ABC):
+    """A rider: maps time and readings to the hand-rim torque."""
+
+    def reset(self, rng: np.random.Generator) -> None:  # noqa: B027 (optional hook)
+        """Start an episode. Scripted models are stateless and ignore ``rng``.
+
+        Args:
+            rng: the env's generator; the only randomness a model may use.
+        """
+
+    @abstractmethod
+    def __call__(self, t: float, measured: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Hand-rim torque at time ``t``.
+
+        Args:
+            t: simulation time, s.
+            measured: the sensor readings of this step (see ``SensorSuite.measure``).
+
+        Returns:
+            New (2,) float64 array ``(left, right)``, N·m, + forward.
+        """
+
+
+@dataclass(frozen=True)
+class NoPush(PushModel):
+    """No rider input: the hand-rim torque is always zero."""
+
+    def __call__(self, t: float, measured: Mapping[str, np.ndarray]) -> np.ndarray:
+        return np.zeros(2)
+
+
+@dataclass(frozen=True)
+class PushStrokes(PushModel):
+    """Scripted periodic push strokes, the same on both wheels up to a steering scale.
+
+    Stroke ``k`` (k = 0, 1, ...) starts at ``t_k = start_s + phase_s + k / cadence_hz`` and lasts
+    ``push_time_s = push_fraction / cadence_hz``; during it
+
+        τ(t) = peak_torque_nm · shape((t − t_k) / push_time_s) · (left_scale, right_scale)
+
+    and τ = 0 in the recovery phase, before the first stroke, after ``n_strokes`` strokes and
+    for ``t >= stop_s`` (the hand leaves the rim at once, even mid-stroke). Shapes on x ∈ [0, 1):
+    ``"half-sine"`` sin(πx), impulse per stroke peak·push_time·2/π; ``"trapezoid"`` ramps up over
+    ``ramp_fraction`` of the push, holds the peak, ramps down, impulse peak·push_time·(1 −
+    ramp_fraction).
+
+    Attributes:
+        cadence_hz: strokes per second, Hz. Default 1.0: level propulsion at 0.9-1.8 m/s runs
+            at about 0.9-1.2 strokes/s (Boninger et al. 2002, Arch Phys Med Rehabil 83:718;
+            review by Vanlandewijck et al. 2001, Sports Med 31:339).
+        peak_torque_nm: per-wheel peak hand-rim torque, N·m, in [0, 200]. Default 15: level
+            propulsion peaks at roughly 10-25 N·m per wheel (peak rim force 60-100 N on a
+            ~0.27 m hand rim), ramps and starts 40+ N·m (same sources).
+        push_fraction: fraction of the cycle with the hand on the rim, (0, 1]. Default 0.4:
+            the push phase is about 30-45 % of the cycle (Vanlandewijck et al. 2001).
+        left_scale: multiplier of the left torque (steering), [0, 3]. Default 1.
+        right_scale: multiplier of the right torque (steering), [0, 3]. Default 1.
+        start_s: time the rider starts, s (≥ 0). Default 0.5 s: lets the chair settle on its
+            wheels after reset before the first push.
+        stop_s: time the rider lets go for good, s (> start_s; may be ``inf``, the default).
+        phase_s: extra delay of the first stroke, s (≥ 0). Default 0. Equivalent to a later
+            ``start_s``; kept apart so that tasks can randomise it within one period.
+        shape: ``"half-sine"`` (default: smooth, close to measured torque curves) or
+            ``"trapezoid"``.
+        ramp_fraction: for ``"trapezoid"`` only, fraction of the push time spent in each ramp,
+            (0, 0.5] (0.5 is a triangle). Default 0.25: a rise in ~0.1 s at the default push
+            time of 0.4 s.
+        n_strokes: stop after this many strokes (integer ≥ 1), or ``None`` (default) for no
+            limit.
+    """
+
+    cadence_hz: float = 1.0
+    peak_torque_nm: float = 15.0
+    push_fraction: float = 0.4
+    left_scale: float = 1.0
+    right_scale: float = 1.0
+    start_s: float = 0.5
+    stop_s: float = math.inf
+    phase_s: float = 0.0
+    shape: str = "half-sine"
+    ramp_fraction: float = 0.25
+    n_strokes: int | None = None
+
+    def __post_init__(self) -> None:
+        inf = math.inf
+        check_range("cadence_hz", self.cadence_hz, 0.0, inf, "Hz",
+                    low_inclusive=False, high_inclusive=False)
+        check_range("peak_torque_nm", self.peak_torque_nm, 0.0, MAX_PEAK_TORQUE_NM, "N·m")
+        check_range("push_fraction", self.push_fraction, 0.0, 1.0, low_inclusive=False)
+        check_range("left_scale", self.left_scale, 0.0, MAX_SIDE_SCALE)
+        check_range("right_scale", self.right_scale, 0.0, MAX_SIDE_SCALE)
+        check_range("start_s", self.start_s, 0.0, inf, "s", high_inclusive=False)
+        check_range("stop_s", self.stop_s, self.start_s, inf, "s", low_inclusive=False)
+        check_range("phase_s", self.phase_s, 0.0, inf, "s", high_inclusive=False)
+        check_choice("shape", self.shape, PUSH_SHAPES)
+        check_range("ramp_fraction", self.ramp_fraction, 0.0, 0.5, low_inclusive=False)
+        n = self.n_strokes
+        if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n < 1):
+            raise ConfigError("n_strokes", n, "None or an integer ≥ 1")
+        # Precomputed for a cheap __call__ (not fields: excluded from eq/repr, rebuilt by replace).
+        period = 1.0 / float(self.cadence_hz)
+        object.__setattr__(self, "_period", period)
+        object.__setattr__(self, "_push_time", float(self.push_fraction) * period)
+        object.__setattr__(self, "_t0", float(self.start_s) + float(self.phase_s))
+        object.__setattr__(self, "_n_max", math.inf if n is None else float(n))
+        object.__setattr__(self, "_half_sine", self.shape == "half-sine")
+
+    @classmethod
+    def single(
+        cls,
+        peak_torque_nm: float,
+        start_s: float,
+        duration_s: float,
+        *,
+        shape: str = "half-sine",
+        left_scale: float = 1.0,
+        right_scale: float = 1.0,
+    ) -> PushStrokes:
+        """One stroke of ``duration_s`` seconds starting at ``start_s`` (e.g. a hard push that
+        lifts the casters).
+
+        Args:
+            peak_torque_nm: per-wheel peak, N·m.
+            start_s: stroke start, s.
+            duration_s: hand-on-rim time, s (> 0).
+            shape: stroke shape, see :data:`PUSH_SHAPES`.
+            left_scale: left multiplier, [0, 3].
+            right_scale: right multiplier, [0, 3].
+        """
+        check_range("duration_s", duration_s, 0.0, math.inf, "s",
+                    low_inclusive=False, high_inclusive=False)
+        return cls(cadence_hz=1.0 / float(duration_s), peak_torque_nm=peak_torque_nm,
+                   push_fraction=1.0, left_scale=left_scale, right_scale=right_scale,
+                   start_s=start_s, shape=shape, n_strokes=1)
+
+    @property
+    def period_s(self) -> float:
+        """Stroke period 1/cadence_hz, s."""
+        return self._period
+
+    @property
+    def push_time_s(self) -> float:
+        """Hand-on-rim time of one stroke, push_fraction/cadence_hz, s."""
+        return self._push_time
+
+    def __call__(self, t: float, measured: Mapping[str, np.ndarray]) -> np.ndarray:
+        s = t - self._t0
+        if s < 0.0 or t >= self.stop_s:
+            return np.zeros(2)
+        k, r = divmod(s, self._period)
+        if r >= self._push_time or k >= self._n_max:
+            return np.zeros(2)
+        x = r / self._push_time
+        if self._half_sine:
+            f = math.sin(math.pi * x)
+        else:
+            f = min(1.0, x / self.ramp_fraction, (1.0 - x) / self.ramp_fraction)
+        tau = self.peak_torque_nm * f
+        return np.array((tau * self.left_scale, tau * self.right_scale))
+
+
+@dataclass(frozen=True)
+class CallablePush(PushModel):
+    """Wraps a user function ``fn(t, measured) -> array-like (2,)``, N·m, + forward.
+
+    The output is checked on every call (shape (2,), finite) and copied. If ``fn`` has a
+    ``reset(rng)`` method it is called by :meth:`reset`.
+
+    Attributes:
+        fn: the function; the model pickles iff ``fn`` does.
+    """
+
+    fn: Callable[[float, Mapping[str, np.ndarray]], Any]
+
+    def __post_init__(self) -> None:
+        if not callable(self.fn):
+            raise ConfigError("fn", self.fn, "a callable fn(t, measured) -> array-like (2,)")
+
+    def reset(self, rng: np.random.Generator) -> None:
+        """Forward to ``fn.reset(rng)`` when ``fn`` has one."""
+        hook = getattr(self.fn, "reset", None)
+        if callable(hook):
+            hook(rng)
+
+    def __call__(self, t: float, measured: Mapping[str, np.ndarray]) -> np.ndarray:
+        raw = self.fn(t, measured)
+        try:
+            out = np.array(raw, dtype=np.float64)
+        except (TypeError, ValueError) as e:
+            raise ValueError(
+                f"push function {self.fn!r} returned {raw!r} at t = {t}; expected 2 numbers "
+                "(left, right hand-rim torque, N·m)"
+            ) from e
+        if out.shape != (2,):
+            raise ValueError(
+                f"push function {self.fn!r} returned shape {out.shape} at t = {t}; expected (2,) "
+                "(left, right hand-rim torque, N·m)"
+            )
+        if not (math.isfinite(out[0]) and math.isfinite(out[1])):
+            raise ValueError(f"push function {self.fn!r} returned non-finite torque {out} "
+                             f"at t = {t}")
+        return out
+
+
+PUSH_NAMES: tuple[str, ...] = ("none", "default", "strokes")
+
+
+def make_push(spec: str | PushModel | Callable[..., Any] | None) -> PushModel:
+    """Build a push model from a name, a model or a function.
+
+    Args:
+        spec: ``"none"`` → :class:`NoPush`; ``None``, ``"default"`` or ``"strokes"`` →
+            ``PushStrokes()``; a :class:`PushModel` is returned unchanged; any other callable
+            is wrapped in :class:`CallablePush`.
+
+    Raises:
+        ConfigError: unknown name or type; the message lists the allowed values.
+    """
+    if isinstance(spec, PushModel):
+        return spec
+    if spec is None:
+        return PushStrokes()
+    if isinstance(spec, str):
+        if spec in ("default", "strokes"):
+            return PushStrokes()
+        if spec == "none":
+            return NoPush()
+    elif callable(spec):
+        return CallablePush(spec)
+    raise ConfigError("push", spec, "one of " + ", ".join(repr(n) for n in PUSH_NAMES)
+                      + ", None, a PushModel or a callable fn(t, measured) -> (2,)")
