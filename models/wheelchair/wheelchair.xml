@@ -8,7 +8,7 @@
 <mujoco model="power_assisted_wheelchair">
   <compiler angle="radian" autolimits="true"/>
 
-  <option timestep="0.001" integrator="implicitfast" cone="elliptic" impratio="10"/>
+  <option timestep="0.001" integrator="implicitfast" cone="elliptic" impratio="100"/>
 
   <default>
     <default class="wheelchair">
