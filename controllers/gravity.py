@@ -18,6 +18,12 @@ within the observer's disturbance bandwidth (tens of Hz with the default tuning,
 (B+Bd)/(J+Jd)). F is biproper and discretised by zero-order hold at the control period
 (d̂f is held between samples); the output at step k uses d̂f[k], so it is causal.
 The compensation is split equally between the wheels.
+
+What this realisation does not do: it acts on d̂f only, never on the wheel speed itself, so the
+plant's own modes (J/B ≈ 19 s) are those of the bare chair. The residue of the estimate's lag
+therefore decays with J/B: with Kd > 0 the chair stops to within ≈ 1e-3 rad/s and then creeps
+on slowly (≈ 0.01 rad over 10 s in the unit test). The direct form u = r + C(Pn r − ω̂f) would
+also act on those modes.
 """
 
 from __future__ import annotations
@@ -70,8 +76,13 @@ def attenuation_filter(J: float, B: float, p: GravityParams) -> tuple[np.ndarray
     """Numerator and denominator (descending powers of s) of F(s) = C Pn/(1 + C Pn)."""
     jd, bd, kd = p.inertia_kgm2, p.damping_nms, p.stiffness_nm_rad
     if kd > 0.0:
-        return np.array([jd, bd, kd]), np.array([J + jd, B + bd, kd])
-    return np.array([jd, bd]), np.array([J + jd, B + bd])
+        num, den = np.array([jd, bd, kd]), np.array([J + jd, B + bd, kd])
+    else:
+        num, den = np.array([jd, bd]), np.array([J + jd, B + bd])
+    # strip leading zero coefficients (Jd = 0) so that tf2ss sees a proper numerator
+    while len(num) > 1 and num[0] == 0.0:
+        num = num[1:]
+    return num, den
 
 
 def disturbance_response(J: float, B: float, p: GravityParams) -> tuple[np.ndarray, np.ndarray]:
@@ -109,6 +120,10 @@ class GravityCompensator:
             else p.nominal_damping_nms
         self.nominal = (J, B)
         num, den = attenuation_filter(J, B, p)
+        if not np.any(num):  # C = 0: no compensation
+            self._A, self._B, self._C, self._D = np.zeros((1, 1)), np.zeros(1), np.zeros(1), 0.0
+            self._z = np.zeros(1)
+            return
         A, Bm, C, D = tf2ss(num, den)
         Ad, Bd, Cd, Dd, _ = cont2discrete((A, Bm, C, D), dt, method="zoh")
         self._A, self._B = Ad, Bd[:, 0]

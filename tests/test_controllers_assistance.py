@@ -1,0 +1,141 @@
+"""Tests of eq. 8 (switched lag), eq. 9 (α law), the phase-plane regions and the baselines."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from controllers import as_policy, make_controller
+from controllers.assistance import LagParams, SwitchedLag
+from controllers.phase_plane import alpha_law, region
+from controllers.synthetic import synthetic_chair
+from wheelchair_env.errors import ConfigError
+
+DT = 1e-3
+CHAIR = synthetic_chair()
+K = CHAIR.k_rad_s
+
+
+def _obs(push=(10.0, 10.0), gyro_pitch=0.0, accel_x=0.0, enc=(0.0, 0.0)):
+    return {"encoder": np.array(enc), "gyro": np.array([0.0, -gyro_pitch, 0.0]),
+            "accelerometer": np.array([accel_x, 0.0, 9.81]), "pushrim_torque": np.array(push)}
+
+
+PHIS = np.linspace(-0.6, 0.3, 37)
+OMEGAS = np.linspace(-3.0, 3.0, 61)
+
+
+@pytest.mark.parametrize("beta", [0.5, 3.0])
+def test_alpha_is_bounded_by_zero_and_alpha_max(beta):
+    """Asserts that 0 ≤ α ≤ α_max over the whole (φ, ωp) grid."""
+    a = np.array([[alpha_law(p, w, 3.0, beta) for w in OMEGAS] for p in PHIS])
+    assert a.min() >= 0.0 and a.max() <= 3.0
+
+
+def test_alpha_is_non_increasing_in_pitch_rate_in_normal_stance():
+    """Asserts that α(φ, ωp) never increases with ωp for every φ < 0."""
+    for p in PHIS[PHIS < 0]:
+        a = np.array([alpha_law(p, w, 3.0, 3.0) for w in OMEGAS])
+        assert np.all(np.diff(a) <= 0.0)
+
+
+def test_alpha_limits_at_the_region_boundaries():
+    """Asserts α = α_max at ωp ≤ 0, → 0 as φ → 0⁻ with ωp > 0, = 0 for φ ≥ 0 and NaN."""
+    assert alpha_law(-0.3, 0.0, 2.5, 3.0) == 2.5
+    assert alpha_law(-0.3, -1.0, 2.5, 3.0) == 2.5
+    assert alpha_law(-1e-6, 0.1, 2.5, 3.0) < 1e-100
+    assert alpha_law(0.0, -1.0, 2.5, 3.0) == 0.0
+    assert alpha_law(0.1, 0.0, 2.5, 3.0) == 0.0
+    assert alpha_law(math.nan, 0.0, 2.5, 3.0) == 0.0
+    assert alpha_law(-0.3, math.nan, 2.5, 3.0) == 0.0
+    # eq. 9 itself in the interior: α_max·exp(β ωp/φ)
+    assert alpha_law(-0.2, 0.5, 3.0, 3.0) == pytest.approx(3.0 * math.exp(3.0 * 0.5 / -0.2))
+
+
+def test_regions_follow_the_separatrix():
+    """Asserts A/B/C on points either side of ω = −kφ and of ωp = 0."""
+    assert region(-0.3, -0.5, K) == "A"
+    assert region(-0.3, 0.5, K) == "B"
+    assert region(-0.3, 0.3 * K + 0.01, K) == "C"
+    assert region(-0.3, 0.3 * K - 0.01, K) == "B"
+    assert region(0.1, -0.1 * K - 0.01, K) == "A"  # past the balance point but falling back
+    assert region(0.1, -0.1 * K + 0.01, K) == "C"
+    assert region(0.0, 0.0, K) == "C"
+
+
+@pytest.mark.parametrize("tau_rise,tau_fall", [(0.08, 1.0), (0.02, 0.5)])
+def test_lag_step_response_matches_the_rise_and_fall_exponentials(tau_rise, tau_fall):
+    """Asserts that the lag output equals 1 − e^{−t/τrise} on, then e^{−t/τfall} off (1e-12)."""
+    lag = SwitchedLag(LagParams(tau_rise, tau_fall), DT)
+    n_on = 500
+    on = np.array([lag.step(1.0) for _ in range(n_on)])
+    t = (np.arange(n_on) + 1) * DT  # push held over the period ending at each sample
+    np.testing.assert_allclose(on, 1 - np.exp(-t / tau_rise), atol=1e-12)
+    y0 = on[-1]
+    off = np.array([lag.step(0.0) for _ in range(2000)])
+    t = (np.arange(2000) + 1) * DT
+    np.testing.assert_allclose(off, y0 * np.exp(-t / tau_fall), atol=1e-12)
+
+
+def test_lag_responds_fast_to_an_opposite_push():
+    """Asserts that reversing the push (braking) uses the rise time constant."""
+    lag = SwitchedLag(LagParams(0.08, 1.0), DT)
+    for _ in range(2000):
+        lag.step(10.0)
+    y = [lag.step(-10.0) for _ in range(80)]
+    # after one rise time constant: 10 − 20(1 − e^{−1}) ≈ −2.64
+    assert y[-1] == pytest.approx(10 - 20 * (1 - math.exp(-1)), rel=1e-3)
+
+
+def test_conventional_unit_ignores_pitch_and_slope():
+    """Asserts that the conventional torque is identical with level, pitched or sloped readings."""
+    outs = []
+    for gyro, acc in [(0.0, 0.0), (2.0, 0.0), (0.0, 3.0), (-1.0, -2.0)]:
+        c = make_controller("conventional", CHAIR, DT, alpha=2.0)
+        outs.append(np.array([c.act(_obs(gyro_pitch=gyro, accel_x=acc)) for _ in range(50)]))
+    for o in outs[1:]:
+        np.testing.assert_array_equal(o, outs[0])
+    # and it is α times the lagged push: 2 × 10 (1 − e^{−50 dt/0.08})
+    assert outs[0][-1, 0] == pytest.approx(20 * (1 - math.exp(-0.05 / 0.08)), rel=1e-9)
+
+
+def test_paper_controller_cuts_assist_when_pitch_rate_heads_for_the_balance_point():
+    """Asserts that a nose-up pitch rate lowers α below the conventional ratio and marks B/C."""
+    c = make_controller("paper", CHAIR, DT, gravity=False, lateral=False)
+    c.act(_obs())
+    for _ in range(20):
+        c.act(_obs(gyro_pitch=1.5))
+    rec = c.record
+    assert rec.omega_p > 1.0
+    assert rec.alpha == pytest.approx(alpha_law(rec.phi, rec.omega_p, 3.0, 3.0), rel=1e-12)
+    assert rec.alpha < 0.5 * 3.0
+    assert rec.region in ("B", "C")
+
+
+def test_none_controller_gives_zero_torque():
+    """Asserts that the 'none' baseline commands 0 N·m whatever the push."""
+    c = make_controller("none", CHAIR, DT)
+    assert np.all(c.act(_obs(push=(30.0, -5.0))) == 0.0)
+
+
+def test_policy_converts_torque_to_clipped_action_fractions():
+    """Asserts that as_policy divides by the peak torque and clips to [−1, 1]."""
+    pol = as_policy(make_controller("conventional", alpha=3.0), CHAIR, DT)
+    a = None
+    for _ in range(3000):
+        a = pol(_obs(push=(30.0, 5.0)))
+    assert a.dtype == np.float32
+    assert a[0] == pytest.approx(1.0)  # 90 N·m → clipped
+    assert a[1] == pytest.approx(3.0 * 5.0 / 40.0, rel=1e-4)
+
+
+def test_factory_rejects_unknown_names_and_parameters():
+    """Asserts that ConfigError names the bad controller or parameter and lists allowed ones."""
+    with pytest.raises(ConfigError, match="controller"):
+        make_controller("pid")
+    with pytest.raises(ConfigError, match=r"paper\.gain"):
+        make_controller("paper", gain=1.0)
+    with pytest.raises(ConfigError, match="beta"):
+        make_controller("paper", beta=-1.0)

@@ -1,0 +1,147 @@
+"""Tests of the 2-DOF gravity compensator (SPEC §5) on the discretised linear plant."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from numpy.polynomial import polynomial as pnm
+from scipy import signal
+
+from controllers.gravity import (
+    GravityCompensator,
+    GravityParams,
+    attenuation_filter,
+    disturbance_response,
+)
+from controllers.linear_model import OMEGA_F, THETA_F
+from controllers.measurements import read_measurements
+from controllers.observer import KalmanObserver
+from controllers.synthetic import LinearPlant, synthetic_chair
+
+DT = 1e-3
+CHAIR = synthetic_chair()
+J, B = CHAIR.wheel_axis_inertia_kgm2, CHAIR.wheel_axis_damping_nms
+
+
+def _closed_loop(params: GravityParams | None, seconds: float, d_of_t, r_of_t=lambda t: 0.0,
+                 plant_inertia: float | None = None):
+    """Plant + observer + compensator; returns t, ωf, θf, compensation torque."""
+    chair = CHAIR
+    plant_chair = CHAIR if plant_inertia is None else synthetic_chair(
+        wheel_inertia_kgm2=CHAIR.wheel_inertia_kgm2 + plant_inertia - J)
+    plant = LinearPlant(plant_chair, DT)
+    obs = KalmanObserver()
+    obs.reset(chair, DT)
+    comp = GravityCompensator(params) if params is not None else None
+    if comp is not None:
+        comp.reset(chair, DT)
+    n = round(seconds / DT)
+    w, th, uu = np.zeros(n), np.zeros(n), np.zeros(n)
+    u_motor = 0.0
+    for k in range(n):
+        t = k * DT
+        obs.step(read_measurements(plant.observe()), plant.last_u, 0.0)
+        u_motor = comp.total(obs.d_f) if comp is not None else 0.0
+        r = r_of_t(t)
+        plant.step(np.array([u_motor / 2, u_motor / 2]), (r / 2, r / 2), d_of_t(t))
+        w[k], th[k], uu[k] = plant.x[OMEGA_F], plant.x[THETA_F], u_motor
+    return (np.arange(n) + 1) * DT, w, th, uu
+
+
+def test_filter_realises_eq_11():
+    """Asserts that P(1 − F) = 1/((J+Jd)s + B+Bd) as polynomials (F = C Pn/(1 + C Pn))."""
+    p = GravityParams(damping_nms=30.0, inertia_kgm2=4.0)
+    num, den = attenuation_filter(J, B, p)
+    # P(1 − F) = (den − num) / ((J s + B) den)
+    lhs_num = pnm.polysub(den[::-1], num[::-1])
+    lhs_den = pnm.polymul([B, J], den[::-1])
+    tn, td = disturbance_response(J, B, p)
+    np.testing.assert_allclose(pnm.polymul(lhs_num, td[::-1]), pnm.polymul(tn[::-1], lhs_den),
+                               rtol=1e-12, atol=1e-9)
+
+
+@pytest.mark.parametrize("bd,jd", [(40.0, 5.0), (20.0, 0.0), (60.0, 10.0)])
+def test_disturbance_step_response_equals_the_target_transfer_function(bd, jd):
+    """Asserts ωf after a −20 N·m disturbance step follows 1/((J+Jd)s + B+Bd) within 2 %.
+
+    2 % of the final value: the observer's disturbance estimate lags by ≈ 10-20 ms against a
+    closed-loop time constant (J+Jd)/(B+Bd) of 0.2-0.5 s.
+    """
+    p = GravityParams(damping_nms=bd, inertia_kgm2=jd)
+    t, w, _, _ = _closed_loop(p, 3.0, lambda t: -20.0)
+    _, y = signal.step(signal.lti(*disturbance_response(J, B, p)), T=t)
+    ref = -20.0 * y
+    assert np.max(np.abs(w - ref)) < 0.02 * abs(ref[-1])
+    # the creep speed: d/(B+Bd)
+    assert w[-1] == pytest.approx(-20.0 / (B + bd), rel=0.01)
+
+
+@pytest.mark.parametrize("freq_hz", [0.2, 1.0, 3.0])
+def test_disturbance_frequency_response_equals_the_target(freq_hz):
+    """Asserts gain and phase of d → ωf at 0.2, 1, 3 Hz match the target within 3 % / 3°.
+
+    Tolerance: the observer's bandwidth (≈ 16 Hz) adds ≲ 2° of lag at 3 Hz.
+    """
+    p = GravityParams()
+    w0 = 2 * np.pi * freq_hz
+    periods = 3
+    seconds = max(2.0, periods / freq_hz) + 2.0
+    t, w, _, _ = _closed_loop(p, seconds, lambda t: 10.0 * np.sin(w0 * t))
+    sel = t >= t[-1] - periods / freq_hz
+    tt, ww = t[sel], w[sel]
+    # the plant state at t_k responds to d held over [t_{k-1}, t_k]: use the mid-interval phase
+    basis = np.column_stack([np.sin(w0 * (tt - DT / 2)), np.cos(w0 * (tt - DT / 2))])
+    coef, *_ = np.linalg.lstsq(basis, ww - ww.mean(), rcond=None)
+    meas = complex(coef[0], coef[1]) / 10.0
+    _, h = signal.freqs(*disturbance_response(J, B, p), worN=[w0])
+    assert abs(meas) == pytest.approx(abs(h[0]), rel=0.03)
+    assert np.degrees(abs(np.angle(meas / h[0]))) < 3.0
+
+
+def test_reference_response_is_unchanged_when_the_nominal_model_equals_the_plant():
+    """Asserts that with Pn = P and no disturbance a push gives the same ωf with and without."""
+    push = lambda t: 20.0 if 0.2 <= t < 0.7 else 0.0  # noqa: E731
+    _, w0, _, _ = _closed_loop(None, 2.0, lambda t: 0.0, push)
+    _, w1, _, u = _closed_loop(GravityParams(), 2.0, lambda t: 0.0, push)
+    np.testing.assert_allclose(w1, w0, rtol=0, atol=1e-9 * np.abs(w0).max())
+    assert np.max(np.abs(u)) < 1e-6
+
+
+def test_reference_response_changes_when_the_nominal_model_is_wrong():
+    """Asserts the 2-DOF property needs Pn = P: a 30 % heavier plant makes the compensator act."""
+    push = lambda t: 20.0 if 0.2 <= t < 0.7 else 0.0  # noqa: E731
+    _, _, _, u = _closed_loop(GravityParams(), 2.0, lambda t: 0.0, push, plant_inertia=1.3 * J)
+    assert np.max(np.abs(u)) > 1.0
+
+
+def test_steady_compensation_torque_grows_with_bd_and_brakes_the_same_going_down():
+    """Asserts the steady motor torque is −Bd/(B+Bd)·d, the same size uphill and downhill."""
+    torques = []
+    for bd in (20.0, 40.0):
+        for d in (-20.0, 20.0):
+            _, _, _, u = _closed_loop(GravityParams(damping_nms=bd), 4.0, lambda t, d=d: d)
+            assert u[-1] == pytest.approx(-bd / (B + bd) * d, rel=0.01)
+            torques.append(u[-1])
+    assert abs(torques[2]) > abs(torques[0])
+    assert torques[0] == pytest.approx(-torques[1], rel=1e-6)
+
+
+def test_stiffness_term_holds_the_chair_on_the_hill():
+    """Asserts that with Kd > 0 the chair stops (< 1 % of the creep speed) at θ ≈ d/Kd (5 %).
+
+    Tolerances: the realisation feeds back d̂f only, so the estimate's lag leaves a small residue
+    (≈ 1e-3 rad/s) in the plant's own slow mode J/B ≈ 19 s, which no term of C acts on.
+    """
+    p = GravityParams(stiffness_nm_rad=50.0)
+    _, w, th, _ = _closed_loop(p, 8.0, lambda t: -20.0)
+    assert abs(w[-1]) < 0.01 * 20.0 / (B + p.damping_nms)
+    assert abs(w[1000]) > 0.2 * 20.0 / (B + p.damping_nms)  # it did move first
+    assert th[-1] == pytest.approx(-20.0 / 50.0, rel=0.05)  # θ → d/Kd
+
+
+def test_nan_disturbance_estimate_gives_no_compensation_jump():
+    """Asserts a NaN d̂f input is read as 0 and leaves the filter finite."""
+    c = GravityCompensator()
+    c.reset(CHAIR, DT)
+    assert np.isfinite(c.total(float("nan")))
+    assert np.isfinite(c.total(5.0))
