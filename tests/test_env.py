@@ -1,0 +1,227 @@
+"""The Gymnasium env: API, determinism, bad input, rendering (issue 2)."""
+
+from __future__ import annotations
+
+import pickle
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import wheelchair_env
+from wheelchair_env.env import WheelchairEnv
+from wheelchair_env.errors import ConfigError
+from wheelchair_env.faults import gyro_noise_burst
+from wheelchair_env.sensors import SensorConfig
+from wheelchair_env.terrain import PRESETS
+
+INFO_KEYS = {
+    "pitch_rad", "pitch_rate_rad_s", "phi_rad", "region", "roll_rad", "heading_rad",
+    "wheel_speed_rad_s", "forward_speed_m_s", "distance_m", "lateral_deviation_m", "slope_rad",
+    "casters_on_ground", "push_torque_nm", "motor_torque_nm", "tipped", "time_s",
+}
+
+
+@pytest.mark.parametrize("preset", PRESETS)
+def test_check_env_passes_without_warnings_on_every_preset(preset):
+    """Asserts that Gymnasium's env checker passes with no warning on each terrain preset."""
+    env = WheelchairEnv(terrain=preset)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env, skip_render_check=True)
+
+
+def test_make_with_defaults_registers_and_runs():
+    """Asserts that gymnasium.make works with defaults and the spaces are as documented."""
+    env = gym.make(wheelchair_env.ENV_ID)
+    obs, info = env.reset(seed=1)
+    assert set(obs) == {"encoder", "gyro", "accelerometer", "pushrim_torque"}
+    assert {k: v.shape for k, v in obs.items()} == {
+        "encoder": (2,), "gyro": (3,), "accelerometer": (3,), "pushrim_torque": (2,)}
+    for space in env.observation_space.values():
+        assert np.all(np.isfinite(space.low)) and np.all(np.isfinite(space.high))
+    assert env.action_space.shape == (2,)
+    assert np.all(env.action_space.low == -1) and np.all(env.action_space.high == 1)
+    assert INFO_KEYS <= set(info)
+    assert env.spec.max_episode_steps == 20_000
+
+
+def _rollout(seed: int, steps: int, **kwargs):
+    env = WheelchairEnv(**kwargs)
+    obs, info = env.reset(seed=seed)
+    out = [(obs, info)]
+    rng = np.random.default_rng(123)
+    for _ in range(steps):
+        obs, _, terminated, _, info = env.step(rng.uniform(-0.3, 0.3, 2))
+        out.append((obs, info))
+        if terminated:
+            break
+    return out
+
+
+def _same(a, b) -> bool:
+    for (oa, ia), (ob, ib) in zip(a, b, strict=True):
+        for k in oa:
+            if oa[k].tobytes() != ob[k].tobytes():
+                return False
+        for k in ia:
+            va, vb = np.asarray(ia[k]), np.asarray(ib[k])
+            if va.tobytes() != vb.tobytes():
+                return False
+    return True
+
+
+def test_same_seed_gives_bit_identical_ten_second_rollouts_with_all_noise_on():
+    """Asserts that two 10 s rollouts with noise and a gyro fault are equal bit for bit."""
+    sensors = SensorConfig(faults=(gyro_noise_burst(start_s=5.0),))
+    a = _rollout(7, 10_000, sensors=sensors)
+    b = _rollout(7, 10_000, sensors=sensors)
+    assert len(a) == 10_001
+    assert _same(a, b)
+
+
+def test_different_seeds_give_different_observations():
+    """Asserts that two seeds give different noisy observations."""
+    a = _rollout(1, 50)
+    b = _rollout(2, 50)
+    assert not _same(a, b)
+
+
+def test_reset_after_steps_equals_a_fresh_reset():
+    """Asserts that reset(seed) after a run reproduces a fresh env's reset and next steps."""
+    env = WheelchairEnv()
+    env.reset(seed=3)
+    for _ in range(500):
+        env.step(np.array([0.5, 0.5]))
+    again = [env.reset(seed=3)] + [env.step(np.zeros(2))[::4] for _ in range(100)]
+    fresh_env = WheelchairEnv()
+    fresh = [fresh_env.reset(seed=3)] + [fresh_env.step(np.zeros(2))[::4] for _ in range(100)]
+    assert _same(again, fresh)
+
+
+def test_env_pickles_and_continues_identically():
+    """Asserts that a pickled env resumes with exactly the same observations."""
+    env = WheelchairEnv()
+    env.reset(seed=5)
+    for _ in range(100):
+        env.step(np.full(2, 0.2))
+    clone = pickle.loads(pickle.dumps(env))
+    a = [env.step(np.full(2, 0.2))[::4] for _ in range(100)]
+    b = [clone.step(np.full(2, 0.2))[::4] for _ in range(100)]
+    assert _same(a, b)
+
+
+@pytest.mark.parametrize("action", [np.zeros(3), np.zeros((2, 1)), np.zeros(1)])
+def test_wrong_action_shape_raises_value_error(action):
+    """Asserts that an action of the wrong shape raises ValueError."""
+    env = WheelchairEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="shape"):
+        env.step(action)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_action_raises_and_leaves_physics_unchanged(bad):
+    """Asserts that a NaN/inf action raises ValueError and does not advance or change the state."""
+    env = WheelchairEnv()
+    env.reset(seed=0)
+    env.step(np.zeros(2))
+    before = (env.data.time, env.data.qpos.copy(), env.data.qvel.copy())
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.array([0.0, bad]))
+    assert env.data.time == before[0]
+    assert np.array_equal(env.data.qpos, before[1]) and np.array_equal(env.data.qvel, before[2])
+
+
+def test_out_of_range_action_is_clipped_and_reported():
+    """Asserts that an action beyond ±1 is clipped and info reports the applied torque."""
+    env = WheelchairEnv(push="none")
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.array([3.0, -2.0]))
+    peak = env.chair.peak_motor_torque_nm
+    assert np.allclose(info["motor_torque_nm"], [peak, -peak])
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"terrain": "moon"}, "terrain = .moon.*flat"),
+        ({"terrain": "ramp", "terrain_params": {"angle_deg": 14.0}}, "terrain slope"),
+        ({"rider": {"mass_kg": -3.0}}, r"rider\.mass_kg"),
+        ({"rider": {"com_forward_m": -0.1}}, r"rider\.com_forward_m"),
+        ({"rider": {"height": 1.0}}, r"rider\.height"),
+        ({"sensors": "perfect"}, "sensors"),
+        ({"control_hz": 10.0}, "control_hz"),
+        ({"push": "shove"}, "push"),
+    ],
+)
+def test_invalid_configuration_raises_error_naming_the_field(kwargs, field):
+    """Asserts that each invalid setting raises ConfigError naming the field and the range."""
+    with pytest.raises(ConfigError, match=field):
+        WheelchairEnv(**kwargs)
+
+
+def test_zero_encoder_resolution_raises_error_naming_the_field():
+    """Asserts that an encoder with 0 counts per revolution is refused, naming the field."""
+    with pytest.raises(ConfigError, match="encoder_counts_per_rev"):
+        WheelchairEnv(sensors=SensorConfig(encoder_counts_per_rev=0))
+
+
+def test_physics_warning_ends_the_episode_with_its_name():
+    """Asserts that a MuJoCo warning terminates the episode and is named in info."""
+    env = WheelchairEnv(push="none")
+    env.reset(seed=0)
+    env.data.qvel[0] = 1e12  # a blow-up: MuJoCo warns (bad qacc/qvel) and resets the state
+    _, _, terminated, _, info = env.step(np.zeros(2))
+    assert terminated
+    assert "BAD" in info["physics_error"]
+
+
+def test_tipping_over_terminates_with_penalty():
+    """Asserts that a hard constant push with full motor torque tips the chair and ends it."""
+    env = WheelchairEnv(push="none", sensors="ideal")
+    env.reset(seed=0)
+    for _ in range(5000):
+        _, reward, terminated, _, info = env.step(np.ones(2))
+        if terminated:
+            break
+    assert terminated and info["tipped"]
+    assert info["reward_tip"] == -env.reward_config.tip_penalty
+    assert info["phi_rad"] > 0.0
+
+
+def test_reward_is_the_sum_of_its_terms():
+    """Asserts that the reward equals the sum of the info reward_* terms at every step."""
+    env = WheelchairEnv()
+    env.reset(seed=0)
+    for _ in range(1500):
+        _, reward, _, _, info = env.step(np.full(2, 0.2))
+        terms = [v for k, v in info.items() if k.startswith("reward_")]
+        assert reward == pytest.approx(sum(terms), abs=1e-12)
+
+
+def test_pushrim_sensor_reads_the_applied_push():
+    """Asserts that the ideal push-rim sensor equals the push torque applied by the rider."""
+    env = WheelchairEnv(sensors="ideal")
+    env.reset(seed=0)
+    seen = 0.0
+    for _ in range(1000):
+        obs, _, _, _, info = env.step(np.zeros(2))
+        assert np.array_equal(obs["pushrim_torque"], info["push_torque_nm"])
+        seen = max(seen, float(info["push_torque_nm"][0]))
+    assert seen > 10.0
+
+
+def test_rgb_array_rendering_gives_an_image():
+    """Asserts that rgb_array rendering returns a non-blank (height, width, 3) uint8 image."""
+    env = WheelchairEnv(render_mode="rgb_array", width=160, height=120)
+    env.reset(seed=0)
+    try:
+        image = env.render()
+    except Exception as exc:  # no OpenGL backend on this machine (e.g. no libEGL)
+        pytest.skip(f"offscreen OpenGL unavailable: {exc}")
+    assert image.shape == (120, 160, 3) and image.dtype == np.uint8
+    assert image.std() > 5.0
+    env.close()
