@@ -1,4 +1,4 @@
-"""MJCF models of the testbed (data package: found from a source checkout and an installed wheel)."""
+"""MJCF models of the testbed: a data package, found from a source checkout and from a wheel."""
 
 from __future__ import annotations
 

@@ -44,7 +44,7 @@ def test_make_with_defaults_registers_and_runs():
         assert np.all(np.isfinite(space.low)) and np.all(np.isfinite(space.high))
     assert env.action_space.shape == (2,)
     assert np.all(env.action_space.low == -1) and np.all(env.action_space.high == 1)
-    assert INFO_KEYS <= set(info)
+    assert set(info) >= INFO_KEYS
     assert env.spec.max_episode_steps == 20_000
 
 
@@ -184,7 +184,7 @@ def test_tipping_over_terminates_with_penalty():
     env = WheelchairEnv(push="none", sensors="ideal")
     env.reset(seed=0)
     for _ in range(5000):
-        _, reward, terminated, _, info = env.step(np.ones(2))
+        _, _, terminated, _, info = env.step(np.ones(2))
         if terminated:
             break
     assert terminated and info["tipped"]

@@ -74,7 +74,7 @@ def test_every_element_of_the_model_is_named():
 @pytest.mark.parametrize("preset", PRESETS)
 @pytest.mark.parametrize("anti_tip", [False, True])
 def test_every_scene_steps_one_second_under_random_controls_without_warnings(preset, anti_tip):
-    """Asserts that each terrain scene steps 1 s with controls spread over ctrlrange, warning-free."""
+    """Asserts that each terrain scene steps 1 s under controls over ctrlrange, warning-free."""
     physics = ChairPhysics(ChairConfig(anti_tip=anti_tip), make_terrain(preset), 0.001)
     physics.place_at_start()
     model, data = physics.model, physics.data

@@ -97,9 +97,9 @@ class ChairSummary:
 
         k² = m g l / (J_m + m l² − (m l R)² / ((M + m) R² + J_M)).
         """
-        m, l, r = self.body_mass_kg, self.com_distance_m, self.wheel_radius_m
-        den = self.pitch_axis_inertia_kgm2 - (m * l * r) ** 2 / self.wheel_axis_inertia_kgm2
-        return math.sqrt(m * self.gravity_m_s2 * l / den)
+        m, dist, r = self.body_mass_kg, self.com_distance_m, self.wheel_radius_m
+        den = self.pitch_axis_inertia_kgm2 - (m * dist * r) ** 2 / self.wheel_axis_inertia_kgm2
+        return math.sqrt(m * self.gravity_m_s2 * dist / den)
 
     def torque_to_action(self, torque_nm: float) -> float:
         """Convert a hub-motor torque (N·m, + forward) to the env's action fraction in [−1, 1]."""

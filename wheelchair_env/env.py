@@ -17,7 +17,7 @@ from wheelchair_env.phase_plane import classify_region
 from wheelchair_env.physics import MAX_PHYSICS_TIMESTEP_S, ChairPhysics
 from wheelchair_env.push import PushModel, make_push
 from wheelchair_env.reward import RewardConfig
-from wheelchair_env.sensors import SensorConfig, SensorSuite, TrueSignals, make_sensor_config
+from wheelchair_env.sensors import SensorConfig, SensorSuite, make_sensor_config
 from wheelchair_env.terrain import Terrain, make_terrain
 
 TIP_MARGIN_RAD = 0.35
@@ -53,13 +53,13 @@ class WheelchairEnv(gym.Env):
     ``Dict`` of what a real controller measures (noise, bias, quantisation, saturation and
     faults from ``sensors``), never ground truth:
 
-    | Key              | Shape | Meaning                                                   | Unit  |
-    |------------------|-------|-----------------------------------------------------------|-------|
-    | encoder          | (2,)  | wheel angle relative to the frame (= θf + θp), quantised   | rad   |
-    | gyro             | (3,)  | frame angular velocity, frame axes x fwd, y left, z up;    | rad/s |
-    |                  |       | the pitch rate ωp (+ nose-up) is ``-gyro[1]``              |       |
-    | accelerometer    | (3,)  | specific force in frame axes (reads (0, 0, g) level, rest) | m/s²  |
-    | pushrim_torque   | (2,)  | rider's hand-rim torque, left and right, + forward         | N·m   |
+    | Key            | Shape | Meaning                                                 | Unit  |
+    |----------------|-------|---------------------------------------------------------|-------|
+    | encoder        | (2,)  | wheel angle relative to the frame (= θf + θp), quantised | rad   |
+    | gyro           | (3,)  | frame angular velocity in frame axes (x fwd, y left,     | rad/s |
+    |                |       | z up); the pitch rate ωp (+ nose-up) is ``-gyro[1]``     |       |
+    | accelerometer  | (3,)  | specific force in frame axes ((0, 0, g) level, at rest)  | m/s²  |
+    | pushrim_torque | (2,)  | rider's hand-rim torque, left and right, + forward       | N·m   |
 
     A ``Dropout`` sensor fault makes a reading NaN (outside the space on purpose: "missing").
 
@@ -155,8 +155,16 @@ class WheelchairEnv(gym.Env):
         self._k = self.chair.k_rad_s
         self._radius = self.chair.wheel_radius_m
         self._push_limit = self.physics.push_limit_nm
+        self._gyro_y = self.physics.gyro.start + 1
         self._warning_numbers = self.data.warning.number  # a live view
         self._no_warnings = bytes(self._warning_numbers.nbytes)
+        ph = self.physics
+        self._truth_index = np.r_[
+            np.arange(ph.encoder.start, ph.encoder.stop),
+            np.arange(ph.gyro.start, ph.gyro.stop),
+            np.arange(ph.accel.start, ph.accel.stop),
+            [0, 0],  # placeholders for the push-rim torque
+        ]
         self._obs: dict[str, np.ndarray] = {}
         self._push = np.zeros(2)
         self._motor = np.zeros(2)
@@ -187,7 +195,7 @@ class WheelchairEnv(gym.Env):
         x = float(self.physics.axle_position()[0])
         self._distance = self.terrain.distance_along(x)
         self._obs = self._observe()
-        info = self._info(tipped=False, error=None)
+        info = self._info(self.physics.frame_angles(), tipped=False, error=None)
         return self._obs, info
 
     def step(self, action):
@@ -217,10 +225,11 @@ class WheelchairEnv(gym.Env):
         error = None
         if self._warning_numbers.tobytes() != self._no_warnings or d.time < 0.5 * t_expected:
             error = self._warning_name()
-        phi = self.physics.frame_angles()[0] - self._theta_tip
+        angles = self.physics.frame_angles()
+        phi = angles[0] - self._theta_tip
         tipped = error is None and (phi > TIP_MARGIN_RAD or self.physics.fallen_part_on_ground())
         self._obs = self._observe()
-        info = self._info(tipped=tipped, error=error)
+        info = self._info(angles, tipped=tipped, error=error)
         reward = info["reward_progress"] + info["reward_rider_effort"] + info["reward_tip"]
         if self.render_mode == "human":
             self.render()
@@ -261,23 +270,21 @@ class WheelchairEnv(gym.Env):
         return ", ".join(found) if found else "simulation reset by MuJoCo (bad state)"
 
     def _observe(self) -> dict[str, np.ndarray]:
-        s = self.data.sensordata
-        ph = self.physics
-        truth = TrueSignals(
-            encoder_rad=s[ph.encoder],
-            gyro_rad_s=s[ph.gyro],
-            accel_m_s2=s[ph.accel],
-            pushrim_torque_nm=self._push,
-        )
-        return self.sensors.measure(self.data.time, truth)
+        """Sensor readings from the truth: hinge angles, IMU, and the applied push torque."""
+        y = self.data.sensordata[self._truth_index]  # a new array: encoder, gyro, accel, (push)
+        y[8] = self._push[0]
+        y[9] = self._push[1]
+        return self.sensors.measure_vector(self.data.time, y)
 
-    def _info(self, *, tipped: bool, error: str | None) -> dict[str, Any]:
+    def _info(
+        self, angles: tuple[float, float, float], *, tipped: bool, error: str | None
+    ) -> dict[str, Any]:
         ph = self.physics
         d = self.data
-        pitch, roll, heading = ph.frame_angles()
-        rate = ph.pitch_rate()
-        phi = pitch - self._theta_tip
+        pitch, roll, heading = angles
         s = d.sensordata
+        rate = -float(s[self._gyro_y])
+        phi = pitch - self._theta_tip
         rel = s[ph.wheel_speed]
         wheel = rel - rate  # ground-referenced wheel spin: relative speed minus frame pitch rate
         axle = ph.axle_position()

@@ -83,7 +83,9 @@ class ChairPhysics:
         spd = [_sensor_slice(m, s) for s in names.WHEEL_SPEED_SENSORS]
         self.wheel_speed = slice(spd[0].start, spd[1].stop)
         self.caster_contact = [_sensor_slice(m, s).start for s in names.CASTER_CONTACT_SENSORS]
-        self.fall_contact = [_sensor_slice(m, s).start for s in names.FALL_CONTACT_SENSORS]
+        self.fall_contact = tuple(_sensor_slice(m, s).start for s in names.FALL_CONTACT_SENSORS)
+        if len(self.fall_contact) != 4:
+            raise RuntimeError("fallen_part_on_ground expects four fall contact sensors")
         self.home_key = m.key(names.HOME_KEY).id
 
     # --- state setting ---------------------------------------------------------------------
@@ -144,4 +146,5 @@ class ChairPhysics:
     def fallen_part_on_ground(self) -> bool:
         """True when a part that only touches the ground in a fall does (handles, head...)."""
         s = self.data.sensordata
-        return any(s[i] > 0 for i in self.fall_contact)
+        a, b, c, e = self.fall_contact
+        return s[a] > 0 or s[b] > 0 or s[c] > 0 or s[e] > 0

@@ -348,9 +348,6 @@ class SensorSuite:
             "pushrim_torque": (2,) N·m}``, float64 arrays that are views of one buffer
             allocated anew on each call (never reused). NaN marks a dropped-out axis.
         """
-        rng = self._rng
-        if rng is None:
-            raise RuntimeError("SensorSuite.measure called before reset(rng)")
         y = np.concatenate(
             (truth.encoder_rad, truth.gyro_rad_s, truth.accel_m_s2, truth.pushrim_torque_nm)
         )
@@ -359,6 +356,18 @@ class SensorSuite:
                              f"got {y.shape[0]} values in total")
         if y.dtype != np.float64:
             y = y.astype(np.float64)
+        return self.measure_vector(t, y)
+
+    def measure_vector(self, t: float, y: np.ndarray) -> dict[str, np.ndarray]:
+        """Like :meth:`measure`, from the truth packed in one new float64 array (10,).
+
+        The layout is encoder (2), gyro (3), accelerometer (3), push-rim torque (2). ``y`` is
+        modified in place and becomes the buffer of the returned readings: pass a fresh array.
+        This is the env's hot path (no dataclass, no concatenation).
+        """
+        rng = self._rng
+        if rng is None:
+            raise RuntimeError("SensorSuite.measure called before reset(rng)")
         nb = self._n_base
         n = nb
         bursts = None

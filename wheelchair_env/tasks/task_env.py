@@ -1,0 +1,186 @@
+"""A benchmark task on :class:`~wheelchair_env.env.WheelchairEnv`: spec-driven reset and reward.
+
+:class:`WheelchairTaskEnv` adds to the env, and only adds: a randomised start drawn from the seed
+(rider, push timing, initial speed and heading), the task's reward terms in place of the default
+reward, a success flag, and the task's own termination. Physics, sensors and the observation are
+the env's. The six registered tasks (``wheelchair_env.tasks.envs``) differ only in their spec.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+from wheelchair_env import names
+from wheelchair_env.chair_config import ChairConfig, RiderConfig
+from wheelchair_env.env import WheelchairEnv
+from wheelchair_env.errors import ConfigError, check_range
+from wheelchair_env.push import PushStrokes
+from wheelchair_env.sensors import SensorConfig
+from wheelchair_env.tasks.episode_stats import EpisodeStats
+from wheelchair_env.tasks.randomization import EpisodeDraw, Randomization
+from wheelchair_env.tasks.rewards import StepView
+from wheelchair_env.tasks.rider_update import set_rider
+from wheelchair_env.tasks.specs import CONTROL_HZ, TaskSpec, get_task
+
+RESET_OPTIONS: tuple[str, ...] = ("rider", "push_phase_s", "initial_speed_m_s",
+                                  "initial_heading_rad")
+"""Keys of ``reset(options=...)`` that override one drawn part of the start."""
+
+_BASE_REWARD_KEYS = ("reward_progress", "reward_rider_effort", "reward_tip")
+
+
+class WheelchairTaskEnv(WheelchairEnv):
+    """A benchmark task: the env driven by a :class:`TaskSpec` (see the six subclasses).
+
+    Args:
+        task: the spec, or a task id; subclasses pass their own.
+        reset_noise_scale: multiplies every randomisation half-width, [0, 1]. Default 1; 0
+            gives the exact nominal start (75 kg rider, push on time, at rest, aligned).
+        randomization: replaces the task's ranges (None: the task's).
+        sensors: ``"default"`` (realistic noise), ``"ideal"`` or a SensorConfig.
+        chair: the chair (None: the default chair); its rider is the nominal rider of the ranges.
+        render_mode: None, ``"rgb_array"`` or ``"human"``.
+        width: rgb_array image width, pixels.
+        height: rgb_array image height, pixels.
+    """
+
+    def __init__(
+        self,
+        task: TaskSpec | str,
+        *,
+        reset_noise_scale: float = 1.0,
+        randomization: Randomization | None = None,
+        sensors: str | SensorConfig | None = "default",
+        chair: ChairConfig | None = None,
+        render_mode: str | None = None,
+        width: int = 640,
+        height: int = 480,
+    ) -> None:
+        spec = get_task(task) if isinstance(task, str) else task
+        if not isinstance(spec, TaskSpec):
+            raise ConfigError("task", task, "a TaskSpec or a task id")
+        check_range("reset_noise_scale", reset_noise_scale, 0.0, 1.0)
+        if randomization is not None:
+            if not isinstance(randomization, Randomization):
+                raise ConfigError("randomization", randomization, "a Randomization or None")
+            spec = replace(spec, randomization=randomization)
+        if chair is not None and not isinstance(chair, ChairConfig):
+            raise ConfigError("chair", chair, "a ChairConfig or None")
+        nominal = spec.randomization.nominal_rider
+        super().__init__(
+            terrain=spec.terrain, terrain_params=dict(spec.terrain_params), push=spec.push,
+            rider=nominal, chair=chair, sensors=sensors, control_hz=CONTROL_HZ,
+            render_mode=render_mode, width=width, height=height,
+        )
+        self.task = spec
+        self.reset_noise_scale = float(reset_noise_scale)
+        self.episode_stats = EpisodeStats(self.control_dt)
+        self.start: EpisodeDraw | None = None
+
+    # --- Gymnasium API ------------------------------------------------------------------
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        gym.Env.reset(self, seed=seed)  # seeds np_random; the draws below come from it
+        opts = dict(options or {})
+        unknown = sorted(set(opts) - set(RESET_OPTIONS))
+        if unknown:
+            raise ConfigError(f"options.{unknown[0]}", opts[unknown[0]],
+                              "keys " + ", ".join(RESET_OPTIONS))
+        draw = self.task.randomization.draw(self.np_random, self.reset_noise_scale)
+        push = self.task.push
+        phase = draw.push_phase_fraction * push.period_s if isinstance(push, PushStrokes) else 0.0
+        draw = replace(
+            draw,
+            rider=opts.get("rider", draw.rider),
+            initial_speed_m_s=float(opts.get("initial_speed_m_s", draw.initial_speed_m_s)),
+            initial_heading_rad=float(opts.get("initial_heading_rad", draw.initial_heading_rad)),
+        )
+        phase = float(opts.get("push_phase_s", phase))
+        if not isinstance(draw.rider, RiderConfig):
+            raise ConfigError("options.rider", draw.rider, "a RiderConfig")
+        if draw.rider != self.physics.config.rider:
+            self._set_rider(draw.rider)
+        if isinstance(push, PushStrokes):
+            self.push_model = replace(push, phase_s=phase)
+        self.start = draw
+
+        obs, info = super().reset(seed=None)
+        if draw.initial_speed_m_s != 0.0 or draw.initial_heading_rad != 0.0:
+            self._release(draw.initial_speed_m_s, draw.initial_heading_rad)
+            self.sensors.reset(self.np_random)
+            obs = self._observe()
+            info = self._info(tipped=False, error=None)
+        self.episode_stats.start(info)
+        for key in _BASE_REWARD_KEYS:
+            del info[key]
+        for term in self.task.reward_terms:
+            info[f"reward_{term.name}"] = 0.0
+        info["is_success"] = False
+        info["rider_mass_kg"] = draw.rider.mass_kg
+        info["push_phase_s"] = phase
+        return obs, info
+
+    def step(self, action):
+        obs, _, terminated, truncated, info = super().step(action)
+        stats = self.episode_stats
+        delta = stats.update(info)
+        motor = info["motor_torque_nm"]
+        peak = self._peak
+        view = StepView(
+            delta_distance_m=delta,
+            speed_m_s=float(info["forward_speed_m_s"]),
+            rider_power_w=float(info["rider_power_w"]),
+            motor_fraction=(float(motor[0]) / peak, float(motor[1]) / peak),
+            heading_drift_rad=stats.heading_drift_rad,
+            tipped=bool(info["tipped"]),
+            dt=self.control_dt,
+        )
+        for key in _BASE_REWARD_KEYS:
+            del info[key]
+        reward = 0.0
+        for term in self.task.reward_terms:
+            r = term(view)
+            info[f"reward_{term.name}"] = r
+            reward += r
+        finish = self.task.finish_distance_m
+        finished = finish is not None and stats.distance_m >= finish
+        info["is_success"] = self.task.success(stats)
+        return obs, reward, bool(terminated or finished), truncated, info
+
+    # --- parts ----------------------------------------------------------------------------
+
+    def _set_rider(self, rider: RiderConfig) -> None:
+        """Swap the rider in the compiled model and refresh what the env caches of the chair."""
+        summary = set_rider(self.physics, rider)
+        self.chair = summary
+        self.chair_config = self.physics.config
+        self._theta_tip = summary.theta_tip_rad
+        self._k = summary.k_rad_s
+        self._check_terrain_supported()
+
+    def _release(self, speed_m_s: float, heading_rad: float) -> None:
+        """Turn the settled chair by ``heading_rad`` about the surface normal at the axle (+
+        left) and set it rolling at ``speed_m_s`` (+ forward), wheels rolling without slip."""
+        ph, m, d = self.physics, self.model, self.data
+        q, v = ph.root_qpos, ph.root_dof
+        _, rot = self.terrain.surface_frame(float(ph.axle_position()[0]))
+        turn = np.zeros(4)
+        mujoco.mju_axisAngle2Quat(turn, rot[:, 2], heading_rad)
+        quat = np.zeros(4)
+        mujoco.mju_mulQuat(quat, turn, d.qpos[q + 3:q + 7].copy())
+        d.qpos[q + 3:q + 7] = quat
+        c, s = math.cos(heading_rad), math.sin(heading_rad)
+        forward = c * rot[:, 0] + s * rot[:, 1]
+        d.qvel[:] = 0.0
+        d.qvel[v:v + 3] = speed_m_s * forward  # free joint: linear velocity in world axes
+        d.qvel[ph.wheel_dof] = speed_m_s / self.chair.wheel_radius_m
+        for joint, geom in zip(names.CASTER_WHEEL_JOINTS, names.CASTER_WHEEL_GEOMS,
+                               strict=True):
+            d.qvel[m.joint(joint).dofadr[0]] = speed_m_s / float(m.geom(geom).size[0])
+        mujoco.mj_forward(m, d)
