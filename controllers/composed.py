@@ -31,8 +31,10 @@ class Compensator(Protocol):
     def reset(self, chair, dt: float) -> None:
         """Prepare for ``chair`` at period ``dt`` (s)."""
 
-    def torque(self, estimate) -> tuple[float, float]:
-        """(left, right) torque, N·m, + forward."""
+    def torque(self, estimate, push: tuple[float, float], assist: tuple[float, float]
+               ) -> tuple[float, float]:
+        """(left, right) torque, N·m, + forward, from the estimate, the measured push (applied
+        over the period that just ended) and this step's assistance (the 2-DOF reference)."""
 
 
 class PaperController(Controller):
@@ -83,7 +85,7 @@ class PaperController(Controller):
         ul, ur = al, ar
         comps = {}
         for c in self.compensators:
-            cl, cr = c.torque(est)
+            cl, cr = c.torque(est, m.push, (al, ar))
             comps[c.name] = (cl, cr)
             ul += cl
             ur += cr

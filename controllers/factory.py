@@ -20,6 +20,7 @@ from controllers.lateral import LateralCompensator, LateralParams
 from controllers.observer import KalmanObserver, KalmanTuning, ObserverParams
 from wheelchair_env.errors import ConfigError, check_choice
 
+_LATERAL = ("lateral_stiffness_nm_rad", "lateral_damping_nms")
 _LAG = ("rise_time_constant_s", "fall_time_constant_s")
 _GRAVITY = {"damping_nms": "Bd", "inertia_kgm2": "Jd", "stiffness_nm_rad": "Kd",
             "nominal_inertia_kgm2": None, "nominal_damping_nms": None}
@@ -51,11 +52,12 @@ def _conventional(**params) -> PaperController:
 def _paper(**params) -> PaperController:
     """Observer + α law + gravity + lateral.
 
-    params: alpha_max, beta; rise/fall time constants; the GravityParams fields; lateral_gain;
+    params: alpha_max, beta; rise/fall time constants; the GravityParams fields;
+    lateral_stiffness_nm_rad, lateral_damping_nms;
     gravity, lateral (bool, default True); encoder_form, mode; tuning (a KalmanTuning);
     law ("phase_plane" default, or "constant" with ``alpha_max`` as the constant α).
     """
-    allowed = {"alpha_max", "beta", *_LAG, *_GRAVITY, "lateral_gain", "gravity", "lateral",
+    allowed = {"alpha_max", "beta", *_LAG, *_GRAVITY, *_LATERAL, "gravity", "lateral",
                "encoder_form", "mode", "tuning", "law"}
     _split(params, allowed, "paper")
     law_name = params.get("law", "phase_plane")
@@ -68,7 +70,7 @@ def _paper(**params) -> PaperController:
     if params.get("gravity", True):
         comps.append(GravityCompensator(GravityParams(**_pick(params, _GRAVITY))))
     if params.get("lateral", True):
-        lat = {"gain": params["lateral_gain"]} if "lateral_gain" in params else {}
+        lat = {k[len("lateral_"):]: params[k] for k in _LATERAL if k in params}
         comps.append(LateralCompensator(LateralParams(**lat)))
     return PaperController(obs, PowerAssist(law, LagParams(**_pick(params, _LAG))), comps)
 

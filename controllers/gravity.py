@@ -93,6 +93,36 @@ def disturbance_response(J: float, B: float, p: GravityParams) -> tuple[np.ndarr
     return np.array([1.0]), np.array([J + jd, B + bd])
 
 
+class AttenuationFilter:
+    """F(z): the ZOH discretisation of F(s) = C Pn/(1 + C Pn) for one axis, output −F·d̂.
+
+    Args:
+        J: nominal inertia of the axis, kg·m².
+        B: nominal damping of the axis, N·m·s/rad.
+        params: Jd, Bd, Kd (:class:`GravityParams`; the nominal fields are ignored here).
+        dt: period, s.
+    """
+
+    def __init__(self, J: float, B: float, params: GravityParams, dt: float) -> None:
+        num, den = attenuation_filter(J, B, params)
+        if not np.any(num):  # C = 0: no compensation
+            self._A, self._B, self._C, self._D = np.zeros((1, 1)), np.zeros(1), np.zeros(1), 0.0
+        else:
+            A, Bm, C, D = tf2ss(num, den)
+            Ad, Bd, Cd, Dd, _ = cont2discrete((A, Bm, C, D), dt, method="zoh")
+            self._A, self._B = Ad, Bd[:, 0]
+            self._C, self._D = Cd[0], float(Dd[0, 0])
+        self._z = np.zeros(self._A.shape[0])
+
+    def step(self, d_hat: float) -> float:
+        """Advance with d̂ (N·m; NaN read as 0) and return the compensation −F·d̂, N·m."""
+        if not math.isfinite(d_hat):
+            d_hat = 0.0
+        y = float(self._C @ self._z) + self._D * d_hat
+        self._z = self._A @ self._z + self._B * d_hat
+        return -y
+
+
 class GravityCompensator:
     """u_fb = −F(z) d̂f, split over the wheels (module docstring).
 
@@ -105,11 +135,7 @@ class GravityCompensator:
     def __init__(self, params: GravityParams | None = None) -> None:
         self.params = params if params is not None else GravityParams()
         self.nominal = (math.nan, math.nan)
-        self._A = np.zeros((1, 1))
-        self._B = np.zeros(1)
-        self._C = np.zeros(1)
-        self._D = 0.0
-        self._z = np.zeros(1)
+        self._filter: AttenuationFilter | None = None
 
     def reset(self, chair, dt: float) -> None:
         """Discretise F at period dt (s) with the nominal J, B (default: the chair's Jf, Bf)."""
@@ -119,26 +145,14 @@ class GravityCompensator:
         B = chair.wheel_axis_damping_nms if p.nominal_damping_nms is None \
             else p.nominal_damping_nms
         self.nominal = (J, B)
-        num, den = attenuation_filter(J, B, p)
-        if not np.any(num):  # C = 0: no compensation
-            self._A, self._B, self._C, self._D = np.zeros((1, 1)), np.zeros(1), np.zeros(1), 0.0
-            self._z = np.zeros(1)
-            return
-        A, Bm, C, D = tf2ss(num, den)
-        Ad, Bd, Cd, Dd, _ = cont2discrete((A, Bm, C, D), dt, method="zoh")
-        self._A, self._B = Ad, Bd[:, 0]
-        self._C, self._D = Cd[0], float(Dd[0, 0])
-        self._z = np.zeros(Ad.shape[0])
+        self._filter = AttenuationFilter(J, B, p, dt)
 
     def total(self, d_hat: float) -> float:
         """Advance F with d̂f (N·m) and return the total compensation −F·d̂f, N·m (+ forward)."""
-        if not math.isfinite(d_hat):
-            d_hat = 0.0
-        y = float(self._C @ self._z) + self._D * d_hat
-        self._z = self._A @ self._z + self._B * d_hat
-        return -y
+        return self._filter.step(d_hat)
 
-    def torque(self, estimate) -> tuple[float, float]:
-        """Per-wheel compensation (left, right), N·m, from the observer's d̂f."""
+    def torque(self, estimate, push=None, assist=None) -> tuple[float, float]:
+        """Per-wheel compensation (left, right), N·m, from the observer's d̂f (push and assist
+        are not needed: with Pn = P the reference path is untouched)."""
         u = self.total(estimate.d_f)
         return 0.5 * u, 0.5 * u

@@ -1,55 +1,114 @@
 """Lateral (cross-slope) compensation (SPEC §6; proposed in the paper's IV-F, never validated).
 
-On a cross slope with the downhill side to the right, lateral gravity on the body (CoM ahead of
-the rear axle) yaws the chair downhill (right): the left wheel is driven forward and the right one
-back, so the per-wheel disturbances differ, dΔ = (dL − dR)/2 > 0. The compensator feeds the
-difference back as a differential torque,
+On a cross slope, lateral gravity on the body (CoM ahead of the rear axle) yaws the chair
+downhill: one wheel is driven forward relative to the other, i.e. a differential disturbance
+dΔ = (dL − dR)/2 on the half-difference axis of the wheels. The compensator answers with a
+differential torque τΔ (τ_L += τΔ, τ_R −= τΔ): more forward torque on the downhill wheel.
 
-    τ_L += −Kl · d̂Δ,    τ_R += +Kl · d̂Δ,
+**[decision] realisation.** The two-degree-of-freedom structure of SPEC §5 on the differential
+axis, nominal model PnΔ = 1/((Jf/2) s + Bf/2) (each wheel carries half of Jf, Bf), controller
+CΔ = BdΔ + KdΔ/s on the wheel-speed difference, written in the *direct* form of Fig. 13:
 
-i.e. more forward torque on the downhill wheel. Kl = 1 cancels the estimated steady difference.
-Stability: the observer models each wheel with Jf/2; if the true differential inertia J_Δ
-(wheels + yaw) differs, d̂Δ contains (Jf/2 − J_Δ) ω̇Δ and the loop's effective inertia is
-J_Δ + Kl (Jf/2 − J_Δ), positive for any 0 ≤ Kl ≤ 1.
+    τΔ = CΔ (PnΔ rΔ − ω̂Δ) = KdΔ (θnΔ − θ̂Δ) + BdΔ (ωnΔ − ω̂Δ),
+
+where (θnΔ, ωnΔ) is PnΔ driven by the rider's and the assistance's differential torque rΔ (so the
+rider still steers) and (θ̂Δ, ω̂Δ) come from the differential observer (θΔ is read exactly from
+the two encoders: frame pitch cancels). For a chair that behaves like PnΔ this *is* the feedback
+of the disturbance difference −FΔ d̂Δ (FΔ = CΔPnΔ/(1 + CΔPnΔ)), and the disturbance difference
+meets s/((Jf/2) s² + (Bf/2 + BdΔ) s + KdΔ): a steady dΔ leaves a bounded heading offset
+dΔ/KdΔ instead of a growing drift.
+
+Why not the disturbance-estimate form −FΔ·d̂Δ (as the gravity compensator does): the ground ties
+the wheels together in yaw (tyre and caster scrub), so a differential torque produces far less
+differential motion than PnΔ predicts; d̂Δ then reads the compensator's own torque back, the loop
+gain at DC is FΔ(0) = BdΔ/(Bf/2 + BdΔ) ≈ 1, and in the env the torque wandered to several N·m on
+*flat* ground and made the heading drift worse. The direct form feeds back measured motion
+through the real plant (passive), so it stays stable whatever the scrub.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
+import numpy as np
+
+from controllers.linear_model import discretize
 from wheelchair_env.errors import check_range
 
 
 @dataclass(frozen=True)
 class LateralParams:
-    """Attributes:
-        gain: Kl, dimensionless (N·m of differential torque per N·m of estimated disturbance
-            difference). Default 1.0: full cancellation of the estimated steady difference; the
-            range 0 to 1 keeps the differential loop's effective inertia positive (module doc).
+    """CΔ = BdΔ + KdΔ/s on the half-difference of the wheel speeds.
+
+    Attributes:
+        stiffness_nm_rad: KdΔ, N·m/rad. Default 100: a 5° cross slope yaws an adult chair with
+            m g sin γ · x_com ≈ 11 N·m, i.e. dΔ ≈ 11·R/W ≈ 6 N·m; it then leaves
+            dΔ/KdΔ ≈ 0.06 rad of differential wheel angle, a heading offset 2R/W·0.06 ≈ 0.07 rad
+            (4°) instead of a drift that grows until the chair points downhill.
+        damping_nms: BdΔ, N·m·s/rad. Default 20: damping ratio ≈ 0.5 with the chair's
+            differential inertia (≈ 3-5 kg·m²: wheels plus yaw).
+        nominal_damping_nms: extra damping of the nominal differential model PnΔ, N·m·s/rad,
+            added to Bf/2. Default 20: the ground resists yaw (scrub) far more than Bf/2, and a
+            nominal model without it turns the noise of the measured differential push
+            (α × 0.2 N·m, correlated over the 1 s fall lag) into a reference heading that
+            drifts by tenths of a rad in seconds, which the compensator then *enforces*. With it
+            a steady differential push r steers at rΔ/(Bf/2 + 20) rad/s of wheel difference.
     """
 
-    gain: float = 1.0
+    stiffness_nm_rad: float = 100.0
+    damping_nms: float = 20.0
+    nominal_damping_nms: float = 20.0
 
     def __post_init__(self) -> None:
-        check_range("gain", self.gain, 0.0, 1.0)
+        check_range("stiffness_nm_rad", self.stiffness_nm_rad, 0.0, 1e4, "N·m/rad")
+        check_range("damping_nms", self.damping_nms, 0.0, 1e4, "N·m·s/rad")
+        check_range("nominal_damping_nms", self.nominal_damping_nms, 0.0, 1e4, "N·m·s/rad")
 
 
 class LateralCompensator:
-    """Differential torque from the per-wheel disturbance estimates (module docstring)."""
+    """Differential torque from the differential-axis estimates (module docstring)."""
 
     name = "lateral"
 
     def __init__(self, params: LateralParams | None = None) -> None:
         self.params = params if params is not None else LateralParams()
+        self._F = np.eye(2)
+        self._G = np.zeros(2)
+        self._x = np.zeros(2)
+        self._r_prev = 0.0
+        self._started = False
 
     def reset(self, chair, dt: float) -> None:
-        """Nothing depends on the chair or the period."""
+        """Discretise PnΔ (ωnΔ, θnΔ) at period dt (s): Jf/2 and Bf/2 + nominal_damping_nms."""
+        j = chair.wheel_axis_inertia_kgm2 / 2.0
+        b = chair.wheel_axis_damping_nms / 2.0 + self.params.nominal_damping_nms
+        A = np.array([[-b / j, 0.0], [1.0, 0.0]])
+        F, G = discretize(A, np.array([[1.0 / j], [0.0]]), dt)
+        self._F, self._G = F, G[:, 0]
+        self._x = np.zeros(2)
+        self._r_prev = 0.0
+        self._started = False
 
-    def torque(self, estimate) -> tuple[float, float]:
-        """(left, right) torques, N·m, + forward."""
-        dd = estimate.d_diff
-        if not math.isfinite(dd):
+    def torque(self, estimate, push: tuple[float, float], assist: tuple[float, float]
+               ) -> tuple[float, float]:
+        """(left, right) torques, N·m, + forward.
+
+        Args:
+            estimate: the observer (``omega_diff``, ``theta_diff``).
+            push: rider's torques applied over the period that just ended, N·m.
+            assist: this step's assistance torques, N·m (applied over the coming period).
+        """
+        w_hat, th_hat = estimate.omega_diff, estimate.theta_diff
+        if not self._started:  # align the nominal model with the chair's first reading
+            self._x = np.array([0.0, th_hat])
+            self._started = True
+        else:
+            # the reference over the period that just ended: that push + last step's assist
+            r = 0.5 * (push[0] - push[1]) + self._r_prev
+            self._x = self._F @ self._x + self._G * r
+        self._r_prev = 0.5 * (assist[0] - assist[1])
+        p = self.params
+        u = p.stiffness_nm_rad * (self._x[1] - th_hat) + p.damping_nms * (self._x[0] - w_hat)
+        if u != u:  # NaN estimate: no lateral torque
             return 0.0, 0.0
-        u = self.params.gain * dd
-        return -u, u
+        return u, -u

@@ -57,7 +57,8 @@ class KalmanTuning:
             noise (``wheelchair_env.faults``: burst = 10× the default 0.005 rad/s). Kept fixed
             during the t = 10 s burst, as in the paper.
         encoder_counts_per_rev: encoder resolution, counts per wheel revolution; R_enc = q²/12,
-            q = 2π/counts (uniform quantisation). Default 4096: a 12-bit magnetic hub encoder.
+            q = 2π/counts (uniform quantisation). Default 1024: the env's default encoder
+            (``SensorConfig.encoder_counts_per_rev``), a low-resolution hub encoder as in the paper.
         accel_noise_m_s2: σ of a_x, m/s². Default 0.05: sensor white noise (≈0.02) inflated for
             the linearisation sin θp ≈ θp and seat vibration (paper: larger R_acc → smoother).
 
@@ -80,7 +81,7 @@ class KalmanTuning:
     """
 
     gyro_noise_rad_s: float = 0.005
-    encoder_counts_per_rev: float = 4096.0
+    encoder_counts_per_rev: float = 1024.0
     accel_noise_m_s2: float = 0.05
     omega_p: float = 0.0
     omega_f: float = 0.0
@@ -271,6 +272,16 @@ class KalmanObserver:
     def d_diff(self) -> float:
         """d̂Δ = (d̂L − d̂R)/2, N·m."""
         return float(self.diff_filter.x[2])
+
+    @property
+    def omega_diff(self) -> float:
+        """ω̂Δ = (ω̂L − ω̂R)/2, rad/s."""
+        return float(self.diff_filter.x[0])
+
+    @property
+    def theta_diff(self) -> float:
+        """θ̂Δ = (θ̂L − θ̂R)/2, rad."""
+        return float(self.diff_filter.x[1])
 
     @property
     def d_wheels(self) -> tuple[float, float]:
