@@ -115,7 +115,7 @@ class WheelchairTaskEnv(WheelchairEnv):
             self._release(draw.initial_speed_m_s, draw.initial_heading_rad)
             self.sensors.reset(self.np_random)
             obs = self._observe()
-            info = self._info(tipped=False, error=None)
+            info = self._info(self.physics.frame_angles(), tipped=False, error=None)
         self.episode_stats.start(info)
         for key in _BASE_REWARD_KEYS:
             del info[key]
