@@ -169,8 +169,9 @@ def test_zero_encoder_resolution_raises_error_naming_the_field():
         WheelchairEnv(sensors=SensorConfig(encoder_counts_per_rev=0))
 
 
-def test_physics_warning_ends_the_episode_with_its_name():
+def test_physics_warning_ends_the_episode_with_its_name(tmp_path, monkeypatch):
     """Asserts that a MuJoCo warning terminates the episode and is named in info."""
+    monkeypatch.chdir(tmp_path)  # MuJoCo logs warnings to MUJOCO_LOG.TXT in the cwd
     env = WheelchairEnv(push="none")
     env.reset(seed=0)
     env.data.qvel[0] = 1e12  # a blow-up: MuJoCo warns (bad qacc/qvel) and resets the state
