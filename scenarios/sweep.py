@@ -1,0 +1,275 @@
+"""Parameter sweeps: grid × seeds on any ``concurrent.futures.Executor``, resumable CSV.
+
+* Plan: the Cartesian product of the ``--grid`` values (in the order given) times ``seeds``
+  replicates. Replicate ``j`` runs with seed :func:`derive_seed` (base seed, j): derived only
+  from the base seed and the replicate index, never from the worker or the finishing order, and
+  the same for every grid point (common random numbers: two β values see the same sensor noise,
+  so their difference is the effect of β).
+* Execution: ``jobs = 1`` runs in this process; otherwise a process pool, or any executor given
+  (e.g. Dask's ``distributed.Client(address).get_executor()``).
+* Results: one CSV row per finished run is appended to ``results.csv`` and flushed + fsynced at
+  once, so an interrupted sweep loses at most the runs in flight. Re-running the same sweep
+  skips the rows already present (key = scenario + grid values + seed); a torn last line left
+  by a crash is dropped and re-run.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import itertools
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from scenarios.metrics import METRIC_NAMES
+from scenarios.params import apply_params
+from scenarios.scenario import Scenario
+from wheelchair_env.errors import ConfigError
+
+RESULTS_FILE = "results.csv"
+ID_COLUMNS: tuple[str, ...] = ("key", "scenario", "controller", "replicate", "seed")
+
+
+def derive_seed(base_seed: int, replicate: int) -> int:
+    """Seed of replicate ``replicate``: ``SeedSequence([base_seed, replicate])``, 32 bits."""
+    return int(np.random.SeedSequence([int(base_seed), int(replicate)]).generate_state(1)[0])
+
+
+@dataclass(frozen=True)
+class SweepPoint:
+    """One run of a sweep.
+
+    Attributes:
+        index: position in the plan (grid order, then replicate).
+        replicate: seed replicate j (0-based).
+        seed: env seed of the run.
+        assignments: the grid values of this point, ``((name, text), ...)`` in grid order.
+        key: the resume key, scenario + grid values + seed.
+    """
+
+    index: int
+    replicate: int
+    seed: int
+    assignments: tuple[tuple[str, str], ...]
+    key: str
+
+
+def run_key(scenario: str, assignments: Sequence[tuple[str, str]], seed: int) -> str:
+    """The resume key, e.g. ``"tip-over|beta=3|seed=123"`` (grid names sorted)."""
+    params = ";".join(f"{k}={v}" for k, v in sorted(assignments))
+    return f"{scenario}|{params}|seed={seed}"
+
+
+def parse_grid(specs: Sequence[str]) -> list[tuple[str, list[str]]]:
+    """``["beta=0.5,1", "bd=0,40"]`` → ``[("beta", ["0.5", "1"]), ("bd", ["0", "40"])]``."""
+    grid = []
+    for spec in specs:
+        name, sep, values = spec.partition("=")
+        vals = [v.strip() for v in values.split(",") if v.strip()]
+        if not sep or not name.strip() or not vals:
+            raise ConfigError("--grid", spec, "name=v1,v2,... e.g. beta=0.5,1,2,3")
+        if any(name.strip() == g[0] for g in grid):
+            raise ConfigError("--grid", spec, "each name once")
+        grid.append((name.strip(), vals))
+    return grid
+
+
+def plan_sweep(scenario: Scenario, grid: Sequence[tuple[str, Sequence[str]]], seeds: int,
+               base_seed: int, fixed: Sequence[tuple[str, str]] = ()) -> list[SweepPoint]:
+    """Every run of the sweep, validated (a bad value raises ConfigError before any run).
+
+    Args:
+        scenario: the base scenario.
+        grid: ``[(name, [text, ...]), ...]``.
+        seeds: number of seed replicates, ≥ 1.
+        base_seed: the base seed of :func:`derive_seed`.
+        fixed: ``--set`` assignments applied to every point before the grid's.
+    """
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
+        raise ConfigError("--seeds", seeds, "an integer ≥ 1")
+    names = [g[0] for g in grid]
+    points = []
+    combos = itertools.product(*(g[1] for g in grid)) if grid else [()]
+    for combo in combos:
+        assignments = tuple(zip(names, combo, strict=True))
+        apply_params(scenario, [*fixed, *assignments])  # validate once per grid point
+        for j in range(seeds):
+            seed = derive_seed(base_seed, j)
+            points.append(SweepPoint(len(points), j, seed, assignments,
+                                     run_key(scenario.name, assignments, seed)))
+    return points
+
+
+def run_point(scenario: Scenario, fixed: tuple, point: SweepPoint) -> dict[str, Any]:
+    """Run one point (in a worker) and return its CSV row (metrics, not yet formatted)."""
+    from scenarios.runner import run_scenario
+
+    s, values = apply_params(scenario, [*fixed, *point.assignments, ("seed", str(point.seed))])
+    m = run_scenario(s, values).metrics
+    row = {"key": point.key, "scenario": scenario.name, "controller": s.controller,
+           "replicate": point.replicate, "seed": point.seed}
+    row.update(dict(point.assignments))
+    row.update({k: m[k] for k in METRIC_NAMES})
+    return row
+
+
+def _cell(v: Any) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)
+
+
+class ResultsFile:
+    """``results.csv``: append one row at a time (flush + fsync), remember the keys present."""
+
+    def __init__(self, path: Path, columns: Sequence[str]) -> None:
+        self.path = path
+        self.columns = list(columns)
+        self.rows: list[dict[str, str]] = []
+        if path.exists():
+            text = path.read_text(encoding="utf-8")
+            if text and not text.endswith("\n"):  # a torn last line: drop it, it is re-run
+                text = text[: text.rfind("\n") + 1]
+                path.write_text(text, encoding="utf-8")
+            reader = csv.DictReader(io.StringIO(text))
+            if reader.fieldnames is not None and list(reader.fieldnames) != self.columns:
+                raise ConfigError(str(path), "columns " + ",".join(reader.fieldnames),
+                                  "the columns of this sweep (use another --out)")
+            self.rows = [r for r in reader if r.get("key")]
+        self.keys = {r["key"] for r in self.rows}
+        new = not path.exists() or path.stat().st_size == 0
+        self._fh = path.open("a", encoding="utf-8", newline="")
+        self._writer = csv.DictWriter(self._fh, fieldnames=self.columns, lineterminator="\n")
+        if new:
+            self._writer.writeheader()
+            self._sync()
+
+    def _sync(self) -> None:
+        self._fh.flush()
+        os.fsync(self._fh.fileno())
+
+    def append(self, row: dict[str, Any]) -> dict[str, str]:
+        """Write one row and make it durable; return it as strings."""
+        cells = {c: _cell(row.get(c)) for c in self.columns}
+        self._writer.writerow(cells)
+        self._sync()
+        self.rows.append(cells)
+        self.keys.add(cells["key"])
+        return cells
+
+    def close(self) -> None:
+        """Close the file."""
+        self._fh.close()
+
+
+def run_sweep(scenario: Scenario, grid: Sequence[tuple[str, Sequence[str]]], out_dir: Path, *,
+              seeds: int = 1, base_seed: int | None = None, fixed: Sequence[tuple[str, str]] = (),
+              jobs: int = 1, executor: Executor | None = None, progress: bool = False,
+              on_row: Callable[[dict[str, str]], None] | None = None) -> list[dict[str, str]]:
+    """Run (or resume) a sweep; return every row of the sweep, in plan order.
+
+    Args:
+        scenario: the base scenario.
+        grid: ``[(name, [text, ...]), ...]`` (see :func:`parse_grid`).
+        out_dir: folder of ``results.csv`` (created).
+        seeds: seed replicates per grid point.
+        base_seed: base seed (default: the scenario's seed).
+        fixed: ``--set`` assignments for every run.
+        jobs: worker processes when no ``executor`` is given (1: in this process).
+        executor: any ``concurrent.futures.Executor`` (not shut down here).
+        progress: show a tqdm progress bar.
+        on_row: called after each row is written (tests use it to interrupt a sweep).
+    """
+    base = scenario.seed if base_seed is None else base_seed
+    points = plan_sweep(scenario, grid, seeds, base, fixed)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    columns = [*ID_COLUMNS, *(g[0] for g in grid), *METRIC_NAMES]
+    results = ResultsFile(out_dir / RESULTS_FILE, columns)
+    todo = [p for p in points if p.key not in results.keys]
+    fixed = tuple(fixed)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(points), initial=len(points) - len(todo), unit="run",
+                   desc=scenario.name)
+
+    def done(row: dict[str, Any]) -> None:
+        cells = results.append(row)
+        if bar is not None:
+            bar.update(1)
+        if on_row is not None:
+            on_row(cells)
+
+    own = None
+    try:
+        if executor is None and jobs <= 1:
+            for p in todo:
+                done(run_point(scenario, fixed, p))
+        else:
+            if executor is None:
+                own = executor = ProcessPoolExecutor(max_workers=jobs)
+            futures = [executor.submit(run_point, scenario, fixed, p) for p in todo]
+            try:
+                for f in as_completed(futures):
+                    done(f.result())
+            except BaseException:
+                for f in futures:
+                    f.cancel()
+                raise
+    finally:
+        if own is not None:
+            own.shutdown(wait=True, cancel_futures=True)
+        if bar is not None:
+            bar.close()
+        results.close()
+    order = {p.key: p.index for p in points}
+    return sorted((r for r in results.rows if r["key"] in order), key=lambda r: order[r["key"]])
+
+
+def summarize(rows: Sequence[dict[str, str]], grid_names: Sequence[str],
+              metrics: Sequence[str]) -> list[dict[str, Any]]:
+    """Mean of each metric per grid point over its seeds (``tipped``: the fraction tipped).
+
+    Empty cells (``None`` metrics) are left out of the mean; all empty → None.
+    """
+    groups: dict[tuple, list[dict[str, str]]] = {}
+    for r in rows:
+        groups.setdefault(tuple(r[g] for g in grid_names), []).append(r)
+    out = []
+    for combo, rs in groups.items():
+        entry: dict[str, Any] = dict(zip(grid_names, combo, strict=True))
+        entry["runs"] = len(rs)
+        for m in metrics:
+            vals = [r[m] for r in rs if r[m] != ""]
+            if m == "physics_error":
+                entry[m] = ";".join(sorted(set(vals))) or None
+                continue
+            nums = [1.0 if v == "true" else 0.0 if v == "false" else float(v) for v in vals]
+            entry[m] = float(np.mean(nums)) if nums else None
+        out.append(entry)
+    return out
+
+
+def format_table(summary: Sequence[dict[str, Any]], columns: Sequence[str]) -> str:
+    """A Markdown table of ``summary`` (numbers to 4 significant digits)."""
+    def fmt(v: Any) -> str:
+        if v is None:
+            return "—"
+        if isinstance(v, float):
+            return f"{v:.4g}"
+        return str(v)
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    lines += ["| " + " | ".join(fmt(e.get(c)) for c in columns) + " |" for e in summary]
+    return "\n".join(lines)
