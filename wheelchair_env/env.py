@@ -166,8 +166,8 @@ class WheelchairEnv(gym.Env):
             [0, 0],  # placeholders for the push-rim torque
         ]
         self._obs: dict[str, np.ndarray] = {}
-        self._push = np.zeros(2)
-        self._motor = np.zeros(2)
+        self._push: tuple[float, float] = (0.0, 0.0)  # rider's hand-rim torque, N·m
+        self._action: tuple[float, float] = (0.0, 0.0)  # applied motor command, fraction
         self._distance = 0.0
 
     def _check_terrain_supported(self) -> None:
@@ -190,8 +190,8 @@ class WheelchairEnv(gym.Env):
         self.physics.settle()
         self.sensors.reset(self.np_random)
         self.push_model.reset(self.np_random)
-        self._push[:] = 0.0
-        self._motor[:] = 0.0
+        self._push = (0.0, 0.0)
+        self._action = (0.0, 0.0)
         x = float(self.physics.axle_position()[0])
         self._distance = self.terrain.distance_along(x)
         self._obs = self._observe()
@@ -202,23 +202,23 @@ class WheelchairEnv(gym.Env):
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (2,):
             raise ValueError(f"action must have shape (2,), got {a.shape}")
-        a0, a1 = float(a[0]), float(a[1])
+        a0, a1 = a.tolist()
         if not (math.isfinite(a0) and math.isfinite(a1)):
-            raise ValueError(f"action must be finite, got {a.tolist()}")
+            raise ValueError(f"action must be finite, got {[a0, a1]}")
         d = self.data
-        m = self._motor
-        m[0] = self._peak * min(1.0, max(-1.0, a0))
-        m[1] = self._peak * min(1.0, max(-1.0, a1))
-        p = self._push
-        p[:] = self.push_model(d.time, self._obs)
+        a0 = 1.0 if a0 > 1.0 else (-1.0 if a0 < -1.0 else a0)
+        a1 = 1.0 if a1 > 1.0 else (-1.0 if a1 < -1.0 else a1)
+        p0, p1 = self.push_model(d.time, self._obs).tolist()
         lim = self._push_limit
-        p[0] = min(lim, max(-lim, p[0]))
-        p[1] = min(lim, max(-lim, p[1]))
+        p0 = lim if p0 > lim else (-lim if p0 < -lim else p0)
+        p1 = lim if p1 > lim else (-lim if p1 < -lim else p1)
+        self._action = (a0, a1)
+        self._push = (p0, p1)
         ctrl = d.ctrl
-        ctrl[0] = m[0] / self._peak
-        ctrl[1] = m[1] / self._peak
-        ctrl[2] = p[0]
-        ctrl[3] = p[1]
+        ctrl[0] = a0
+        ctrl[1] = a1
+        ctrl[2] = p0
+        ctrl[3] = p1
         t_expected = d.time + self.control_dt
         mujoco.mj_step(self.model, d, nstep=self.n_substeps)
 
@@ -226,14 +226,14 @@ class WheelchairEnv(gym.Env):
         if self._warning_numbers.tobytes() != self._no_warnings or d.time < 0.5 * t_expected:
             error = self._warning_name()
         angles = self.physics.frame_angles()
-        phi = angles[0] - self._theta_tip
-        tipped = error is None and (phi > TIP_MARGIN_RAD or self.physics.fallen_part_on_ground())
-        self._obs = self._observe()
+        tipped = error is None and (angles[0] - self._theta_tip > TIP_MARGIN_RAD
+                                    or self.physics.fallen_part_on_ground())
+        self._obs = obs = self._observe()
         info = self._info(angles, tipped=tipped, error=error)
         reward = info["reward_progress"] + info["reward_rider_effort"] + info["reward_tip"]
         if self.render_mode == "human":
             self.render()
-        return self._obs, reward, bool(tipped or error), False, info
+        return obs, reward, bool(tipped or error), False, info
 
     def render(self):
         if self.render_mode is None:
@@ -272,8 +272,7 @@ class WheelchairEnv(gym.Env):
     def _observe(self) -> dict[str, np.ndarray]:
         """Sensor readings from the truth: hinge angles, IMU, and the applied push torque."""
         y = self.data.sensordata[self._truth_index]  # a new array: encoder, gyro, accel, (push)
-        y[8] = self._push[0]
-        y[9] = self._push[1]
+        y[8:10] = self._push
         return self.sensors.measure_vector(self.data.time, y)
 
     def _info(
@@ -283,40 +282,40 @@ class WheelchairEnv(gym.Env):
         d = self.data
         pitch, roll, heading = angles
         s = d.sensordata
-        rate = -float(s[self._gyro_y])
+        rate = -s[self._gyro_y].item()
         phi = pitch - self._theta_tip
-        rel = s[ph.wheel_speed]
-        wheel = rel - rate  # ground-referenced wheel spin: relative speed minus frame pitch rate
-        axle = ph.axle_position()
-        x = float(axle[0])
+        rel0, rel1 = s[ph.wheel_speed].tolist()
+        x, y = ph.axle_position()[:2].tolist()
         terrain = self.terrain
         slope = terrain.slope(x)
-        vel = d.qvel
         q = ph.root_dof
-        ch, sh = math.cos(heading), math.sin(heading)
-        forward = (vel[q] * ch + vel[q + 1] * sh) / math.cos(slope)
+        vx, vy = d.qvel[q:q + 2].tolist()
+        forward = (vx * math.cos(heading) + vy * math.sin(heading)) / math.cos(slope)
         distance = terrain.distance_along(x)
         progress = distance - self._distance
         self._distance = distance
-        p = self._push
-        rider_power = max(0.0, p[0] * rel[0]) + max(0.0, p[1] * rel[1])
+        p0, p1 = self._push
+        rider_power = max(0.0, p0 * rel0) + max(0.0, p1 * rel1)
         rc = self.reward_config
+        peak = self._peak
+        a0, a1 = self._action
         info = {
-            "time_s": float(d.time),
+            "time_s": d.time,
             "pitch_rad": pitch,
             "pitch_rate_rad_s": rate,
             "phi_rad": phi,
             "region": classify_region(phi, rate, self._k),
             "roll_rad": roll,
             "heading_rad": heading,
-            "wheel_speed_rad_s": wheel,
+            # ground-referenced wheel spin: speed relative to the frame minus its pitch rate
+            "wheel_speed_rad_s": np.array((rel0 - rate, rel1 - rate)),
             "forward_speed_m_s": forward,
             "distance_m": distance,
-            "lateral_deviation_m": float(axle[1]),
+            "lateral_deviation_m": y,
             "slope_rad": slope,
             "casters_on_ground": ph.casters_on_ground(),
-            "push_torque_nm": p.copy(),
-            "motor_torque_nm": self._motor.copy(),
+            "push_torque_nm": np.array(self._push),
+            "motor_torque_nm": np.array((peak * a0, peak * a1)),
             "rider_power_w": rider_power,
             "tipped": tipped,
             "reward_progress": rc.progress_weight * progress,

@@ -124,11 +124,8 @@ class ChairPhysics:
 
     def frame_angles(self) -> tuple[float, float, float]:
         """(pitch θp + nose-up, roll + left side up, heading + turning left), rad."""
-        r = self.data.xmat[self.frame_id]
-        pitch = math.atan2(r[6], math.hypot(r[0], r[3]))
-        roll = math.atan2(r[7], r[8])
-        heading = math.atan2(r[3], r[0])
-        return pitch, roll, heading
+        r0, _, _, r3, _, _, r6, r7, r8 = self.data.xmat[self.frame_id].tolist()
+        return math.atan2(r6, math.hypot(r0, r3)), math.atan2(r7, r8), math.atan2(r3, r0)
 
     def pitch_rate(self) -> float:
         """ωp, frame pitch rate about its lateral axis, + nose-up, rad/s (= −gyro_y)."""
