@@ -1,0 +1,100 @@
+"""``wheelchair-testbed bench``: every baseline on every task, written as a leaderboard.
+
+``scenarios/cli.py`` imports this module lazily and calls :func:`add_parser` and :func:`run`;
+``python -m scenarios.bench_command ...`` runs it alone.
+
+    wheelchair-testbed bench [--tasks ID ...] [--policies NAME ...] [--episodes N]
+                             [--seed S] [--jobs N] [--max-episode-steps N] [--out DIR]
+
+All (task, policy, episode) runs go into one pool of ``--jobs`` processes; episode ``i`` of
+every task uses seed ``S + i``, so the leaderboard does not depend on ``--jobs``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Sequence
+
+from scenarios.eval_policies import BASELINES
+from scenarios.evaluation import EvaluationResult, run_units
+from scenarios.leaderboard import rows, to_markdown, write_leaderboard
+from wheelchair_env.errors import ConfigError, check_choice, check_range
+from wheelchair_env.tasks.specs import TASK_IDS
+
+DEFAULT_EPISODES = 5
+"""Episodes per (task, policy) by default: enough to see the spread of the randomised starts,
+short enough for a laptop (the full default bench is ~5 min on one core)."""
+
+DEFAULT_OUT = "out/bench"
+"""Default output folder."""
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Add the ``bench`` sub-command to an ``argparse`` sub-parsers object."""
+    p = subparsers.add_parser(
+        "bench", help="run baselines on the benchmark tasks and write a leaderboard",
+        description=__doc__.split("\n\n")[0])
+    p.add_argument("--tasks", nargs="+", default=list(TASK_IDS), metavar="ID",
+                   help="task ids (default: all six)")
+    p.add_argument("--policies", nargs="+", default=list(BASELINES), metavar="NAME",
+                   help="baselines: " + ", ".join(BASELINES) + " (default: all)")
+    p.add_argument("--episodes", type=int, default=DEFAULT_EPISODES,
+                   help=f"episodes per task and policy (default {DEFAULT_EPISODES})")
+    p.add_argument("--seed", type=int, default=0, help="seed of the first episode (default 0)")
+    p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--max-episode-steps", type=int, default=None,
+                   help="shorten every episode to this many steps (quick runs)")
+    p.add_argument("--out", default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT})")
+    p.set_defaults(func=run)
+    return p
+
+
+def bench(tasks: Sequence[str], policies: Sequence[str], episodes: int, seed: int = 0,
+          jobs: int = 1, max_episode_steps: int | None = None) -> list[EvaluationResult]:
+    """Evaluate every policy on every task; results in (task, policy) order."""
+    for t in tasks:
+        check_choice("tasks", t, TASK_IDS)
+    for p in policies:
+        check_choice("policies", p, BASELINES)
+    check_range("episodes", episodes, 1, 1e6)
+    keys = [(t, p) for t in tasks for p in policies]
+    units = [(p, t, seed + i, max_episode_steps, {}) for t, p in keys for i in range(episodes)]
+    done = run_units(units, jobs)
+    return [EvaluationResult(env_id=t, policy=p, seed=seed,
+                             episodes=tuple(done[k * episodes:(k + 1) * episodes]))
+            for k, (t, p) in enumerate(keys)]
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the bench for parsed ``args``; prints the leaderboard; returns the exit status."""
+    t0 = time.perf_counter()
+    try:
+        results = bench(args.tasks, args.policies, args.episodes, args.seed, args.jobs,
+                        args.max_episode_steps)
+    except ConfigError as e:
+        print(f"bench: {e}", file=sys.stderr)
+        return 2
+    wall = time.perf_counter() - t0
+    steps = "" if args.max_episode_steps is None else f", max {args.max_episode_steps} steps"
+    note = (f"{args.episodes} episodes per task and policy (seeds {args.seed}-"
+            f"{args.seed + args.episodes - 1}{steps}); `wheelchair-testbed bench`.")
+    paths = write_leaderboard(results, args.out, note=note)
+    print(to_markdown(rows(results), note=note))
+    print(f"wrote {paths['markdown']}, {paths['csv']}, {paths['episodes']} "
+          f"in {wall:.1f} s with --jobs {args.jobs}")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Stand-alone entry point: ``python -m scenarios.bench_command [options]``."""
+    parser = argparse.ArgumentParser(prog="wheelchair-testbed")
+    sub = parser.add_subparsers(dest="command", required=True)
+    add_parser(sub)
+    args = parser.parse_args(["bench", *(sys.argv[1:] if argv is None else argv)])
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,205 @@
+"""Policies for :func:`scenarios.evaluation.evaluate`: adapters to one small interface.
+
+An evaluation policy has ``reset(env, seed)`` (called after every ``env.reset``, so it sees the
+episode's drawn chair in ``env.unwrapped.chair``) and ``__call__(observation) -> action``.
+:func:`make_policy` adapts what people bring:
+
+* a baseline name: ``"none"``, ``"conventional"``, ``"paper"`` (controllers with their default
+  parameters, β and Bd included) or ``"random"`` (the floor);
+* a controller from ``controllers/`` (:class:`ControllerPolicy`, via ``controllers.as_policy``);
+* a Stable-Baselines3-style model with ``.predict(obs, state, episode_start, deterministic)``
+  (:class:`SB3Policy`; flattens the Dict observation when the model was trained on
+  ``FlattenObservation``);
+* any ``obs -> action`` callable (:class:`CallablePolicy`).
+
+For ``jobs > 1`` the policy is pickled into worker processes: pass a name, or an object of an
+importable class / a module-level function.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, Protocol, runtime_checkable
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from wheelchair_env.errors import ConfigError
+
+BASELINES: tuple[str, ...] = ("none", "conventional", "paper", "random")
+"""The shipped baselines, in leaderboard order."""
+
+RANDOM_STREAM = 0x52414E44
+"""Extra entropy word of the random policy's generator (``default_rng([RANDOM_STREAM, seed])``),
+so its actions are independent of the env's draws from the same episode seed."""
+
+
+@runtime_checkable
+class EvalPolicy(Protocol):
+    """What :func:`~scenarios.evaluation.evaluate` runs."""
+
+    def reset(self, env: gym.Env, seed: int) -> None:
+        """Start an episode of ``env`` (already reset with ``seed``)."""
+
+    def __call__(self, observation: Any) -> np.ndarray:
+        """The action for one observation."""
+
+
+class CallablePolicy:
+    """Any ``obs -> action`` function; its ``reset(env, seed)`` is called if it has one.
+
+    Args:
+        fn: the function.
+    """
+
+    def __init__(self, fn: Callable[[Any], Any]) -> None:
+        if not callable(fn):
+            raise ConfigError("policy", fn, "a callable obs -> action")
+        self.fn = fn
+
+    def reset(self, env: gym.Env, seed: int) -> None:
+        hook = getattr(self.fn, "reset", None)
+        if callable(hook):
+            hook(env, seed)
+
+    def __call__(self, observation: Any) -> np.ndarray:
+        return np.asarray(self.fn(observation), dtype=np.float32)
+
+
+class ControllerPolicy:
+    """A controller (``controllers.base.Controller``) driving the hub motors.
+
+    At every reset the controller is reset with the episode's chair summary and control
+    period (``controllers.as_policy``), so it sees the drawn rider.
+
+    Args:
+        controller: a Controller, or a name for ``controllers.make_controller``.
+        **params: the controller's parameters when ``controller`` is a name.
+    """
+
+    def __init__(self, controller: Any, **params: Any) -> None:
+        if isinstance(controller, str):
+            from controllers import make_controller
+
+            controller = make_controller(controller, **params)
+        elif params:
+            raise ConfigError("params", params, "none when a Controller instance is given")
+        self.controller = controller
+        self._fn: Callable[[Any], np.ndarray] | None = None
+
+    def reset(self, env: gym.Env, seed: int) -> None:
+        from controllers import as_policy
+
+        u = env.unwrapped
+        self._fn = as_policy(self.controller, u.chair, u.control_dt)
+
+    def __call__(self, observation: Any) -> np.ndarray:
+        if self._fn is None:
+            raise RuntimeError("ControllerPolicy.reset(env, seed) must come before a call")
+        return self._fn(observation)
+
+
+class SB3Policy:
+    """A Stable-Baselines3-style model: ``model.predict(obs, state=, episode_start=,
+    deterministic=) -> (action, state)``; recurrent state is kept within an episode.
+
+    Args:
+        model: the model.
+        deterministic: passed to ``predict``. Default True (evaluation).
+        flatten: flatten the Dict observation with ``gymnasium.spaces.flatten``; None (default):
+            when the model's ``observation_space`` is a Box and the env's a Dict.
+    """
+
+    def __init__(self, model: Any, *, deterministic: bool = True,
+                 flatten: bool | None = None) -> None:
+        if not callable(getattr(model, "predict", None)):
+            raise ConfigError("model", model, "an object with .predict(obs, deterministic=...)")
+        self.model = model
+        self.deterministic = bool(deterministic)
+        self.flatten = flatten
+        self._space: spaces.Space | None = None
+        self._state: Any = None
+        self._start = True
+
+    def reset(self, env: gym.Env, seed: int) -> None:
+        space = env.observation_space
+        flatten = self.flatten
+        if flatten is None:
+            flatten = isinstance(getattr(self.model, "observation_space", None), spaces.Box) \
+                and isinstance(space, spaces.Dict)
+        self._space = space if flatten else None
+        self._state = None
+        self._start = True
+
+    def __call__(self, observation: Any) -> np.ndarray:
+        x = spaces.flatten(self._space, observation) if self._space is not None else observation
+        action, self._state = self.model.predict(
+            x, state=self._state, episode_start=np.array([self._start]),
+            deterministic=self.deterministic)
+        self._start = False
+        return np.asarray(action, dtype=np.float32)
+
+
+class RandomPolicy:
+    """Uniform random actions over the action space: the floor of the leaderboard.
+
+    Seeded from the episode seed (``default_rng([RANDOM_STREAM, seed])``), so a run is
+    reproducible and independent of the number of worker processes.
+    """
+
+    def __init__(self) -> None:
+        self._rng: np.random.Generator | None = None
+        self._low = self._high = np.zeros(0)
+
+    def reset(self, env: gym.Env, seed: int) -> None:
+        self._rng = np.random.default_rng([RANDOM_STREAM, int(seed)])
+        self._low = env.action_space.low.astype(np.float64)
+        self._high = env.action_space.high.astype(np.float64)
+
+    def __call__(self, observation: Any) -> np.ndarray:
+        if self._rng is None:
+            raise RuntimeError("RandomPolicy.reset(env, seed) must come before a call")
+        return self._rng.uniform(self._low, self._high).astype(np.float32)
+
+
+def make_policy(policy: Any, **params: Any) -> EvalPolicy:
+    """Adapt ``policy`` (see the module docstring) to :class:`EvalPolicy`.
+
+    Raises:
+        ConfigError: an unknown baseline name or an object that is none of the above.
+    """
+    if isinstance(policy, str):
+        if policy == "random":
+            return RandomPolicy()
+        if policy not in BASELINES:
+            from controllers import CONTROLLERS
+
+            if policy not in CONTROLLERS:
+                raise ConfigError("policy", policy, "one of " + ", ".join(BASELINES))
+        return ControllerPolicy(policy, **params)
+    from controllers.base import Controller
+
+    if isinstance(policy, Controller):
+        return ControllerPolicy(policy)
+    if isinstance(policy, EvalPolicy) and not isinstance(policy, type):
+        return policy
+    if callable(getattr(policy, "predict", None)):
+        return SB3Policy(policy, **params)
+    if callable(policy):
+        return CallablePolicy(policy)
+    raise ConfigError("policy", policy, "a baseline name, a Controller, an SB3-style model or "
+                      "a callable obs -> action")
+
+
+def policy_name(policy: Any) -> str:
+    """A short label: the baseline name, else the class or function name."""
+    if isinstance(policy, str):
+        return policy
+    inner = getattr(policy, "controller", None) or getattr(policy, "model", None) \
+        or getattr(policy, "fn", None) or policy
+    return getattr(inner, "__name__", type(inner).__name__)
+
+
+__all__ = ["BASELINES", "CallablePolicy", "ControllerPolicy", "EvalPolicy",
+           "RandomPolicy", "SB3Policy", "make_policy", "policy_name"]

@@ -1,0 +1,196 @@
+"""Evaluate a policy on a Gymnasium task over fixed seeds: returns, success, scenario metrics.
+
+>>> from scenarios.evaluation import evaluate
+>>> result = evaluate("paper", "WheelchairHillClimb-v0", episodes=10, seed=0)
+>>> result.summary()["return_mean"]
+
+Episode ``i`` of an evaluation resets the env with seed ``seed + i`` (the Gymnasium vector-env
+convention), so results depend on ``seed`` and ``episodes`` only: the same with ``jobs=1`` as
+with ``jobs=4``. Whole episodes run in worker processes (``jobs``), which is where the speed
+is: one 1 kHz step of this env costs ~0.1-0.4 ms, about what ``gymnasium.vector.AsyncVectorEnv``
+spends on inter-process traffic per step (≈ 0.3 ms measured here), so vectorisation is for API
+compatibility and processes running whole episodes are for speed.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+from collections.abc import Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from scenarios.eval_policies import make_policy, policy_name
+from wheelchair_env.errors import ConfigError, check_range
+from wheelchair_env.tasks.episode_stats import EPISODE_METRICS, EpisodeStats
+
+SUMMARY_METRICS: tuple[str, ...] = ("rider_work_j", "motor_work_j", "rollback_m",
+                                    "distance_m", "max_speed_m_s", "abs_heading_drift_rad")
+"""Episode metrics averaged over episodes in :meth:`EvaluationResult.summary`."""
+
+
+@dataclass(frozen=True)
+class EpisodeResult:
+    """One evaluated episode.
+
+    Attributes:
+        seed: the env's reset seed.
+        episode_return: sum of rewards.
+        length: steps run.
+        success: the task's ``info["is_success"]`` at the last step (envs without one: not
+            tipped).
+        terminated: ended by the env (tip, physics error, finish) rather than the time limit.
+        metrics: :data:`~wheelchair_env.tasks.episode_stats.EPISODE_METRICS`, SI units.
+    """
+
+    seed: int
+    episode_return: float
+    length: int
+    success: bool
+    terminated: bool
+    metrics: Mapping[str, float | bool]
+
+
+@dataclass(frozen=True)
+class EvaluationResult:
+    """All episodes of one policy on one task.
+
+    Attributes:
+        env_id: the task.
+        policy: the policy's label.
+        seed: the first episode seed.
+        episodes: the episodes, in seed order.
+    """
+
+    env_id: str
+    policy: str
+    seed: int
+    episodes: tuple[EpisodeResult, ...] = field(default_factory=tuple)
+
+    def summary(self) -> dict[str, Any]:
+        """Mean ± std (population) of the return, rates, and metric means over the episodes."""
+        eps = self.episodes
+        returns = np.array([e.episode_return for e in eps])
+        out: dict[str, Any] = {
+            "env_id": self.env_id,
+            "policy": self.policy,
+            "episodes": len(eps),
+            "return_mean": float(returns.mean()),
+            "return_std": float(returns.std()),
+            "success_rate": float(np.mean([e.success for e in eps])),
+            "tip_rate": float(np.mean([bool(e.metrics["tipped"]) for e in eps])),
+            "length_mean": float(np.mean([e.length for e in eps])),
+        }
+        for name in SUMMARY_METRICS:
+            if name == "abs_heading_drift_rad":
+                values = [abs(e.metrics["heading_drift_rad"]) for e in eps]
+            else:
+                values = [e.metrics[name] for e in eps]
+            out[f"{name}_mean"] = float(np.mean(values))
+        return out
+
+
+def _make_env(env_id: str, max_episode_steps: int | None,
+              env_kwargs: Mapping[str, Any]) -> gym.Env:
+    from wheelchair_env.tasks import register_tasks
+
+    register_tasks()
+    import wheelchair_env  # noqa: F401  (registers WheelchairSlope-v0)
+
+    kwargs = dict(env_kwargs)
+    if max_episode_steps is not None:
+        kwargs["max_episode_steps"] = max_episode_steps
+    return gym.make(env_id, disable_env_checker=True, **kwargs)
+
+
+def run_episode(policy: Any, env_id: str, seed: int, *, max_episode_steps: int | None = None,
+                env_kwargs: Mapping[str, Any] | None = None) -> EpisodeResult:
+    """Run one episode of ``policy`` (anything :func:`make_policy` takes) on a fresh env."""
+    env = _make_env(env_id, max_episode_steps, env_kwargs or {})
+    try:
+        pol = make_policy(policy)
+        obs, info = env.reset(seed=int(seed))
+        pol.reset(env, int(seed))
+        stats = EpisodeStats(env.unwrapped.control_dt)
+        stats.start(info)
+        total, steps, terminated, truncated = 0.0, 0, False, False
+        while not (terminated or truncated):
+            obs, reward, terminated, truncated, info = env.step(pol(obs))
+            stats.update(info)
+            total += float(reward)
+            steps += 1
+        success = bool(info.get("is_success", not stats.tipped))
+        return EpisodeResult(seed=int(seed), episode_return=total, length=steps,
+                             success=success, terminated=bool(terminated),
+                             metrics=stats.metrics())
+    finally:
+        env.close()
+
+
+def _run_unit(unit: tuple) -> EpisodeResult:
+    policy, env_id, seed, steps, kwargs = unit
+    return run_episode(policy, env_id, seed, max_episode_steps=steps, env_kwargs=kwargs)
+
+
+def run_units(units: Sequence[tuple], jobs: int = 1) -> list[EpisodeResult]:
+    """Run ``(policy, env_id, seed, max_episode_steps, env_kwargs)`` episodes, in order.
+
+    ``jobs > 1`` runs them in a pool of ``spawn``-ed processes (no state inherited from the
+    parent: the same results as ``jobs=1``); policies must then be picklable.
+    """
+    check_range("jobs", jobs, 1, 256)
+    if jobs == 1 or len(units) <= 1:
+        return [_run_unit(u) for u in units]
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=min(int(jobs), len(units)), mp_context=ctx) as pool:
+        return list(pool.map(_run_unit, units, chunksize=1))
+
+
+def evaluate(policy: Any, env_id: str, episodes: int = 10, seed: int = 0, *,
+             max_episode_steps: int | None = None, env_kwargs: Mapping[str, Any] | None = None,
+             jobs: int = 1, name: str | None = None) -> EvaluationResult:
+    """Evaluate ``policy`` on ``env_id`` over episodes with seeds ``seed, seed+1, ...``.
+
+    Args:
+        policy: a baseline name (``none``, ``conventional``, ``paper``, ``random``), a
+            controller, an SB3-style model, an :class:`~scenarios.eval_policies.EvalPolicy` or
+            any ``obs -> action`` callable (see :func:`~scenarios.eval_policies.make_policy`).
+        env_id: a registered id (the six tasks, or ``WheelchairSlope-v0``).
+        episodes: number of episodes (≥ 1).
+        seed: seed of the first episode (≥ 0).
+        max_episode_steps: override the id's episode length (e.g. for quick tests).
+        env_kwargs: passed to ``gymnasium.make`` (e.g. ``{"reset_noise_scale": 0}``).
+        jobs: worker processes (1: in this process).
+        name: label in the results (default: :func:`~scenarios.eval_policies.policy_name`).
+
+    Returns:
+        The per-episode results; ``.summary()`` gives return mean ± std, success and tip
+        rates and the mean metrics (rider work, roll-back, drift ...).
+    """
+    check_range("episodes", episodes, 1, 1e6)
+    check_range("seed", seed, 0, 2**63 - 1)
+    if max_episode_steps is not None:
+        check_range("max_episode_steps", max_episode_steps, 1, 1e9)
+    if int(episodes) != episodes or int(seed) != seed:
+        raise ConfigError("episodes/seed", (episodes, seed), "integers")
+    kwargs = dict(env_kwargs or {})
+    units = [(policy, env_id, int(seed) + i, max_episode_steps, kwargs)
+             for i in range(int(episodes))]
+    eps = run_units(units, jobs)
+    return EvaluationResult(env_id=env_id, policy=name or policy_name(policy), seed=int(seed),
+                            episodes=tuple(eps))
+
+
+def fmt_mean_std(mean: float, std: float) -> str:
+    """``"12.3 ± 0.4"`` (3 significant digits for |mean| < 100)."""
+    if not math.isfinite(mean):
+        return "n/a"
+    return f"{mean:.3g} ± {std:.2g}" if abs(mean) < 100 else f"{mean:.0f} ± {std:.0f}"
+
+
+__all__ = ["EPISODE_METRICS", "SUMMARY_METRICS", "EpisodeResult", "EvaluationResult",
+           "evaluate", "fmt_mean_std", "run_episode", "run_units"]

@@ -1,0 +1,104 @@
+"""The benchmark leaderboard: one table per task, policies ranked by mean return (MD + CSV).
+
+``leaderboard.csv`` has one row per (task, policy) with the numbers of
+:meth:`scenarios.evaluation.EvaluationResult.summary`; ``leaderboard.md`` shows them rounded;
+``episodes.csv`` has one row per episode (seed, return, success, every episode metric).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+
+from scenarios.evaluation import EvaluationResult, fmt_mean_std
+from wheelchair_env.tasks.episode_stats import EPISODE_METRICS
+
+CSV_COLUMNS: tuple[str, ...] = (
+    "env_id", "policy", "episodes", "return_mean", "return_std", "success_rate", "tip_rate",
+    "length_mean", "rider_work_j_mean", "motor_work_j_mean", "rollback_m_mean",
+    "distance_m_mean", "max_speed_m_s_mean", "abs_heading_drift_rad_mean",
+)
+"""Columns of ``leaderboard.csv``."""
+
+_MD_HEADER = ("rank", "policy", "return (mean ± std)", "success", "tipped", "rider work J",
+              "roll-back m", "heading drift (abs) rad", "max speed m/s", "distance m")
+
+
+def rows(results: Iterable[EvaluationResult]) -> list[dict]:
+    """Summary rows, grouped by task (first-seen order), best mean return first."""
+    by_task: dict[str, list[dict]] = {}
+    for r in results:
+        by_task.setdefault(r.env_id, []).append(r.summary())
+    out = []
+    for task_rows in by_task.values():
+        out.extend(sorted(task_rows, key=lambda s: (-s["return_mean"], s["policy"])))
+    return out
+
+
+def to_markdown(summary_rows: Sequence[dict], *, title: str = "Leaderboard",
+                note: str = "") -> str:
+    """Markdown: a ``###`` section and a table per task."""
+    lines = [f"## {title}", ""]
+    if note:
+        lines += [note, ""]
+    task = None
+    rank = 0
+    for s in summary_rows:
+        if s["env_id"] != task:
+            task = s["env_id"]
+            rank = 0
+            lines += ["", f"### {task}", "", "| " + " | ".join(_MD_HEADER) + " |",
+                      "|" + "|".join("---" for _ in _MD_HEADER) + "|"]
+        rank += 1
+        cells = (
+            str(rank), f"`{s['policy']}`", fmt_mean_std(s["return_mean"], s["return_std"]),
+            f"{s['success_rate']:.0%}", f"{s['tip_rate']:.0%}", f"{s['rider_work_j_mean']:.0f}",
+            f"{s['rollback_m_mean']:.2f}", f"{s['abs_heading_drift_rad_mean']:.3f}",
+            f"{s['max_speed_m_s_mean']:.2f}", f"{s['distance_m_mean']:.2f}",
+        )
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines).replace("\n\n\n", "\n\n") + "\n"
+
+
+def to_csv(summary_rows: Sequence[dict]) -> str:
+    """CSV text of the summary rows (columns :data:`CSV_COLUMNS`, full precision)."""
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=CSV_COLUMNS, extrasaction="ignore",
+                            lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(summary_rows)
+    return buf.getvalue()
+
+
+def episodes_csv(results: Iterable[EvaluationResult]) -> str:
+    """CSV text with one row per episode."""
+    buf = io.StringIO()
+    cols = ("env_id", "policy", "seed", "return", "length", "success", "terminated",
+            *EPISODE_METRICS)
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(cols)
+    for r in results:
+        for e in r.episodes:
+            writer.writerow((r.env_id, r.policy, e.seed, e.episode_return, e.length,
+                             e.success, e.terminated, *(e.metrics[m] for m in EPISODE_METRICS)))
+    return buf.getvalue()
+
+
+def write_leaderboard(results: Sequence[EvaluationResult], out_dir: str | Path, *,
+                      note: str = "") -> dict[str, Path]:
+    """Write ``leaderboard.md``, ``leaderboard.csv`` and ``episodes.csv`` into ``out_dir``.
+
+    Returns:
+        ``{"markdown": path, "csv": path, "episodes": path}``.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    summary = rows(results)
+    paths = {"markdown": out / "leaderboard.md", "csv": out / "leaderboard.csv",
+             "episodes": out / "episodes.csv"}
+    paths["markdown"].write_text(to_markdown(summary, note=note), encoding="utf-8")
+    paths["csv"].write_text(to_csv(summary), encoding="utf-8")
+    paths["episodes"].write_text(episodes_csv(results), encoding="utf-8")
+    return paths
