@@ -23,7 +23,7 @@ from wheelchair_env.errors import ConfigError, check_choice
 _LATERAL = ("lateral_stiffness_nm_rad", "lateral_damping_nms")
 _LAG = ("rise_time_constant_s", "fall_time_constant_s")
 _GRAVITY = {"damping_nms": "Bd", "inertia_kgm2": "Jd", "stiffness_nm_rad": "Kd",
-            "nominal_inertia_kgm2": None, "nominal_damping_nms": None}
+            "nominal_inertia_kgm2": None, "nominal_damping_nms": None, "realisation": None}
 
 
 def _split(params: Mapping, allowed: set[str], name: str) -> None:

@@ -6,9 +6,10 @@ Two-degree-of-freedom structure u = r + C(s)(Pn r − y), P = Pn = 1/(J s + B), 
     y = 1/((J + Jd) s + (B + Bd)) · d          (Kd = 0, eq. 11)
     y = s/((J + Jd) s² + (B + Bd) s + Kd) · d  (Kd > 0: the chair is held on the hill)
 
-**Realisation** (one SPEC allows): from the observer's wheel-axis disturbance d̂f, whose model
-*is* Pn (Jf, Bf from the chair summary) and whose input is the total applied torque (so u does
-not leak into d̂f):
+**Realisations.** Default: the direct form above with ω̂f, θ̂f from the observer (see
+:class:`GravityCompensator` for why). Alternative: from the observer's wheel-axis
+disturbance d̂f, whose model *is* Pn (Jf, Bf from the chair summary) and whose input is the
+total applied torque (so u does not leak into d̂f):
 
     u_fb = −F(s) d̂f,   F = C Pn/(1 + C Pn) = (Jd s + Bd)/((J+Jd) s + (B+Bd))
                        (Kd > 0: (Jd s² + Bd s + Kd)/((J+Jd) s² + (B+Bd) s + Kd)).
@@ -34,7 +35,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import cont2discrete, tf2ss
 
-from wheelchair_env.errors import check_range
+from controllers.linear_model import discretize
+from wheelchair_env.errors import ConfigError, check_choice, check_range
 
 _INF = math.inf
 
@@ -53,6 +55,8 @@ class GravityParams:
         stiffness_nm_rad: Kd, N·m/rad. Default 0 (off, as in the paper): the chair creeps.
         nominal_inertia_kgm2: J of Pn, kg·m²; None (default) = Jf of the chair summary.
         nominal_damping_nms: B of Pn, N·m·s/rad; None (default) = Bf of the chair summary.
+        realisation: ``"direct"`` (default) or ``"disturbance"`` (see
+            :class:`GravityCompensator`).
     """
 
     damping_nms: float = 40.0
@@ -60,6 +64,7 @@ class GravityParams:
     stiffness_nm_rad: float = 0.0
     nominal_inertia_kgm2: float | None = None
     nominal_damping_nms: float | None = None
+    realisation: str = "direct"
 
     def __post_init__(self) -> None:
         check_range("damping_nms", self.damping_nms, 0.0, 1e4, "N·m·s/rad")
@@ -68,6 +73,7 @@ class GravityParams:
         if self.nominal_inertia_kgm2 is not None:
             check_range("nominal_inertia_kgm2", self.nominal_inertia_kgm2, 0.0, _INF, "kg·m²",
                         low_inclusive=False)
+        check_choice("realisation", self.realisation, ("direct", "disturbance"))
         if self.nominal_damping_nms is not None:
             check_range("nominal_damping_nms", self.nominal_damping_nms, 0.0, _INF, "N·m·s/rad")
 
@@ -123,8 +129,24 @@ class AttenuationFilter:
         return -y
 
 
+REALISATIONS: tuple[str, ...] = ("direct", "disturbance")
+
+
 class GravityCompensator:
-    """u_fb = −F(z) d̂f, split over the wheels (module docstring).
+    """Gravity compensation, motor torque added to the assistance (module docstring).
+
+    Two realisations of the same 2-DOF law (``GravityParams.realisation``):
+
+    * ``"direct"`` (default): u = C (Pn r − ω̂f) = Bd e + Jd ė + Kd ∫e, e = ωn − ω̂f, with ωn
+      (and θn) the nominal model Pn driven by the reference r (the push applied over the last
+      period + the last assistance), ė by a backward difference at the period, ∫e = θn − θ̂f.
+    * ``"disturbance"``: u = −F(z) d̂f from the observer's disturbance estimate.
+
+    Both give eq. 11 when the chair behaves like Pn. They differ in the real chair: the
+    disturbance form leaves the plant's own damping B (≈ 1 N·m·s/rad) in charge of the creep
+    speed, so a 0.3 N·m bias of d̂f moves the creep by 0.3/B ≈ 0.3 rad/s; in the env on a 5° ramp
+    it crept at 2.5 rad/s instead of d/(B+Bd) ≈ 0.64 rad/s. The direct form feeds back the
+    measured speed itself and creeps at d/(B_true + Bd) whatever small bias the observer has.
 
     Args:
         params: :class:`GravityParams`.
@@ -136,23 +158,77 @@ class GravityCompensator:
         self.params = params if params is not None else GravityParams()
         self.nominal = (math.nan, math.nan)
         self._filter: AttenuationFilter | None = None
+        self._F = np.eye(2)
+        self._G = np.zeros(2)
+        self._xn = np.zeros(2)
+        self._e_prev = 0.0
+        self._r_prev = 0.0
+        self._dt = 1.0
+        self._started = False
 
     def reset(self, chair, dt: float) -> None:
-        """Discretise F at period dt (s) with the nominal J, B (default: the chair's Jf, Bf)."""
+        """Discretise Pn (and F) at period dt (s); nominal J, B default to the chair's Jf, Bf."""
         p = self.params
         J = chair.wheel_axis_inertia_kgm2 if p.nominal_inertia_kgm2 is None \
             else p.nominal_inertia_kgm2
         B = chair.wheel_axis_damping_nms if p.nominal_damping_nms is None \
             else p.nominal_damping_nms
         self.nominal = (J, B)
+        if p.realisation == "direct" and p.inertia_kgm2 >= 0.8 * J:
+            # the backward-difference Jd·ė with one period of delay has a closed-loop root
+            # near −Jd/J: unstable for Jd ≥ J, ringing close to it
+            raise ConfigError("inertia_kgm2", p.inertia_kgm2,
+                              f"below 0.8·J = {0.8 * J:.3g} kg·m² with realisation 'direct' "
+                              "(use realisation='disturbance' for more)")
         self._filter = AttenuationFilter(J, B, p, dt)
+        F, G = discretize(np.array([[-B / J, 0.0], [1.0, 0.0]]), np.array([[1.0 / J], [0.0]]),
+                          dt)
+        self._F, self._G = F, G[:, 0]
+        self._xn = np.zeros(2)
+        self._e_prev = 0.0
+        self._r_prev = 0.0
+        self._dt = dt
+        self._started = False
 
     def total(self, d_hat: float) -> float:
-        """Advance F with d̂f (N·m) and return the total compensation −F·d̂f, N·m (+ forward)."""
+        """Disturbance form: advance F with d̂f (N·m), return −F·d̂f, N·m (+ forward)."""
         return self._filter.step(d_hat)
 
-    def torque(self, estimate, push=None, assist=None) -> tuple[float, float]:
-        """Per-wheel compensation (left, right), N·m, from the observer's d̂f (push and assist
-        are not needed: with Pn = P the reference path is untouched)."""
-        u = self.total(estimate.d_f)
+    def direct(self, omega_hat: float, theta_hat: float, r_prev: float) -> float:
+        """Direct form: total torque C(Pn r − ω̂f), N·m (+ forward).
+
+        Args:
+            omega_hat: ω̂f, rad/s.
+            theta_hat: θ̂f, rad.
+            r_prev: reference torque (push + assist, both wheels) applied over the period that
+                just ended, N·m.
+        """
+        p = self.params
+        if not self._started:
+            self._xn = np.array([omega_hat, theta_hat])
+            self._started = True
+        else:
+            self._xn = self._F @ self._xn + self._G * r_prev
+        e = self._xn[0] - omega_hat
+        de = (e - self._e_prev) / self._dt
+        self._e_prev = e
+        u = p.damping_nms * e + p.inertia_kgm2 * de
+        if p.stiffness_nm_rad > 0.0:
+            u += p.stiffness_nm_rad * (self._xn[1] - theta_hat)
+        return u if math.isfinite(u) else 0.0
+
+    def torque(self, estimate, push=(0.0, 0.0), assist=(0.0, 0.0)) -> tuple[float, float]:
+        """Per-wheel compensation (left, right), N·m.
+
+        Args:
+            estimate: the observer (ω̂f, θ̂f, d̂f).
+            push: rider's torques applied over the period that just ended, N·m.
+            assist: this step's assistance, N·m (applied over the coming period).
+        """
+        if self.params.realisation == "disturbance":
+            u = self.total(estimate.d_f)
+        else:
+            r = push[0] + push[1] + self._r_prev
+            self._r_prev = assist[0] + assist[1]
+            u = self.direct(estimate.omega_f, estimate.theta_f, r)
         return 0.5 * u, 0.5 * u

@@ -259,6 +259,11 @@ class KalmanObserver:
         return float(self.mean_filter.x[OMEGA_F])
 
     @property
+    def theta_f(self) -> float:
+        """θ̂f, rad, + forward (absolute wheel angle: vf = R ω̂f)."""
+        return float(self.mean_filter.x[THETA_F])
+
+    @property
     def d_p(self) -> float:
         """d̂p, N·m."""
         return float(self.mean_filter.x[D_P])

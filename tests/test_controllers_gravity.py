@@ -17,6 +17,7 @@ from controllers.linear_model import OMEGA_F, THETA_F
 from controllers.measurements import read_measurements
 from controllers.observer import KalmanObserver
 from controllers.synthetic import LinearPlant, synthetic_chair
+from wheelchair_env.errors import ConfigError
 
 DT = 1e-3
 CHAIR = synthetic_chair()
@@ -41,7 +42,11 @@ def _closed_loop(params: GravityParams | None, seconds: float, d_of_t, r_of_t=la
     for k in range(n):
         t = k * DT
         obs.step(read_measurements(plant.observe()), plant.last_u, 0.0)
-        u_motor = comp.total(obs.d_f) if comp is not None else 0.0
+        if comp is None:
+            u_motor = 0.0
+        else:
+            ul, ur = comp.torque(obs, plant.push, (0.0, 0.0))
+            u_motor = ul + ur
         r = r_of_t(t)
         plant.step(np.array([u_motor / 2, u_motor / 2]), (r / 2, r / 2), d_of_t(t))
         w[k], th[k], uu[k] = plant.x[OMEGA_F], plant.x[THETA_F], u_motor
@@ -60,14 +65,19 @@ def test_filter_realises_eq_11():
                                rtol=1e-12, atol=1e-9)
 
 
+@pytest.mark.parametrize("realisation", ["direct", "disturbance"])
 @pytest.mark.parametrize("bd,jd", [(40.0, 5.0), (20.0, 0.0), (60.0, 10.0)])
-def test_disturbance_step_response_equals_the_target_transfer_function(bd, jd):
+def test_disturbance_step_response_equals_the_target_transfer_function(bd, jd, realisation):
     """Asserts ωf after a −20 N·m disturbance step follows 1/((J+Jd)s + B+Bd) within 2 %.
 
     2 % of the final value: the observer's disturbance estimate lags by ≈ 10-20 ms against a
     closed-loop time constant (J+Jd)/(B+Bd) of 0.2-0.5 s.
     """
-    p = GravityParams(damping_nms=bd, inertia_kgm2=jd)
+    p = GravityParams(damping_nms=bd, inertia_kgm2=jd, realisation=realisation)
+    if realisation == "direct" and jd >= 0.8 * J:
+        with pytest.raises(ConfigError, match="inertia_kgm2"):
+            GravityCompensator(p).reset(CHAIR, DT)
+        return
     t, w, _, _ = _closed_loop(p, 3.0, lambda t: -20.0)
     _, y = signal.step(signal.lti(*disturbance_response(J, B, p)), T=t)
     ref = -20.0 * y
@@ -76,13 +86,14 @@ def test_disturbance_step_response_equals_the_target_transfer_function(bd, jd):
     assert w[-1] == pytest.approx(-20.0 / (B + bd), rel=0.01)
 
 
+@pytest.mark.parametrize("realisation", ["direct", "disturbance"])
 @pytest.mark.parametrize("freq_hz", [0.2, 1.0, 3.0])
-def test_disturbance_frequency_response_equals_the_target(freq_hz):
+def test_disturbance_frequency_response_equals_the_target(freq_hz, realisation):
     """Asserts gain and phase of d → ωf at 0.2, 1, 3 Hz match the target within 3 % / 3°.
 
     Tolerance: the observer's bandwidth (≈ 16 Hz) adds ≲ 2° of lag at 3 Hz.
     """
-    p = GravityParams()
+    p = GravityParams(realisation=realisation)
     w0 = 2 * np.pi * freq_hz
     periods = 3
     seconds = max(2.0, periods / freq_hz) + 2.0
@@ -98,11 +109,12 @@ def test_disturbance_frequency_response_equals_the_target(freq_hz):
     assert np.degrees(abs(np.angle(meas / h[0]))) < 3.0
 
 
-def test_reference_response_is_unchanged_when_the_nominal_model_equals_the_plant():
+@pytest.mark.parametrize("realisation", ["direct", "disturbance"])
+def test_reference_response_is_unchanged_when_the_nominal_model_equals_the_plant(realisation):
     """Asserts that with Pn = P and no disturbance a push gives the same ωf with and without."""
     push = lambda t: 20.0 if 0.2 <= t < 0.7 else 0.0  # noqa: E731
     _, w0, _, _ = _closed_loop(None, 2.0, lambda t: 0.0, push)
-    _, w1, _, u = _closed_loop(GravityParams(), 2.0, lambda t: 0.0, push)
+    _, w1, _, u = _closed_loop(GravityParams(realisation=realisation), 2.0, lambda t: 0.0, push)
     np.testing.assert_allclose(w1, w0, rtol=0, atol=1e-9 * np.abs(w0).max())
     assert np.max(np.abs(u)) < 1e-6
 
@@ -132,7 +144,7 @@ def test_stiffness_term_holds_the_chair_on_the_hill():
     Tolerances: the realisation feeds back d̂f only, so the estimate's lag leaves a small residue
     (≈ 1e-3 rad/s) in the plant's own slow mode J/B ≈ 19 s, which no term of C acts on.
     """
-    p = GravityParams(stiffness_nm_rad=50.0)
+    p = GravityParams(stiffness_nm_rad=50.0, realisation="disturbance")
     _, w, th, _ = _closed_loop(p, 8.0, lambda t: -20.0)
     assert abs(w[-1]) < 0.01 * 20.0 / (B + p.damping_nms)
     assert abs(w[1000]) > 0.2 * 20.0 / (B + p.damping_nms)  # it did move first
