@@ -226,3 +226,29 @@ def test_rgb_array_rendering_gives_an_image():
     assert image.shape == (120, 160, 3) and image.dtype == np.uint8
     assert image.std() > 5.0
     env.close()
+
+
+def test_anti_tip_bars_stop_the_fall_that_tips_the_plain_chair():
+    """Asserts that with anti-tip bars the full-torque run that tips the plain chair does not."""
+    from wheelchair_env.chair_config import ChairConfig
+
+    env = WheelchairEnv(push="none", sensors="ideal", chair=ChairConfig(anti_tip=True))
+    env.reset(seed=0)
+    peak_pitch = 0.0
+    for _ in range(3000):
+        _, _, terminated, _, info = env.step(np.ones(2))
+        peak_pitch = max(peak_pitch, info["pitch_rad"])
+        assert not terminated
+    assert 0.05 < peak_pitch < env.chair.theta_tip_rad  # bars touched, CoM never over the axle
+
+
+@pytest.mark.parametrize(("friction", "slides"), [(0.08, True), (1.0, False)])
+def test_braked_chair_slides_only_where_ground_friction_is_below_the_slope(friction, slides):
+    """Asserts that a braked chair on 6° slides iff μ < tan 6° = 0.105 (Coulomb friction)."""
+    env = WheelchairEnv(terrain="ramp", terrain_params={"angle_deg": 6.0, "friction": friction},
+                        push="none", sensors="ideal")
+    env.reset(seed=0)
+    env.set_parking_brake(True)
+    for _ in range(1000):
+        _, _, _, _, info = env.step(np.zeros(2))
+    assert (info["distance_m"] < -0.05) == slides

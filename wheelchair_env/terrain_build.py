@@ -16,9 +16,10 @@ Geometry:
 Contacts (see :data:`TORSIONAL_FRICTION`, :data:`ROLLING_FRICTION`): ``contype = conaffinity
 = 1`` so the chair's default-collision geoms touch the ground, ``condim = 3`` (tangential
 friction only; a wheel that asks for condim 4/6 raises it, MuJoCo takes the max of the two
-geoms), friction ``(Terrain.friction, 0.005, 0.0001)``. MuJoCo combines friction by the
-element-wise **max** of the two geoms (equal priority), and solref/solimp by solmix weights
-(defaults here), so the chair's own contact parameters decide wherever they are larger.
+geoms), friction ``(Terrain.friction, 0.005, 0.0001)``. Terrain geoms have
+``priority = GROUND_PRIORITY``, above every chair geom, so MuJoCo uses the *ground's* contact
+parameters for every chair-ground pair (without priority it would take the element-wise max of
+the two geoms, and a dry-tyre friction of 1.0 would hide a wet or icy ground).
 """
 
 from __future__ import annotations
@@ -82,7 +83,12 @@ def _quat(rot: np.ndarray) -> np.ndarray:
     return quat
 
 
+GROUND_PRIORITY = 2
+"""Contact priority of terrain geoms: higher than the chair's, so the ground decides friction."""
+
+
 def _set_contact(geom: mujoco.MjsGeom, friction: float) -> None:
+    geom.priority = GROUND_PRIORITY
     geom.contype = 1
     geom.conaffinity = 1
     geom.condim = CONDIM

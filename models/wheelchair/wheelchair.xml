@@ -34,7 +34,7 @@
         <!-- damping: B_M/2, hub drag + rolling resistance lumped as viscous (README). -->
         <joint type="hinge" axis="0 1 0" damping="0.45"/>
         <geom type="cylinder" size="0.305 0.016" zaxis="0 1 0" group="3" density="0"
-              priority="1" friction="1.0 0.005 0.0001"/>
+              friction="1.0 0.005 0.0001"/>
       </default>
       <default class="caster_swivel">
         <joint type="hinge" axis="0 0 1" damping="0.02"/>
@@ -42,7 +42,7 @@
       <default class="caster_wheel">
         <joint type="hinge" axis="0 1 0" damping="0.002"/>
         <geom type="cylinder" size="0.075 0.014" zaxis="0 1 0" group="3" density="0"
-              priority="1" friction="1.0 0.005 0.0001"/>
+              friction="1.0 0.005 0.0001"/>
       </default>
       <default class="hub_motor">
         <!-- gear = peak hub-motor torque per wheel (N·m); action in [-1, 1]. -->
