@@ -1,0 +1,120 @@
+"""Closed-loop tests of the paper's controllers in WheelchairSlope-v0 (SPEC §3-§6 claims)."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import wheelchair_env  # noqa: F401  (registers the env)
+from controllers import as_policy, make_controller
+from wheelchair_env.faults import gyro_noise_burst
+from wheelchair_env.push import PushStrokes
+from wheelchair_env.sensors import SensorConfig
+
+
+def _run(name, seconds, terrain="flat", terrain_params=None, push="none", sensors="default",
+         **params):
+    env = gym.make("WheelchairSlope-v0", terrain=terrain, terrain_params=terrain_params,
+                   push=push, sensors=sensors)
+    u = env.unwrapped
+    ctrl = make_controller(name, **params)
+    policy = as_policy(ctrl, u.chair, u.control_dt)
+    obs, info = env.reset(seed=0)
+    rows, tipped = [], False
+    for _ in range(round(seconds / u.control_dt)):
+        obs, _, term, _, info = env.step(policy(obs))
+        rows.append((info, ctrl.record, obs))
+        if term:
+            tipped = info["tipped"]
+            break
+    env.close()
+    return rows, tipped, u.chair
+
+
+HARD_PUSH = PushStrokes.single(15.0, 0.3, 0.5)  # 15 N·m per wheel for 0.5 s, from 0.3 s
+
+
+def test_alpha_law_survives_a_push_that_tips_the_conventional_unit():
+    """Asserts the constant-α unit tips on a hard push and the α law (β = 3) does not."""
+    _, tipped_conv, _ = _run("conventional", 2.0, push=HARD_PUSH)
+    rows, tipped_paper, _ = _run("paper", 2.0, push=HARD_PUSH, beta=3.0)
+    assert tipped_conv
+    assert not tipped_paper
+    assert max(r[0]["phi_rad"] for r in rows) < -0.1  # a margin of > 0.1 rad to the balance
+
+
+def test_weaker_beta_lets_the_pitch_come_closer_to_the_balance_point():
+    """Asserts peak φ at β = 0.5 is closer to 0 than at β = 3 (paper's Fig. 11 ordering)."""
+    peaks = {}
+    for beta in (0.5, 3.0):
+        rows, tipped, _ = _run("paper", 2.0, push=HARD_PUSH, beta=beta)
+        assert not tipped
+        peaks[beta] = max(r[0]["phi_rad"] for r in rows)
+    assert peaks[0.5] > peaks[3.0] + 0.05
+
+
+@pytest.mark.parametrize("angle_deg", [5.0, -5.0])
+def test_gravity_compensation_creeps_at_d_over_b_plus_bd(angle_deg):
+    """Asserts a parked-free chair on a 5° ramp creeps at d/(B+Bd) (10 %), torque ≈ −Bd/(B+Bd)·d.
+
+    10 %: the real chair's damping and rolling losses differ from the summary's Bf by a
+    fraction of an N·m·s/rad against B + Bd ≈ 41. Downhill (−5°) the same torque magnitude brakes.
+    """
+    rows, tipped, chair = _run("paper", 3.0, terrain="ramp",
+                               terrain_params={"angle_deg": angle_deg})
+    assert not tipped
+    bd = 40.0
+    d = -chair.total_mass_kg * chair.gravity_m_s2 * chair.wheel_radius_m * math.sin(
+        math.radians(angle_deg))
+    b = chair.wheel_axis_damping_nms
+    w = np.mean([np.mean(r[0]["wheel_speed_rad_s"]) for r in rows[-500:]])
+    torque = np.mean([np.sum(r[0]["motor_torque_nm"]) for r in rows[-1000:]])
+    assert w == pytest.approx(d / (b + bd), rel=0.10)
+    assert torque == pytest.approx(-bd / (b + bd) * d, rel=0.10)
+    # the observer separates the slope: d̂f ≈ d
+    assert np.mean([r[1].d_f for r in rows[-500:]]) == pytest.approx(d, rel=0.05)
+
+
+def test_without_compensation_the_chair_accelerates_down_the_ramp():
+    """Asserts the bare chair is already 5× faster than the compensated creep after 3 s."""
+    rows, _, _ = _run("none", 3.0, terrain="ramp", terrain_params={"angle_deg": 5.0})
+    assert abs(np.mean(rows[-1][0]["wheel_speed_rad_s"])) > 5 * 0.64
+
+
+def test_lateral_compensation_at_least_halves_the_heading_drift_on_a_5deg_cross_slope():
+    """Asserts |heading| after 10 m on a 5° cross slope is at most half the uncompensated one."""
+    heads = {}
+    for lateral in (False, True):
+        rows, tipped, _ = _run("paper", 8.0, terrain="cross_slope",
+                               terrain_params={"angle_deg": 5.0}, push="default",
+                               lateral=lateral)
+        assert not tipped
+        at = next(r for r in rows if r[0]["distance_m"] >= 10.0)
+        heads[lateral] = abs(at[0]["heading_rad"])
+    assert heads[False] > 0.1  # the drift is real
+    assert heads[True] <= 0.5 * heads[False]
+
+
+def test_observer_pitch_survives_the_gyro_burst_where_gyro_integration_drifts():
+    """Asserts θ̂p stays within 5 mrad of the truth after the 10 s gyro burst, while the
+    integrated gyro (bias 0.005 rad/s std at reset + walk) drifts at least twice as far.
+
+    Measured (seed 0): observer 2.1 mrad, integrated gyro 9.0 mrad.
+    """
+    sensors = SensorConfig(faults=(gyro_noise_burst(),))
+    rows, tipped, _ = _run("paper", 12.0, push="default", sensors=sensors)
+    assert not tipped
+    dt = rows[1][0]["time_s"] - rows[0][0]["time_s"]
+    truth = np.array([r[0]["pitch_rad"] for r in rows])
+    est = np.array([r[1].theta_p for r in rows])
+    gyro = np.array([-r[2]["gyro"][1] for r in rows])
+    integ = truth[0] + np.cumsum(gyro) * dt
+    t = np.array([r[0]["time_s"] for r in rows])
+    after = t >= 10.0
+    err_obs = np.max(np.abs(est[after] - truth[after]))
+    err_int = np.max(np.abs(integ[after] - truth[after]))
+    assert err_obs < 0.005
+    assert err_int > 2 * err_obs
