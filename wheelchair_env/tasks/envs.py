@@ -20,7 +20,7 @@ _SPACES = """
     ``Dict`` of measurements (noisy, quantised; never ground truth), as in ``WheelchairSlope-v0``:
     ``encoder`` (2,) rad, wheel angle relative to the frame; ``gyro`` (3,) rad/s, frame axes
     (ωp = −gyro[1], + nose-up); ``accelerometer`` (3,) m/s²; ``pushrim_torque`` (2,) N·m,
-    + forward. Wrap in ``gymnasium.wrappers.FlattenObservation`` for a ``Box(11,)``.
+    + forward. Wrap in ``gymnasium.wrappers.FlattenObservation`` for a ``Box(10,)``.
 """
 
 _START = """
