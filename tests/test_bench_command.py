@@ -1,0 +1,70 @@
+"""The ``bench`` sub-command: parser, leaderboard files, determinism over --jobs (issue 5)."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+
+from scenarios import bench_command
+from scenarios.leaderboard import CSV_COLUMNS
+from wheelchair_env.tasks import TASK_IDS
+
+TASKS = ["WheelchairTipOver-v0", "WheelchairDescent-v0"]
+STEPS = "60"
+"""Steps per bench episode in these tests (0.06 s): the harness, not the physics, is tested."""
+
+
+def _parse(argv):
+    parser = argparse.ArgumentParser(prog="wheelchair-testbed")
+    sub = parser.add_subparsers(dest="command", required=True)
+    bench_command.add_parser(sub)
+    return parser.parse_args(argv)
+
+
+def test_parser_defaults_are_every_task_and_every_baseline():
+    """Asserts that bare `bench` runs all six tasks and the four baselines."""
+    args = _parse(["bench"])
+    assert args.tasks == list(TASK_IDS)
+    assert args.policies == ["none", "conventional", "paper", "random"]
+    assert args.episodes == bench_command.DEFAULT_EPISODES and args.jobs == 1
+    assert args.func is bench_command.run
+
+
+def test_run_writes_markdown_and_csv_leaderboards(tmp_path, capsys):
+    """Asserts that run() writes leaderboard.md/.csv/episodes.csv with one row per pair."""
+    args = _parse(["bench", "--tasks", *TASKS, "--policies", "none", "random", "--episodes",
+                   "2", "--max-episode-steps", STEPS, "--out", str(tmp_path)])
+    assert bench_command.run(args) == 0
+    with open(tmp_path / "leaderboard.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert tuple(rows[0]) == CSV_COLUMNS
+    assert {(r["env_id"], r["policy"]) for r in rows} == {
+        (t, p) for t in TASKS for p in ("none", "random")}
+    assert all(r["episodes"] == "2" for r in rows)
+    md = (tmp_path / "leaderboard.md").read_text()
+    for t in TASKS:
+        assert f"### {t}" in md
+    assert md.count("| 1 |") == 2  # one ranked table per task
+    with open(tmp_path / "episodes.csv", newline="") as f:
+        assert len(list(csv.DictReader(f))) == 2 * 2 * 2
+    assert "wrote" in capsys.readouterr().out
+
+
+def test_leaderboard_is_the_same_with_one_or_two_jobs(tmp_path):
+    """Asserts that --jobs 2 writes byte-identical CSVs to --jobs 1."""
+    out = {}
+    for jobs in ("1", "2"):
+        args = _parse(["bench", "--tasks", TASKS[0], "--policies", "random", "paper",
+                       "--episodes", "2", "--max-episode-steps", STEPS, "--jobs", jobs,
+                       "--out", str(tmp_path / jobs)])
+        assert bench_command.run(args) == 0
+        out[jobs] = ((tmp_path / jobs / "leaderboard.csv").read_text(),
+                     (tmp_path / jobs / "episodes.csv").read_text())
+    assert out["1"] == out["2"]
+
+
+def test_unknown_task_exits_with_status_2_and_names_the_choices(tmp_path, capsys):
+    """Asserts that a bad task id gives exit status 2 and lists the valid ids."""
+    args = _parse(["bench", "--tasks", "WheelchairMoon-v0", "--out", str(tmp_path)])
+    assert bench_command.run(args) == 2
+    assert "WheelchairHillClimb-v0" in capsys.readouterr().err

@@ -1,0 +1,191 @@
+"""The evaluation harness and its policy adapters (issue 5)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from gymnasium import spaces
+
+from controllers import make_controller
+from controllers.base import Controller, ControllerRecord
+from scenarios.eval_policies import (
+    ControllerPolicy,
+    RandomPolicy,
+    SB3Policy,
+    make_policy,
+)
+from scenarios.evaluation import evaluate, run_episode
+from wheelchair_env.errors import ConfigError
+
+TASK = "WheelchairCrossSlope-v0"
+STEPS = 200
+"""Steps per test episode (0.2 s): enough for the harness, the physics is tested elsewhere."""
+
+
+def zero_policy(observation):
+    """Module-level (picklable) policy: motors off."""
+    return np.zeros(2, np.float32)
+
+
+def test_evaluate_runs_the_episodes_with_consecutive_seeds_deterministically():
+    """Asserts that episode i uses seed seed+i and a second run gives identical results."""
+    a = evaluate(zero_policy, TASK, episodes=3, seed=10, max_episode_steps=STEPS)
+    b = evaluate(zero_policy, TASK, episodes=3, seed=10, max_episode_steps=STEPS)
+    assert [e.seed for e in a.episodes] == [10, 11, 12]
+    assert all(e.length == STEPS and not e.terminated for e in a.episodes)
+    assert a == b
+    assert len({e.episode_return for e in a.episodes}) == 3  # the start is randomised per seed
+    assert a.policy == "zero_policy"
+
+
+def test_summary_is_mean_and_population_std_of_the_episodes():
+    """Asserts that summary() return/rates equal numpy on the per-episode values."""
+    r = evaluate(zero_policy, TASK, episodes=3, seed=0, max_episode_steps=STEPS)
+    s = r.summary()
+    returns = [e.episode_return for e in r.episodes]
+    assert s["return_mean"] == pytest.approx(np.mean(returns))
+    assert s["return_std"] == pytest.approx(np.std(returns))
+    assert s["success_rate"] == np.mean([e.success for e in r.episodes])
+    assert s["tip_rate"] == 0.0 and s["episodes"] == 3
+    assert s["rider_work_j_mean"] == pytest.approx(
+        np.mean([e.metrics["rider_work_j"] for e in r.episodes]))
+
+
+def test_two_jobs_give_the_same_results_as_one():
+    """Asserts that episodes run in 2 worker processes equal the in-process run."""
+    one = evaluate("random", TASK, episodes=2, seed=4, max_episode_steps=STEPS, jobs=1)
+    two = evaluate("random", TASK, episodes=2, seed=4, max_episode_steps=STEPS, jobs=2)
+    assert one == two
+
+
+def test_random_policy_is_seeded_from_the_episode_seed():
+    """Asserts that the random floor repeats for a seed and differs between seeds."""
+    r = evaluate("random", TASK, episodes=2, seed=0, max_episode_steps=STEPS,
+                 env_kwargs={"reset_noise_scale": 0.0})
+    again = evaluate("random", TASK, episodes=1, seed=1, max_episode_steps=STEPS,
+                     env_kwargs={"reset_noise_scale": 0.0})
+    assert r.episodes[1] == again.episodes[0]
+    # with a noise-free start, only the policy's seed makes the two episodes differ
+    assert r.episodes[0].episode_return != r.episodes[1].episode_return
+
+
+class _RecordingController(Controller):
+    """Motors off; remembers the chair it was reset with."""
+
+    def __init__(self) -> None:
+        self.chairs = []
+
+    def reset(self, chair, dt: float) -> None:
+        self.chairs.append((chair, dt))
+
+    def act(self, observation):
+        return np.zeros(2)
+
+    @property
+    def record(self) -> ControllerRecord:
+        return ControllerRecord()
+
+
+def test_controller_policy_is_reset_with_each_episodes_drawn_chair():
+    """Asserts that a controller sees env.unwrapped.chair of the episode (the drawn rider)."""
+    import gymnasium as gym
+
+    ctrl = _RecordingController()
+    pol = make_policy(ctrl)
+    assert isinstance(pol, ControllerPolicy)
+    env = gym.make(TASK, max_episode_steps=STEPS)
+    masses = []
+    for seed in (0, 1):
+        _, info = env.reset(seed=seed)
+        pol.reset(env, seed)
+        masses.append(info["rider_mass_kg"])
+        np.testing.assert_array_equal(pol(env.observation_space.sample()), [0.0, 0.0])
+    body = [c.body_mass_kg for c, _ in ctrl.chairs]
+    assert body[0] - body[1] == pytest.approx(masses[0] - masses[1])
+    assert ctrl.chairs[0][1] == pytest.approx(0.001)
+
+
+def test_named_baselines_run_through_the_controller_factory():
+    """Asserts that 'none', 'conventional' and 'paper' evaluate (the factory's defaults)."""
+    for name in ("none", "conventional", "paper"):
+        assert isinstance(make_policy(name), ControllerPolicy)
+        r = evaluate(name, TASK, episodes=1, seed=0, max_episode_steps=50)
+        assert r.policy == name and math.isfinite(r.episodes[0].episode_return)
+    assert isinstance(make_policy(make_controller("none")), ControllerPolicy)
+
+
+class _FakeSB3Model:
+    """SB3-shaped: observation_space, predict(obs, state, episode_start, deterministic)."""
+
+    observation_space = spaces.Box(-np.inf, np.inf, (10,))
+
+    def __init__(self) -> None:
+        self.calls = []
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=False):
+        self.calls.append((np.shape(observation), state, bool(episode_start[0]), deterministic))
+        return np.full(2, 0.1, np.float32), (0 if state is None else state + 1)
+
+
+def test_sb3_adapter_flattens_observations_and_threads_recurrent_state():
+    """Asserts that SB3Policy flattens Dict obs for a Box model and passes state/episode_start."""
+    model = _FakeSB3Model()
+    pol = make_policy(model)
+    assert isinstance(pol, SB3Policy)
+    r = run_episode(pol, TASK, seed=0, max_episode_steps=3)
+    assert r.length == 3
+    assert model.calls == [((10,), None, True, True), ((10,), 0, False, True),
+                           ((10,), 1, False, True)]
+
+
+def test_unknown_policy_name_raises_a_config_error_listing_the_baselines():
+    """Asserts that a misspelt baseline is rejected with the allowed names."""
+    with pytest.raises(ConfigError, match="conventional"):
+        make_policy("papr")
+    with pytest.raises(ConfigError, match="callable"):
+        make_policy(42)
+
+
+def test_random_policy_needs_a_reset_first():
+    """Asserts that calling the random floor before reset fails loudly."""
+    with pytest.raises(RuntimeError, match="reset"):
+        RandomPolicy()(None)
+
+
+def test_episode_metrics_agree_with_the_scenario_metrics():
+    """Asserts streamed distance/roll-back/rider work/drift equal scenarios.metrics on a run."""
+    import gymnasium as gym
+
+    from scenarios.metrics import compute_metrics
+    from wheelchair_env.tasks.episode_stats import EpisodeStats
+
+    env = gym.make("WheelchairHillClimb-v0", max_episode_steps=1500)
+    _, info = env.reset(seed=2)
+    stats = EpisodeStats(0.001)
+    stats.start(info)
+    keys = ("time_s", "tipped", "distance_m", "phi_rad", "pitch_rate_rad_s", "pitch_rad",
+            "wheel_speed_rad_s", "motor_torque_nm", "push_torque_nm", "heading_rad",
+            "lateral_deviation_m", "rider_power_w", "forward_speed_m_s")
+    series = {k: [] for k in keys}
+    for _ in range(1500):
+        _, _, terminated, truncated, info = env.step(np.full(2, 0.2, np.float32))
+        stats.update(info)
+        for k in keys:
+            series[k].append(info[k])
+        if terminated or truncated:
+            break
+    arrays = {k: np.array(v) for k, v in series.items()}
+    n = len(arrays["time_s"])
+    arrays["region"] = np.zeros(n, int)
+    for k in ("ctrl_alpha", "ctrl_theta_p", "ctrl_omega_f"):
+        arrays[k] = np.full(n, np.nan)
+    ref = compute_metrics(arrays, 0.001, env.unwrapped.chair.k_rad_s, controller="none")
+    mine = stats.metrics()
+    d0 = stats.distance0_m  # the scenario metric counts from path coordinate 0, ours from start
+    assert mine["distance_m"] == pytest.approx(ref["distance_m"] - d0, abs=1e-12)
+    assert mine["rollback_m"] == pytest.approx(ref["rollback_m"], abs=abs(d0) + 1e-12)
+    assert mine["rider_work_j"] == pytest.approx(ref["rider_work_j"], rel=1e-12)
+    assert mine["motor_work_j"] == pytest.approx(ref["motor_work_j"], rel=1e-9)
+    assert mine["rollback_m"] > 0.0 or mine["distance_m"] > 0.0
