@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pickle
 import subprocess
 import sys
 import warnings
@@ -165,6 +166,19 @@ def test_start_options_set_rolling_speed_heading_and_push_phase():
     t = np.arange(1, 1001) * 1e-3
     assert np.all(np.array(pushes)[t < 0.8 - 1e-9] == 0.0)  # start 0.5 s + phase 0.3 s
     assert max(pushes) > 10.0
+
+
+def test_a_pickled_task_env_continues_the_same_episode():
+    """Asserts that pickle round-trips a task env mid-episode (workers, SB3 SubprocVecEnv)."""
+    env = gym.make("WheelchairHillClimb-v0", max_episode_steps=SHORT).unwrapped
+    env.reset(seed=9)
+    acts = _actions(50)
+    for a in acts[:20]:
+        env.step(a)
+    clone = pickle.loads(pickle.dumps(env))
+    for a in acts[20:]:
+        assert env.step(a)[1] == clone.step(a)[1]
+    assert clone.chair == env.chair
 
 
 def test_unknown_reset_option_raises_a_config_error_listing_the_keys():

@@ -71,7 +71,7 @@ def _task_doc(spec: TaskSpec, description: str) -> str:
     crit = ", ".join(f"{k} = {v:g}" for k, v in vars(spec.success).items() if v is not None)
     finish = (f" or (success) once {spec.finish_distance_m:g} m along the path"
               if spec.finish_distance_m is not None else "")
-    params = ", ".join(f"{k}={v:g}" for k, v in spec.terrain_params.items())
+    params = ", ".join(f"{k}={v:g}" for k, v in spec.terrain_params)
     return f"""``{spec.env_id}``: {spec.summary}.
 
     ## Description

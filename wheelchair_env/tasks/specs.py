@@ -53,7 +53,9 @@ class TaskSpec:
         env_id: the registered id, e.g. ``"WheelchairHillClimb-v0"``.
         summary: one line for tables.
         terrain: terrain preset name (``wheelchair_env.terrain.PRESETS``).
-        terrain_params: preset parameters.
+        terrain_params: preset parameters (a mapping; stored as sorted ``(name, value)`` pairs
+            so the spec stays immutable and picklable; ``dict(spec.terrain_params)`` gives it
+            back).
         push: the scripted rider (its ``phase_s`` is randomised when it is a PushStrokes).
         reward_terms: the additive terms; ``reward = Σ terms``.
         success: when an episode counts as a success.
@@ -66,7 +68,7 @@ class TaskSpec:
     env_id: str
     summary: str
     terrain: str
-    terrain_params: Mapping[str, Any]
+    terrain_params: Mapping[str, Any] | tuple[tuple[str, Any], ...]
     push: PushModel
     reward_terms: tuple[RewardTerm, ...]
     success: SuccessCriteria
@@ -75,7 +77,7 @@ class TaskSpec:
     randomization: Randomization = field(default_factory=Randomization)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "terrain_params", MappingProxyType(dict(self.terrain_params)))
+        object.__setattr__(self, "terrain_params", tuple(sorted(dict(self.terrain_params).items())))
         object.__setattr__(self, "reward_terms", tuple(self.reward_terms))
         names = [t.name for t in self.reward_terms]
         if not names or len(set(names)) != len(names):
