@@ -7,6 +7,8 @@ from the spec by :func:`_task_doc`, so the docs cannot drift from what the task 
 
 from __future__ import annotations
 
+import math
+
 from wheelchair_env.push import NoPush, PushStrokes
 from wheelchair_env.tasks.specs import CONTROL_HZ, TaskSpec, get_task
 from wheelchair_env.tasks.task_env import WheelchairTaskEnv
@@ -23,17 +25,23 @@ _SPACES = """
     + forward. Wrap in ``gymnasium.wrappers.FlattenObservation`` for a ``Box(10,)``.
 """
 
-_START = """
+def _start_text(spec: TaskSpec) -> str:
+    r = spec.randomization
+    n = r.nominal_rider
+    return f"""
     ## Starting State
     The chair stands on the terrain at path coordinate 0, settled 0.3 s with brakes on, then
-    released (the env's start). From the seed (``env.np_random``), scaled by
-    ``reset_noise_scale``: rider mass 75 ± 25 kg (inertia ∝ mass), rider CoM ± 3 cm forward and
-    ± 3 cm up; the first push stroke delayed by U(0, 1) stroke periods; rolling at ± 0.05 m/s;
-    heading ± 1° about the surface normal. ``env.unwrapped.chair`` is the drawn chair after
-    ``reset``. ``reset_noise_scale=0``: exact nominal start. ``reset(options=...)`` may fix any
-    part: ``rider`` (RiderConfig), ``push_phase_s``, ``initial_speed_m_s``,
-    ``initial_heading_rad``.
+    released (the env's start). From the seed (``env.np_random``), uniform, half-widths scaled
+    by ``reset_noise_scale``: rider mass {n.mass_kg:g} ± {r.rider_mass_kg:g} kg (inertia ∝
+    mass), rider CoM {n.com_forward_m:g} ± {r.rider_com_forward_m:g} m ahead of and
+    {n.com_height_m:g} ± {r.rider_com_height_m:g} m above the axle; the first push stroke
+    delayed by U(0, {r.push_phase_fraction:g}) stroke periods; rolling at ±
+    {r.initial_speed_m_s:g} m/s; heading ± {math.degrees(r.initial_heading_rad):g}° about the
+    surface normal. ``env.unwrapped.chair`` is the drawn chair after ``reset``.
+    ``reset_noise_scale=0``: the exact nominal start. ``reset(options=...)`` may fix any part:
+    ``rider`` (RiderConfig), ``push_phase_s``, ``initial_speed_m_s``, ``initial_heading_rad``.
 """
+
 
 _ARGS = """
     ## Arguments
@@ -69,7 +77,7 @@ def _task_doc(spec: TaskSpec, description: str) -> str:
         for t in spec.reward_terms
     )
     crit = ", ".join(f"{k} = {v:g}" for k, v in vars(spec.success).items() if v is not None)
-    finish = (f" or (success) once {spec.finish_distance_m:g} m along the path"
+    finish = (f", or (a success) once {spec.finish_distance_m:g} m along the path"
               if spec.finish_distance_m is not None else "")
     params = ", ".join(f"{k}={v:g}" for k, v in spec.terrain_params)
     return f"""``{spec.env_id}``: {spec.summary}.
@@ -88,11 +96,11 @@ def _task_doc(spec: TaskSpec, description: str) -> str:
 {rows}
 
     ``info["is_success"]``: not tipped and {crit or "nothing more"} (scenario metric names).
-{_START}
+{_start_text(spec)}
     ## Episode End
-    ``terminated`` when the chair tips over backwards (the env's test), on a MuJoCo warning,
-    {finish or "and not otherwise"}. Truncated after {spec.max_episode_steps} steps
-    ({spec.episode_s:g} s).
+    ``terminated`` when the chair tips over backwards (the env's test), on a MuJoCo
+    warning{finish}. Truncated after {spec.max_episode_steps} steps
+    ({spec.episode_s:g} s at {CONTROL_HZ} Hz).
 {_ARGS}"""
 
 
