@@ -98,7 +98,7 @@ def _task_doc(spec: TaskSpec, description: str) -> str:
     ``info["is_success"]``: not tipped and {crit or "nothing more"} (scenario metric names).
 {_start_text(spec)}
     ## Episode End
-    ``terminated`` when the chair tips over backwards (the env's test), on a MuJoCo
+    ``terminated`` when the chair tips over backwards (the env's test) or on a MuJoCo
     warning{finish}. Truncated after {spec.max_episode_steps} steps
     ({spec.episode_s:g} s at {CONTROL_HZ} Hz).
 {_ARGS}"""
