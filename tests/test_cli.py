@@ -1,0 +1,94 @@
+"""Tests of the ``wheelchair-testbed`` command line (``scenarios.cli:main``, the entry point)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from scenarios.cli import main
+from scenarios.metrics import METRIC_NAMES
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_list_names_every_builtin_and_the_documented_parameters(capsys):
+    """Asserts that `list` shows the scenarios and the --set names of the issue."""
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    for word in ("tip-over", "hold-on-hill", "observer", "beta", "alpha_max", "bd", "jd",
+                 "slope_deg", "rider_mass_kg", "lateral", "gravity"):
+        assert word in out
+
+
+def test_run_writes_metrics_json_with_every_metric(tmp_path, capsys):
+    """Asserts that `run` writes DIR/metrics.json with all metrics and the --set values."""
+    out = tmp_path / "run"
+    code = main(["run", "hold-on-hill", "--set", "duration_s=0.5", "--set", "bd=20",
+                 "--seed", "7", "--out", str(out)])
+    assert code == 0
+    m = json.loads((out / "metrics.json").read_text())
+    assert set(METRIC_NAMES) <= set(m)
+    assert m["params"] == {"duration_s": 0.5, "bd": 20.0, "seed": 7} and m["seed"] == 7
+    assert "rollback_m" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["run", "no-such-scenario"], "no-such-scenario"),
+    (["run", "tip-over", "--set", "beta=500"], "beta = 500.0"),
+    (["run", "tip-over", "--set", "nonsense=1"], "nonsense"),
+    (["run", "tip-over", "--set", "gravity=maybe"], "on or off"),
+    (["run", "hill-climb", "--set", "slope_deg=12"], "slope_deg"),
+    (["run", "tip-over", "--controller", "none", "--set", "beta=1"], "only with controller"),
+    (["sweep", "tip-over", "--grid", "beta=0.5,abc"], "beta"),
+    (["sweep", "tip-over", "--grid", "beta"], "--grid"),
+    (["run", "tip-over", "--bogus"], "--bogus"),
+])
+def test_errors_exit_2_with_one_line_and_write_nothing(tmp_path, capsys, argv, needle):
+    """Asserts that a bad scenario, name or value exits 2 with one stderr line, no files."""
+    out = tmp_path / "never"
+    code = main([*argv, "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert len(err.strip().splitlines()) == 1 and needle in err
+    assert not out.exists()
+
+
+def test_the_module_entry_point_runs_as_a_process(tmp_path):
+    """Asserts that `python -m scenarios` (same main as the console script) exits 2 on error."""
+    r = subprocess.run([sys.executable, "-m", "scenarios", "run", "tip-over", "--set",
+                        "rider_mass_kg=500", "--out", str(tmp_path / "x")],
+                       cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2
+    assert r.stderr.strip().splitlines() == [r.stderr.strip()]
+    assert "rider_mass_kg = 500.0" in r.stderr and not (tmp_path / "x").exists()
+
+
+def test_bench_says_not_available_when_its_module_is_missing(monkeypatch, capsys):
+    """Asserts that `bench` without scenarios/bench_command.py exits 2 saying so."""
+    monkeypatch.setitem(sys.modules, "scenarios.bench_command", None)
+    assert main(["bench"]) == 2
+    assert "not available" in capsys.readouterr().err
+
+
+def test_demo_writes_tables_figures_and_one_recording(tmp_path):
+    """Asserts that `demo` (on a short horizon) writes its tables, figures and the .rrd."""
+    out = tmp_path / "demo"
+    assert main(["demo", "--out", str(out), "--jobs", "2", "--set", "duration_s=0.3"]) == 0
+    for name in ("tip-over_beta.md", "hold-on-hill_bd.csv", "hill-climb_bd.md",
+                 "tip-over_phase_plane.png", "hold-on-hill_torques.png", "tip-over.rrd"):
+        assert (out / name).stat().st_size > 0
+    table = (out / "tip-over_beta.md").read_text()
+    assert "conventional α=3" in table and "paper β=3" in table
+
+
+def test_report_writes_the_four_paper_figures(tmp_path):
+    """Asserts that `report` writes the phase-plane, observer, torque and heading figures."""
+    out = tmp_path / "report"
+    assert main(["report", "--out", str(out), "--jobs", "2", "--set", "duration_s=0.3"]) == 0
+    for name in ("phase_plane.png", "observer.png", "torques.png", "heading_cross_slope.png",
+                 "report_metrics.md"):
+        assert (out / name).stat().st_size > 0

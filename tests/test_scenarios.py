@@ -1,0 +1,134 @@
+"""Tests of scenarios: TOML data and validation, every built-in, metrics' physical meaning."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from scenarios.library import builtin_names, load
+from scenarios.metrics import METRIC_NAMES, compute_metrics
+from scenarios.params import apply_params
+from scenarios.runner import run_scenario
+from scenarios.scenario import load_scenario_file, scenario_from_dict
+from wheelchair_env.errors import ConfigError
+
+SHORT_S = "0.3"
+"""Horizon of the smoke runs, s: long enough for the observer and the push to start (0.3 s =
+300 control steps), short enough that all built-ins run in a few seconds."""
+
+ID_KEYS = ("scenario", "controller", "params", "seed")
+
+
+def test_the_seven_scenarios_of_the_issue_are_built_in():
+    """Asserts that every scenario named in issue 4 is a built-in."""
+    expected = {"tip-over", "hill-climb", "hold-on-hill", "descent", "cross-slope", "observer",
+                "course"}
+    assert expected <= set(builtin_names())
+
+
+@pytest.mark.parametrize("name", builtin_names())
+def test_every_builtin_runs_on_a_short_horizon_and_reports_every_metric(name):
+    """Asserts that each built-in runs and reports every metric key plus the run's identity."""
+    s, values = apply_params(load(name), [("duration_s", SHORT_S)])
+    m = run_scenario(s, values).metrics
+    assert set(m) == set(METRIC_NAMES) | set(ID_KEYS)
+    assert m["scenario"] == name and m["params"] == {"duration_s": 0.3}
+    assert m["simulated_s"] == pytest.approx(0.3, abs=1e-9)
+    assert not m["tipped"] and m["physics_error"] is None
+
+
+def test_an_unknown_key_is_rejected_naming_it_and_the_allowed_keys():
+    """Asserts that a typo in a scenario table raises ConfigError naming key and allowed keys."""
+    with pytest.raises(ConfigError, match=r"rider\.mass_kgg.*allowed: keys .*mass_kg"):
+        scenario_from_dict({"name": "x", "rider": {"mass_kgg": 70}})
+    with pytest.raises(ConfigError, match=r"^durration_s .*allowed: keys .*duration_s"):
+        scenario_from_dict({"name": "x", "durration_s": 3})
+    with pytest.raises(ConfigError, match=r"push\[0\]\.peak"):
+        scenario_from_dict({"name": "x", "push": [{"type": "strokes", "peak": 3}]}).validate()
+
+
+def test_a_user_scenario_file_loads_without_code_changes(tmp_path):
+    """Asserts that a TOML file written by a user is a runnable scenario."""
+    p = tmp_path / "mine.toml"
+    p.write_text('name = "mine"\nduration_s = 0.2\n[terrain]\npreset = "ramp"\nangle_deg = 3.0\n'
+                 '[[push]]\ntype = "none"\n[controller]\nname = "conventional"\n'
+                 '[controller.params]\nalpha = 2.0\n', encoding="utf-8")
+    s = load(str(p))
+    assert s.terrain_params == {"angle_deg": 3.0} and s.controller_params == {"alpha": 2.0}
+    assert run_scenario(s).metrics["simulated_s"] == pytest.approx(0.2)
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "bad"\n[controller]\nname = "paper"\n[controller.params]\n'
+                   'betta = 3\n', encoding="utf-8")
+    with pytest.raises(ConfigError, match="betta"):
+        load_scenario_file(bad)
+
+
+def test_set_values_out_of_range_or_for_the_wrong_controller_are_rejected():
+    """Asserts that --set checks ranges, names and whether the parameter applies."""
+    s = load("tip-over")
+    with pytest.raises(ConfigError, match=r"beta = 500.0 .*\[0.0, 100.0\]"):
+        apply_params(s, [("beta", "500")])
+    with pytest.raises(ConfigError, match="only with controller 'paper'"):
+        apply_params(s, [("controller", "conventional"), ("bd", "10")])
+    with pytest.raises(ConfigError, match="only on terrains"):
+        apply_params(s, [("slope_deg", "3")])
+    s2, values = apply_params(s, [("alpha_max", "2"), ("controller", "conventional")])
+    assert s2.controller_params == {"alpha": 2.0} and values["controller"] == "conventional"
+
+
+def test_more_bd_means_less_rollback_on_hold_on_hill():
+    """Asserts that a larger Bd rolls the unpushed chair back less (eq. 11: creep d/(B+Bd))."""
+    rollback = []
+    for bd in ("5", "80"):
+        s, v = apply_params(load("hold-on-hill"), [("duration_s", "3"), ("bd", bd)])
+        m = run_scenario(s, v).metrics
+        assert m["rider_work_j"] == 0.0  # no push at all
+        rollback.append(m["rollback_m"])
+    # Creep speed ∝ 1/(B + Bd): 16× more damping must at least halve the roll-back.
+    assert rollback[1] < 0.5 * rollback[0]
+
+
+def test_beta_3_does_not_tip_where_constant_alpha_tips():
+    """Asserts the paper's claim on tip-over: constant α = 3 tips, the α law with β = 3 does not
+    (Fig. 11), and the margin to the separatrix says so too."""
+    base = load("tip-over")
+    conv = run_scenario(apply_params(base, [("controller", "conventional"),
+                                            ("duration_s", "2.5")])[0]).metrics
+    law = run_scenario(apply_params(base, [("beta", "3"), ("duration_s", "2.5")])[0]).metrics
+    assert conv["tipped"] and conv["min_separatrix_margin_rad_s"] < 0.0
+    assert conv["time_in_region_c_s"] > 0.0
+    assert not law["tipped"] and law["min_separatrix_margin_rad_s"] > 0.0
+    assert law["time_in_region_c_s"] == 0.0
+    assert law["max_pitch_rad"] < conv["max_pitch_rad"]
+
+
+def _series(dist, n=None):
+    n = len(dist) if n is None else n
+    z = np.zeros(n)
+    z2 = np.zeros((n, 2))
+    return {"time_s": np.arange(1, n + 1) * 0.1, "tipped": np.zeros(n, bool),
+            "distance_m": np.asarray(dist, float), "phi_rad": np.full(n, -0.3),
+            "pitch_rate_rad_s": z, "wheel_speed_rad_s": z2, "motor_torque_nm": z2,
+            "push_torque_nm": z2, "heading_rad": np.linspace(0.0, 0.2, n), "pitch_rad": z,
+            "region": np.zeros(n, np.int8), "rider_power_w": np.ones(n),
+            "lateral_deviation_m": np.linspace(0.0, -1.0, n), "forward_speed_m_s": z,
+            "ctrl_alpha": np.full(n, math.nan), "ctrl_theta_p": np.full(n, math.nan),
+            "ctrl_omega_f": np.full(n, math.nan)}
+
+
+def test_metrics_follow_their_definitions_on_a_scripted_trajectory():
+    """Asserts roll-back, climb time, drift, work and n/a metrics on a hand-made trajectory."""
+    s = _series([0.0, 1.0, 2.0, 1.5, 0.5, 1.0, 3.2, 3.0])
+    m = compute_metrics(s, 0.1, 5.0, climb_distance_m=3.0, controller="none")
+    assert m["rollback_m"] == pytest.approx(1.5)  # from 2.0 back to 0.5
+    assert m["climb_time_s"] == pytest.approx(0.7)  # 7th sample at t = 0.7 s
+    assert m["distance_m"] == pytest.approx(3.0)
+    assert m["heading_drift_rad"] == pytest.approx(0.2)
+    assert m["lateral_deviation_m"] == pytest.approx(-1.0)
+    assert m["rider_work_j"] == pytest.approx(0.8)  # 1 W for 8 × 0.1 s
+    assert m["min_separatrix_margin_rad_s"] == pytest.approx(1.5)  # −kφ − ω = 5·0.3
+    assert m["observer_pitch_rmse_rad"] is None and m["max_alpha"] is None
+    assert m["tipped"] is False and m["tip_time_s"] is None
+    assert m["steady_motor_torque_nm"] == 0.0
