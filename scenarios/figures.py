@@ -100,8 +100,14 @@ def observer_figure(result: RunResult, path: Path, burst_s: float | None = 10.0)
     ax.plot(t, s["ctrl_omega_f"], "tab:orange", lw=1, label="observer ω̂f")
     ax.set(ylabel="wheel speed, rad/s")
     ax = axes[2]
-    ax.plot(t, s["ctrl_d_f"], "tab:orange", lw=1, label="observer d̂f")
-    ax.plot(t, s["ctrl_d_p"], "tab:blue", lw=1, label="observer d̂p")
+    c = result.chair
+    wheel = s["wheel_speed_rad_s"].mean(axis=1)
+    tau = s["push_torque_nm"].sum(axis=1) + s["motor_torque_nm"].sum(axis=1)
+    implied = (c.wheel_axis_inertia_kgm2 * np.gradient(wheel, dt) if len(t) > 1 else 0.0) \
+        + c.wheel_axis_damping_nms * wheel - tau
+    ax.plot(t, _lowpass(implied, dt, LOWPASS_TIME_S), color="0.6", lw=0.6,
+            label="Jf ω̇f + Bf ωf − τf from truth (low-pass)")
+    ax.plot(t, s["ctrl_d_f"], "tab:orange", lw=1, label="observer d̂f (wheel axis)")
     ax.set(ylabel="disturbance, N·m", xlabel="time, s")
     for ax in axes:
         if burst_s is not None and t[-1] > burst_s:

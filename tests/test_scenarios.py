@@ -132,3 +132,13 @@ def test_metrics_follow_their_definitions_on_a_scripted_trajectory():
     assert m["observer_pitch_rmse_rad"] is None and m["max_alpha"] is None
     assert m["tipped"] is False and m["tip_time_s"] is None
     assert m["steady_motor_torque_nm"] == 0.0
+
+
+def test_lateral_compensation_reduces_heading_drift_on_the_cross_slope():
+    """Asserts that the lateral compensator (SPEC §6) turns the chair downhill less."""
+    drift = {}
+    for lateral in ("on", "off"):
+        s, v = apply_params(load("cross-slope"), [("duration_s", "5"), ("lateral", lateral)])
+        drift[lateral] = abs(run_scenario(s, v).metrics["heading_drift_rad"])
+    # Measured 10 s: 0.077 rad with vs 0.196 rad without; ask for a clear (≥ 25 %) reduction.
+    assert drift["on"] < 0.75 * drift["off"]
