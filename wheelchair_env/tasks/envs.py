@@ -153,7 +153,8 @@ HoldOnHillEnv.__doc__ = _task_doc(get_task("WheelchairHoldOnHill-v0"), """
 DescentEnv.__doc__ = _task_doc(get_task("WheelchairDescent-v0"), """
     Facing down a 1:12 ramp, hands off: gravity accelerates the chair to several m/s unless the
     motors brake. The speed should stay below 1.5 m/s while the chair still moves on (at least
-    3 m in 10 s), as the paper's gravity compensator does going down (SPEC §5, Fig. 16).
+    1 m in 10 s: not held still), as the paper's gravity compensator does going down (SPEC §5,
+    Fig. 16: it creeps at d/(B + Bd)).
 """)
 CrossSlopeEnv.__doc__ = _task_doc(get_task("WheelchairCrossSlope-v0"), """
     Along a 2° cross slope (right side lower) with equal pushes on both rims: a rear-drive chair

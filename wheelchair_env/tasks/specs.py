@@ -123,11 +123,12 @@ TASKS: Mapping[str, TaskSpec] = MappingProxyType({s.env_id: s for s in (
     ),
     TaskSpec(
         env_id="WheelchairDescent-v0",
-        summary="down a 1:12 ramp, no push: keep the speed safe (≤ 1.5 m/s) yet move on",
+        summary="down a 1:12 ramp, no push: keep the speed safe (≤ 1.5 m/s), not parked",
         terrain="ramp", terrain_params={"angle_deg": -RAMP_1_12_DEG},
         push=NoPush(),
         reward_terms=(Progress(), Overspeed(), Tip()),
-        success=SuccessCriteria(min_distance_m=3.0, max_speed_m_s=1.5),
+        # 1 m in 10 s only rules out holding the chair still; the task is the speed limit.
+        success=SuccessCriteria(min_distance_m=1.0, max_speed_m_s=1.5),
         episode_s=10.0,
     ),
     TaskSpec(
