@@ -4,6 +4,12 @@
 (rider, push timing, initial speed and heading), the task's reward terms in place of the default
 reward, a success flag, and the task's own termination. Physics, sensors and the observation are
 the env's. The six registered tasks (``wheelchair_env.tasks.envs``) differ only in their spec.
+
+Coupling to the base class: until ``WheelchairEnv`` offers a public ``set_rider(rider)`` and
+start options in ``reset`` (``rider``, ``initial_speed_m_s``, ``initial_heading_rad``), this
+class refreshes the env's cached θtip and k after a rider swap (``_theta_tip``, ``_k``,
+``_check_terrain_supported``) and re-reads the sensors after the release (``_observe``,
+``_info``). Those are the only private members it touches.
 """
 
 from __future__ import annotations
@@ -131,7 +137,7 @@ class WheelchairTaskEnv(WheelchairEnv):
         stats = self.episode_stats
         delta = stats.update(info)
         motor = info["motor_torque_nm"]
-        peak = self._peak
+        peak = self.chair.peak_motor_torque_nm
         view = StepView(
             delta_distance_m=delta,
             speed_m_s=float(info["forward_speed_m_s"]),
