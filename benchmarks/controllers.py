@@ -2,13 +2,18 @@
 
 Prints, per control period at 1 kHz: bare ``mujoco.mj_step`` (n_substeps calls), one ``act()``
 of each controller, and the closed loop (``env.step`` + paper controller as a policy), each also
-as a ratio to bare physics. Target: closed loop ≤ 2× bare physics.
+as a ratio to bare physics. Targets (issue 3): act() of ``paper`` ≤ 10 µs, closed loop ≤ 2× bare
+physics.
 
-Run: ``.venv/bin/python benchmarks/controllers.py``
+Timing: the minimum over ``--repeats`` batches of ``--calls`` calls each (other processes on a
+shared machine only ever add time, so the minimum is the best estimate of the cost itself).
+
+Run: ``.venv/bin/python benchmarks/controllers.py [--calls N] [--repeats R]``
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
 import time
 from pathlib import Path
@@ -23,30 +28,40 @@ import mujoco  # noqa: E402
 import wheelchair_env  # noqa: E402, F401
 from controllers import as_policy, make_controller  # noqa: E402
 
-N = 5000
 
-
-def _per_call(fn, n: int = N) -> float:
-    t0 = time.perf_counter()
-    for _ in range(n):
-        fn()
-    return (time.perf_counter() - t0) / n
+def _per_call(fn, n: int, repeats: int) -> float:
+    """Seconds per call: the minimum over ``repeats`` batches of ``n`` calls."""
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(n):
+            fn()
+        best = min(best, (time.perf_counter() - t0) / n)
+    return best
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--calls", type=int, default=500, help="calls per batch")
+    parser.add_argument("--repeats", type=int, default=30, help="batches (minimum kept)")
+    args = parser.parse_args()
+    n, rep = args.calls, args.repeats
+    slow = max(1, n // 5), max(1, rep // 3)  # filterpy: fewer calls are enough
     env = gym.make("WheelchairSlope-v0", terrain="flat", push="default", control_hz=1000.0)
     u = env.unwrapped
     obs, _ = env.reset(seed=0)
+    for _ in range(300):  # rolling, casters aligned: a typical state
+        obs, *_ = env.step((0.1, 0.1))
     model, data = u.model, u.data
     nsub = u.n_substeps
-    bare = _per_call(lambda: mujoco.mj_step(model, data, nstep=nsub))
+    bare = _per_call(lambda: mujoco.mj_step(model, data, nstep=nsub), n, rep)
     print(f"bare mj_step × {nsub} per 1 ms period: {bare * 1e6:8.1f} µs  (1.00×)")
 
     for name, params in (("none", {}), ("conventional", {}), ("paper", {}),
                          ("paper", {"mode": "time_varying"})):
         ctrl = make_controller(name, u.chair, u.control_dt, **params)
         ctrl.act(obs)
-        t = _per_call(lambda c=ctrl: c.act(obs))
+        t = _per_call(lambda c=ctrl: c.act(obs), *(slow if params else (n, rep)))
         label = name + (" (filterpy)" if params else "")
         print(f"act() {label:22s}: {t * 1e6:8.1f} µs  ({t / bare:5.2f}×)")
 
@@ -62,7 +77,7 @@ def main() -> None:
 
             def loop(policy=policy, state=state):
                 state["obs"], *_ = env.step(policy(state["obs"]))
-        t = _per_call(loop, 3000)
+        t = _per_call(loop, *(slow if params else (n, rep)))
         print(f"{label:28s}: {t * 1e6:8.1f} µs  ({t / bare:5.2f}×)")
     env.close()
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from controllers.assistance import PowerAssist
 from controllers.base import Controller, ControllerRecord
-from controllers.measurements import read_measurements
+from controllers.measurements import read_signals
 from controllers.observer import KalmanObserver
 from controllers.phase_plane import balance_offset, region
 from wheelchair_env.errors import ConfigError
@@ -59,7 +59,7 @@ class PaperController(Controller):
         self._chair = None
         self._peak = 0.0
         self._prev = (0.0, 0.0)
-        self._last = {}
+        self._last = ()
 
     def reset(self, chair, dt: float) -> None:
         """Reset every part for ``chair`` at period ``dt`` (s)."""
@@ -71,38 +71,44 @@ class PaperController(Controller):
         for c in self.compensators:
             c.reset(chair, dt)
         self._prev = (0.0, 0.0)
-        self._last = {}
+        self._last = ()
 
     def act(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
-        """Motor torques (left, right), N·m, + forward."""
-        m = read_measurements(observation)
-        pl, pr = m.push
+        """Motor torques (left, right), N·m, + forward.
+
+        Hot path on plain floats: no per-step dataclass or dict; :attr:`record` builds the
+        snapshot from what is kept here only when it is read.
+        """
+        sig = read_signals(observation)
+        pl, pr = sig[4], sig[5]
         est = self.observer
+        prev_l, prev_r = self._prev
         if est is not None:
-            tl, tr = pl + self._prev[0], pr + self._prev[1]
-            est.step(m, tl + tr, 0.5 * (tl - tr))
-        al, ar = self.assistance.torque(m.push, est)
-        ul, ur = al, ar
-        comps = {}
+            tl, tr = pl + prev_l, pr + prev_r
+            est.step_values(sig[0], sig[1], sig[2], sig[3], tl + tr, 0.5 * (tl - tr))
+        push = (pl, pr)
+        assist = self.assistance.torque(push, est)
+        ul, ur = assist
+        comps = []
         for c in self.compensators:
-            cl, cr = c.torque(est, m.push, (al, ar))
-            comps[c.name] = (cl, cr)
+            cl, cr = c.torque(est, push, assist)
+            comps.append((cl, cr))
             ul += cl
             ur += cr
         peak = self._peak
-        cl_, cr_ = min(peak, max(-peak, ul)), min(peak, max(-peak, ur))
+        cl_ = peak if ul > peak else (-peak if ul < -peak else ul)
+        cr_ = peak if ur > peak else (-peak if ur < -peak else ur)
         self._prev = (cl_, cr_)
-        self._last = {"m": m, "assist": (al, ar), "comps": comps,
-                      "saturated": cl_ != ul or cr_ != ur}
-        return np.array([cl_, cr_])
+        self._last = (sig, assist, comps, cl_ != ul or cr_ != ur)
+        return np.array((cl_, cr_))
 
     @property
     def record(self) -> ControllerRecord:
         """Snapshot built on demand (cheap ``act()``, logging pays only when it reads)."""
         if not self._last:
             return ControllerRecord()
-        m = self._last["m"]
-        comps = self._last["comps"]
+        sig, assist, torques, saturated = self._last
+        comps = {c.name: t for c, t in zip(self.compensators, torques, strict=True)}
         extra = {}
         missing = (False, False, False)
         est = self.observer
@@ -114,11 +120,11 @@ class PaperController(Controller):
             missing = est.missing
         return ControllerRecord(
             alpha=self.assistance.alpha,
-            torque_assist=self._last["assist"],
+            torque_assist=assist,
             torque_gravity=comps.get("gravity", (0.0, 0.0)),
             torque_lateral=comps.get("lateral", (0.0, 0.0)),
             torque_total=self._prev,
-            saturated=self._last["saturated"],
-            missing=(*missing, m.push_missing),
+            saturated=saturated,
+            missing=(*missing, sig[6]),
             **extra,
         )

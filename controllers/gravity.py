@@ -158,12 +158,14 @@ class GravityCompensator:
         self.params = params if params is not None else GravityParams()
         self.nominal = (math.nan, math.nan)
         self._filter: AttenuationFilter | None = None
-        self._F = np.eye(2)
-        self._G = np.zeros(2)
-        self._xn = np.zeros(2)
+        # Pn discretised, as plain floats (hot path): xn = F xn + G r, xn = (ωn, θn)
+        self._F = (1.0, 0.0, 0.0, 1.0)
+        self._G = (0.0, 0.0)
+        self._wn, self._thn = 0.0, 0.0
         self._e_prev = 0.0
         self._r_prev = 0.0
         self._dt = 1.0
+        self._direct = self.params.realisation == "direct"
         self._started = False
 
     def reset(self, chair, dt: float) -> None:
@@ -183,8 +185,9 @@ class GravityCompensator:
         self._filter = AttenuationFilter(J, B, p, dt)
         F, G = discretize(np.array([[-B / J, 0.0], [1.0, 0.0]]), np.array([[1.0 / J], [0.0]]),
                           dt)
-        self._F, self._G = F, G[:, 0]
-        self._xn = np.zeros(2)
+        self._F = tuple(F.ravel().tolist())
+        self._G = tuple(G[:, 0].tolist())
+        self._wn, self._thn = 0.0, 0.0
         self._e_prev = 0.0
         self._r_prev = 0.0
         self._dt = dt
@@ -205,16 +208,21 @@ class GravityCompensator:
         """
         p = self.params
         if not self._started:
-            self._xn = np.array([omega_hat, theta_hat])
+            self._wn, self._thn = omega_hat, theta_hat
             self._started = True
         else:
-            self._xn = self._F @ self._xn + self._G * r_prev
-        e = self._xn[0] - omega_hat
+            # xn = F xn + G r  (Pn driven by the reference)
+            f00, f01, f10, f11 = self._F
+            g0, g1 = self._G
+            wn, thn = self._wn, self._thn
+            self._wn = f00 * wn + f01 * thn + g0 * r_prev
+            self._thn = f10 * wn + f11 * thn + g1 * r_prev
+        e = self._wn - omega_hat
         de = (e - self._e_prev) / self._dt
         self._e_prev = e
         u = p.damping_nms * e + p.inertia_kgm2 * de
         if p.stiffness_nm_rad > 0.0:
-            u += p.stiffness_nm_rad * (self._xn[1] - theta_hat)
+            u += p.stiffness_nm_rad * (self._thn - theta_hat)
         return u if math.isfinite(u) else 0.0
 
     def torque(self, estimate, push=(0.0, 0.0), assist=(0.0, 0.0)) -> tuple[float, float]:
@@ -225,7 +233,7 @@ class GravityCompensator:
             push: rider's torques applied over the period that just ended, N·m.
             assist: this step's assistance, N·m (applied over the coming period).
         """
-        if self.params.realisation == "disturbance":
+        if not self._direct:
             u = self.total(estimate.d_f)
         else:
             r = push[0] + push[1] + self._r_prev

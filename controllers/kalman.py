@@ -10,7 +10,9 @@ Model, discrete at the control period (exact, :mod:`controllers.linear_model`)::
   any gain), with P symmetrised after each step.
 * :class:`SteadyStateKalman` — the fast default: the gain of the converged filter, from the
   discrete algebraic Riccati equation of the *same* (F, H, Q, R). The one-step recursion is folded
-  into x[k] = Ā x[k−1] + b̄ u[k−1] + K z[k] with Ā = (I−KH)F, b̄ = (I−KH)G − KD.
+  into x[k] = Ā x[k−1] + b̄ u[k−1] + K z[k] with Ā = (I−KH)F, b̄ = (I−KH)G − KD, evaluated
+  (:meth:`SteadyStateKalman.step_values`) as ONE product [Ā b̄ K]·(x, u, z) on a preallocated
+  buffer: no array is built per step.
 
 Missing measurements (NaN/inf entries of z) are dropped from that step's update: the rows of H,
 D, R for the valid channels only; with none valid the step is predict-only. The steady-state
@@ -83,8 +85,23 @@ class SteadyStateKalman:
         P = IKH @ self.prior_covariance @ IKH.T + self.gain @ R @ self.gain.T
         self._posterior = 0.5 * (P + P.T)
         self._full = full
-        self.x = np.zeros(n)
+        A, b, K, _ = self._tables[full]
+        # fused recursion on v = (x, u, z): x[k] = [Ā b̄ K] · (x[k−1], u[k−1], z[k])
+        self._fused = np.ascontiguousarray(np.column_stack([A, b, K]))
+        self._v = np.zeros(n + 1 + nz)  # x lives in v[:n]; u, z are written per step
+        self._xnext = np.zeros(n)
+        self._x_view = self._v[:n]
+        # 3 states and 1 channel (the differential observer): Python floats beat numpy's
+        # per-call cost; the estimate then lives in self._xs only
+        self._rows = (tuple(tuple(r) for r in self._fused.tolist()) if (n, nz) == (3, 1)
+                      else None)
+        self._xs = [0.0] * n  # the estimate as Python floats
         self.valid_mask = full
+
+    @property
+    def x(self) -> np.ndarray:
+        """State estimate (n,), a new array."""
+        return np.array(self._xs)
 
     @property
     def P(self) -> np.ndarray:
@@ -93,21 +110,54 @@ class SteadyStateKalman:
 
     def initialise(self, x0: np.ndarray) -> None:
         """Set the state estimate."""
-        self.x = np.array(x0, dtype=float)
+        self._v[:self.n] = np.asarray(x0, dtype=float)
+        self._xs = self._x_view.tolist()
 
     def step(self, u: float, z: np.ndarray) -> None:
         """Predict with u[k−1], update with z[k] (NaN entries dropped)."""
+        z = np.asarray(z, dtype=float)
         mask = _mask(z)
         self.valid_mask = mask
-        if mask == self._full:
-            A, b, K, _ = self._tables[mask]
-            # x = (I−KH)F x + ((I−KH)G − KD) u + K z
-            self.x = A @ self.x + b * u + K @ z
-            return
         A, b, K, r = self._tables[mask]
-        self.x = A @ self.x + b * u
+        # x = (I−KH)F x + ((I−KH)G − KD) u + K z   (rows of the valid channels only)
+        x = A @ np.array(self._xs) + b * u
         if r:
-            self.x = self.x + K @ z[r]
+            x = x + K @ z[r]
+        self._v[:self.n] = x
+        self._xs = x.tolist()
+
+    def step_values(self, u: float, z: tuple[float, ...]) -> list[float]:
+        """:meth:`step` on plain floats, returning the new estimate as a list (hot path).
+
+        With every channel finite this is x[k] = [Ā b̄ K]·(x[k−1], u, z[k]), the same arithmetic
+        as :meth:`step`: one matrix-vector product on preallocated arrays, or, for the
+        3-state 1-channel filter, the same sums on Python floats (cheaper than numpy's
+        per-call cost there). With a NaN/inf channel it falls back to :meth:`step`.
+        """
+        s = sum(z)
+        if s - s != 0.0:  # a NaN/inf channel (inf − inf and NaN compare unequal)
+            self.step(u, np.array(z, dtype=float))
+            return self._xs
+        self.valid_mask = self._full
+        if self._rows is not None:  # 3 states, 1 channel: the sums written out
+            x0, x1, x2 = self._xs
+            (z0,) = z
+            x = [a0 * x0 + a1 * x1 + a2 * x2 + b * u + k * z0
+                 for a0, a1, a2, b, k in self._rows]
+            self._xs = x
+            return x
+        v, n = self._v, self.n
+        v[n] = u
+        if self.nz == 3:  # the mean observer: item writes are the cheapest numpy access
+            v[n + 1], v[n + 2], v[n + 3] = z
+        else:
+            v[n + 1:] = z
+        out = self._xnext
+        np.dot(self._fused, v, out=out)
+        v[:n] = out
+        x = out.tolist()
+        self._xs = x
+        return x
 
 
 class TimeVaryingKalman:
@@ -151,8 +201,14 @@ class TimeVaryingKalman:
         """Set the state estimate (covariance unchanged)."""
         self.kf.x = np.array(x0, dtype=float).reshape(self.n, 1)
 
+    def step_values(self, u: float, z: tuple[float, ...]) -> list[float]:
+        """:meth:`step` on plain floats, returning the new estimate as a list."""
+        self.step(u, np.array(z, dtype=float))
+        return self.x.tolist()
+
     def step(self, u: float, z: np.ndarray) -> None:
         """Predict with u[k−1], update with z[k] (NaN entries dropped)."""
+        z = np.asarray(z, dtype=float)
         kf = self.kf
         # x = F x + G u ;  P = F P Fᵀ + Q
         kf.predict(u=np.array([[u]]))

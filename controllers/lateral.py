@@ -72,9 +72,10 @@ class LateralCompensator:
 
     def __init__(self, params: LateralParams | None = None) -> None:
         self.params = params if params is not None else LateralParams()
-        self._F = np.eye(2)
-        self._G = np.zeros(2)
-        self._x = np.zeros(2)
+        # PnΔ discretised, as plain floats (hot path): x = F x + G r, x = (ωnΔ, θnΔ)
+        self._F = (1.0, 0.0, 0.0, 1.0)
+        self._G = (0.0, 0.0)
+        self._wn, self._thn = 0.0, 0.0
         self._r_prev = 0.0
         self._started = False
 
@@ -84,8 +85,9 @@ class LateralCompensator:
         b = chair.wheel_axis_damping_nms / 2.0 + self.params.nominal_damping_nms
         A = np.array([[-b / j, 0.0], [1.0, 0.0]])
         F, G = discretize(A, np.array([[1.0 / j], [0.0]]), dt)
-        self._F, self._G = F, G[:, 0]
-        self._x = np.zeros(2)
+        self._F = tuple(F.ravel().tolist())
+        self._G = tuple(G[:, 0].tolist())
+        self._wn, self._thn = 0.0, 0.0
         self._r_prev = 0.0
         self._started = False
 
@@ -100,15 +102,19 @@ class LateralCompensator:
         """
         w_hat, th_hat = estimate.omega_diff, estimate.theta_diff
         if not self._started:  # align the nominal model with the chair's first reading
-            self._x = np.array([0.0, th_hat])
+            self._wn, self._thn = 0.0, th_hat
             self._started = True
         else:
             # the reference over the period that just ended: that push + last step's assist
             r = 0.5 * (push[0] - push[1]) + self._r_prev
-            self._x = self._F @ self._x + self._G * r
+            f00, f01, f10, f11 = self._F
+            g0, g1 = self._G
+            wn, thn = self._wn, self._thn
+            self._wn = f00 * wn + f01 * thn + g0 * r
+            self._thn = f10 * wn + f11 * thn + g1 * r
         self._r_prev = 0.5 * (assist[0] - assist[1])
         p = self.params
-        u = p.stiffness_nm_rad * (self._x[1] - th_hat) + p.damping_nms * (self._x[0] - w_hat)
+        u = p.stiffness_nm_rad * (self._thn - th_hat) + p.damping_nms * (self._wn - w_hat)
         if u != u:  # NaN estimate: no lateral torque
             return 0.0, 0.0
         return u, -u

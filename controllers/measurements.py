@@ -66,6 +66,39 @@ def _finite_or_nan(value: float) -> float:
     return value if math.isfinite(value) else math.nan
 
 
+def read_signals(observation: Mapping[str, np.ndarray]
+                 ) -> tuple[float, float, float, float, float, float, bool]:
+    """The same readings as :func:`read_measurements` as plain floats (the controllers' hot path).
+
+    Returns:
+        (ωp from the gyro, encoder left, encoder right, a_x, push left, push right,
+        push_missing), units and NaN/0 rules as in :class:`Measurements`.
+    """
+    enc = observation["encoder"]
+    push = observation["pushrim_torque"]
+    w = -observation["gyro"].item(1)  # pitch_rate_from_gyro
+    el, er = enc.item(0), enc.item(1)
+    a = observation["accelerometer"].item(0)  # forward_specific_force
+    s = w + el + er + a
+    if s - s != 0.0:  # some reading is NaN/inf (inf − inf and NaN compare unequal)
+        w, el, er, a = (_finite_or_nan(w), _finite_or_nan(el), _finite_or_nan(er),
+                        _finite_or_nan(a))
+    pl, pr = push.item(0), push.item(1)
+    s = pl + pr
+    push_missing = s - s != 0.0
+    if push_missing:
+        pl = pl if math.isfinite(pl) else 0.0
+        pr = pr if math.isfinite(pr) else 0.0
+    return w, el, er, a, pl, pr, push_missing
+
+
+def measurements_from_signals(signals: tuple) -> Measurements:
+    """:class:`Measurements` from the tuple of :func:`read_signals`."""
+    w, el, er, a, pl, pr, missing = signals
+    return Measurements(gyro_pitch_rate=w, encoder=(el, er), accel_forward=a, push=(pl, pr),
+                        push_missing=missing)
+
+
 def read_measurements(observation: Mapping[str, np.ndarray]) -> Measurements:
     """Extract :class:`Measurements` from an env observation dict.
 

@@ -185,6 +185,9 @@ class KalmanObserver:
         self._started = False
         self._g = 9.81
         self._enc_pitch = 0.0
+        # the latest estimates as plain floats (the controllers read them every step)
+        self._x = [0.0] * 6
+        self._xd = [0.0] * 3
 
     def reset(self, chair, dt: float) -> None:
         """Build both filters for ``chair`` (a ChairSummary) at control period ``dt`` (s)."""
@@ -204,6 +207,8 @@ class KalmanObserver:
             self.diff_filter = TimeVaryingKalman(
                 *diff, P0=np.diag(np.square([s[OMEGA_F], s[THETA_F], s[D_F] / 2.0])))
         self._started = False
+        self._x = [0.0] * 6
+        self._xd = [0.0] * 3
 
     def step(self, m: Measurements, torque_total: float, torque_diff: float) -> None:
         """Advance both filters by one period.
@@ -214,84 +219,100 @@ class KalmanObserver:
                 both wheels, human + motor.
             torque_diff: τΔ = (τL − τR)/2 over the same period, N·m.
         """
-        enc_mean = 0.5 * (m.encoder[0] + m.encoder[1])
-        enc_diff = 0.5 * (m.encoder[0] - m.encoder[1])
-        if not self._started:
-            self._initialise(m, enc_mean, enc_diff)
-            return
-        self.mean_filter.step(torque_total, np.array([m.gyro_pitch_rate, enc_mean,
-                                                      m.accel_forward]))
-        self.diff_filter.step(torque_diff, np.array([enc_diff]))
+        self.step_values(m.gyro_pitch_rate, m.encoder[0], m.encoder[1], m.accel_forward,
+                         torque_total, torque_diff)
 
-    def _initialise(self, m: Measurements, enc_mean: float, enc_diff: float) -> None:
+    def step_values(self, gyro_pitch_rate: float, encoder_left: float, encoder_right: float,
+                    accel_forward: float, torque_total: float, torque_diff: float) -> None:
+        """:meth:`step` on plain floats (the hot path of :class:`PaperController`).
+
+        Args:
+            gyro_pitch_rate: ωp from the gyro, rad/s (NaN = missing).
+            encoder_left: left encoder, rad, relative to the frame (NaN = missing).
+            encoder_right: right encoder, rad (NaN = missing).
+            accel_forward: a_x, m/s² (NaN = missing).
+            torque_total: τf over the period that just ended, N·m.
+            torque_diff: τΔ over the same period, N·m.
+        """
+        enc_mean = 0.5 * (encoder_left + encoder_right)
+        enc_diff = 0.5 * (encoder_left - encoder_right)
+        if not self._started:
+            self._initialise(gyro_pitch_rate, accel_forward, enc_mean, enc_diff)
+            return
+        self._x = self.mean_filter.step_values(torque_total,
+                                               (gyro_pitch_rate, enc_mean, accel_forward))
+        self._xd = self.diff_filter.step_values(torque_diff, (enc_diff,))
+
+    def _initialise(self, gyro: float, accel: float, enc_mean: float, enc_diff: float) -> None:
         """First sample: pitch from the accelerometer (chair assumed at rest), θf from it."""
         x0 = np.zeros(6)
-        if math.isfinite(m.accel_forward):
-            x0[THETA_P] = math.asin(max(-1.0, min(1.0, m.accel_forward / self._g)))
-        if math.isfinite(m.gyro_pitch_rate):
-            x0[OMEGA_P] = m.gyro_pitch_rate
+        if math.isfinite(accel):
+            x0[THETA_P] = math.asin(max(-1.0, min(1.0, accel / self._g)))
+        if math.isfinite(gyro):
+            x0[OMEGA_P] = gyro
         if math.isfinite(enc_mean):
             x0[THETA_F] = enc_mean - self._enc_pitch * x0[THETA_P]
+        xd0 = np.array([0.0, enc_diff if math.isfinite(enc_diff) else 0.0, 0.0])
         self.mean_filter.initialise(x0)
-        self.diff_filter.initialise(np.array([0.0, enc_diff if math.isfinite(enc_diff) else 0.0,
-                                              0.0]))
+        self.diff_filter.initialise(xd0)
+        self._x, self._xd = x0.tolist(), xd0.tolist()
         self._started = True
 
     # ---- estimates -----------------------------------------------------------------------
     @property
     def state(self) -> np.ndarray:
         """(ωp, ωf, θp, θf, dp, df): rad/s, rad/s, rad, rad, N·m, N·m (a copy)."""
-        return np.array(self.mean_filter.x)
+        return np.array(self._x)
 
     @property
     def omega_p(self) -> float:
         """ω̂p, rad/s, + nose-up."""
-        return float(self.mean_filter.x[OMEGA_P])
+        return self._x[OMEGA_P]
 
     @property
     def theta_p(self) -> float:
         """θ̂p, rad, + nose-up, from the horizon."""
-        return float(self.mean_filter.x[THETA_P])
+        return self._x[THETA_P]
 
     @property
     def omega_f(self) -> float:
         """ω̂f, rad/s, + forward."""
-        return float(self.mean_filter.x[OMEGA_F])
+        return self._x[OMEGA_F]
 
     @property
     def theta_f(self) -> float:
         """θ̂f, rad, + forward (absolute wheel angle: vf = R ω̂f)."""
-        return float(self.mean_filter.x[THETA_F])
+        return self._x[THETA_F]
 
     @property
     def d_p(self) -> float:
         """d̂p, N·m."""
-        return float(self.mean_filter.x[D_P])
+        return self._x[D_P]
 
     @property
     def d_f(self) -> float:
         """d̂f, N·m, + forward (negative when gravity pulls back uphill)."""
-        return float(self.mean_filter.x[D_F])
+        return self._x[D_F]
 
     @property
     def d_diff(self) -> float:
         """d̂Δ = (d̂L − d̂R)/2, N·m."""
-        return float(self.diff_filter.x[2])
+        return self._xd[2]
 
     @property
     def omega_diff(self) -> float:
         """ω̂Δ = (ω̂L − ω̂R)/2, rad/s."""
-        return float(self.diff_filter.x[0])
+        return self._xd[0]
 
     @property
     def theta_diff(self) -> float:
         """θ̂Δ = (θ̂L − θ̂R)/2, rad."""
-        return float(self.diff_filter.x[1])
+        return self._xd[1]
 
     @property
     def d_wheels(self) -> tuple[float, float]:
         """(d̂L, d̂R) = (d̂f/2 + d̂Δ, d̂f/2 − d̂Δ), N·m."""
-        half, dd = 0.5 * self.d_f, self.d_diff
+        half, dd = 0.5 * self._x[D_F], self._xd[2]
         return half + dd, half - dd
 
     @property

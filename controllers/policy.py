@@ -25,7 +25,10 @@ def as_policy(controller: Controller, chair, dt: float
     scale = chair.torque_to_action(1.0)
 
     def policy(observation: Mapping[str, np.ndarray]) -> np.ndarray:
-        torque = controller.act(observation)
-        return np.clip(torque * scale, -1.0, 1.0).astype(np.float32)
+        t0, t1 = controller.act(observation).tolist()
+        a0, a1 = t0 * scale, t1 * scale
+        a0 = 1.0 if a0 > 1.0 else (-1.0 if a0 < -1.0 else a0)
+        a1 = 1.0 if a1 > 1.0 else (-1.0 if a1 < -1.0 else a1)
+        return np.array((a0, a1), dtype=np.float32)
 
     return policy

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -26,6 +27,7 @@ from controllers.observer import (
     KalmanObserver,
     KalmanTuning,
     ObserverParams,
+    build_differential_model,
     build_discrete_model,
 )
 from controllers.synthetic import LinearPlant, synthetic_chair
@@ -175,3 +177,142 @@ def test_observer_params_reject_unknown_choices():
         ObserverParams(mode="fast")
     with pytest.raises(ConfigError, match="gyro_noise_rad_s"):
         KalmanTuning(gyro_noise_rad_s=-1.0)
+
+
+def _reference_step(F, G, H, D, K, x, u, z):
+    """Textbook one-step filter: predict x = F x + G u, then x += K (z − H x − D u)."""
+    x = F @ x + G[:, 0] * u
+    return x + K @ (z - H @ x - D[:, 0] * u)
+
+
+@pytest.mark.parametrize("form", ["relative", "paper"])
+def test_fast_step_equals_the_textbook_predict_update_recursion(form):
+    """Asserts the fused one-product step equals predict + update with the DARE gain (1e-12).
+
+    Random torques and measurements over 2000 steps, with a NaN gyro every 97th step (the
+    fast path then falls back to the masked update, which must also match the reference).
+    """
+    F, G, H, D, Q, R = build_discrete_model(AXIS, KalmanTuning(), form, DT)
+    ss = SteadyStateKalman(F, G, H, D, Q, R)
+    rng = np.random.default_rng(7)
+    x = rng.normal(size=6)
+    ss.initialise(x)
+    K = ss.gain
+    S = ss.prior_covariance
+    for k in range(2000):
+        u = rng.normal(scale=20.0)
+        z = rng.normal(size=3) * (0.5, 3.0, 2.0)
+        if k % 97 == 0:  # gyro missing: gain of the encoder + accelerometer subset
+            z[0] = np.nan
+            Hr, Rr = H[1:], R[1:, 1:]
+            Kr = S @ Hr.T @ np.linalg.inv(Hr @ S @ Hr.T + Rr)
+            x = F @ x + G[:, 0] * u
+            x = x + Kr @ (z[1:] - Hr @ x - D[1:, 0] * u)
+        else:
+            x = _reference_step(F, G, H, D, K, x, u, z)
+        got = ss.step_values(u, tuple(z.tolist()))
+        np.testing.assert_allclose(got, x, rtol=1e-12, atol=1e-12 * (1 + np.abs(x).max()))
+
+
+def test_fast_differential_step_equals_the_textbook_recursion():
+    """Asserts the 3-state Python-float path equals predict + update with its DARE gain."""
+    F, G, H, D, Q, R = build_differential_model(AXIS, KalmanTuning(), DT)
+    ss = SteadyStateKalman(F, G, H, D, Q, R)
+    rng = np.random.default_rng(8)
+    x = np.zeros(3)
+    for _ in range(2000):
+        u, z = rng.normal(scale=5.0), rng.normal(size=1)
+        x = _reference_step(F, G, H, D, ss.gain, x, u, z)
+        got = ss.step_values(u, (float(z[0]),))
+        np.testing.assert_allclose(got, x, rtol=1e-12, atol=1e-12 * (1 + np.abs(x).max()))
+
+
+class _ReferencePaperController:
+    """The paper controller written plainly on numpy arrays (textbook recursions, no fusion).
+
+    Observer: predict + update with the DARE gains; gravity: direct 2-DOF form
+    u = Bd e + Jd ė, e = ωn − ω̂f, (ωn, θn) = Pn driven by r; lateral: τΔ = KΔ (θnΔ − θ̂Δ)
+    + BΔ (ωnΔ − ω̂Δ); assistance: eq. 8 lags times the α law; clip to the peak torque.
+    """
+
+    def __init__(self, chair, dt):
+        from controllers.assistance import PhasePlaneRatio, PowerAssist
+        from controllers.gravity import GravityParams
+        from controllers.lateral import LateralParams
+
+        self.mean = build_discrete_model(AXIS, KalmanTuning(), "relative", dt)
+        self.diff = build_differential_model(AXIS, KalmanTuning(), dt)
+        self.K = SteadyStateKalman(*self.mean).gain
+        self.Kd = SteadyStateKalman(*self.diff).gain
+        self.assist = PowerAssist(PhasePlaneRatio())
+        self.assist.reset(chair, dt)
+        self.g, self.lat = GravityParams(), LateralParams()
+        J, B = chair.wheel_axis_inertia_kgm2, chair.wheel_axis_damping_nms
+        self.Fg, Gg = discretize(np.array([[-B / J, 0.0], [1.0, 0.0]]),
+                                 np.array([[1.0 / J], [0.0]]), dt)
+        self.Gg = Gg[:, 0]
+        j, b = J / 2, B / 2 + self.lat.nominal_damping_nms
+        self.Fl, Gl = discretize(np.array([[-b / j, 0.0], [1.0, 0.0]]),
+                                 np.array([[1.0 / j], [0.0]]), dt)
+        self.Gl = Gl[:, 0]
+        self.dt, self.peak, self.chair = dt, chair.peak_motor_torque_nm, chair
+        self.x = self.xd = self.xn = self.xl = None
+        self.prev, self.e_prev, self.rg, self.rl = np.zeros(2), 0.0, 0.0, 0.0
+
+    def act(self, ob):
+        m = read_measurements(ob)
+        push = np.array(m.push)
+        tl, tr = push + self.prev
+        enc, encd = np.mean(m.encoder), 0.5 * (m.encoder[0] - m.encoder[1])
+        z = np.array([m.gyro_pitch_rate, enc, m.accel_forward])
+        if self.x is None:
+            th = np.arcsin(m.accel_forward / AXIS.gravity_m_s2)
+            self.x = np.array([m.gyro_pitch_rate, 0.0, th, enc - th, 0.0, 0.0])
+            self.xd = np.array([0.0, encd, 0.0])
+        else:
+            self.x = _reference_step(*self.mean[:4], self.K, self.x, tl + tr, z)
+            self.xd = _reference_step(*self.diff[:4], self.Kd, self.xd, 0.5 * (tl - tr),
+                                      np.array([encd]))
+        est = SimpleNamespace(theta_p=self.x[THETA_P], omega_p=self.x[0])
+        assist = np.array(self.assist.torque(tuple(push), est))
+        if self.xn is None:
+            self.xn = np.array([self.x[OMEGA_F], self.x[THETA_F]])
+            self.xl = np.array([0.0, self.xd[1]])
+        else:
+            self.xn = self.Fg @ self.xn + self.Gg * (push.sum() + self.rg)
+            self.xl = self.Fl @ self.xl + self.Gl * (0.5 * (push[0] - push[1]) + self.rl)
+        self.rg, self.rl = assist.sum(), 0.5 * (assist[0] - assist[1])
+        e = self.xn[0] - self.x[OMEGA_F]
+        ug = self.g.damping_nms * e + self.g.inertia_kgm2 * (e - self.e_prev) / self.dt
+        self.e_prev = e
+        ul = (self.lat.stiffness_nm_rad * (self.xl[1] - self.xd[1])
+              + self.lat.damping_nms * (self.xl[0] - self.xd[0]))
+        u = assist + 0.5 * ug + np.array([ul, -ul])
+        self.prev = np.clip(u, -self.peak, self.peak)
+        return self.prev
+
+
+def test_fast_paper_controller_commands_the_torques_of_a_plain_reference():
+    """Asserts the optimised paper controller equals a plain numpy reference to 1e-9 N·m.
+
+    Same observation stream (the linear plant with noise, a 1024-count encoder, pushes of
+    unequal sides, a slope from 1.5 s) for 4 s; 1e-9 N·m: only floating-point summation order
+    differs (fused product vs predict + update), ≈ 1e-13 relative per step.
+    """
+    from controllers import make_controller
+
+    plant = LinearPlant(CHAIR, DT, gyro_std=0.005, accel_std=0.05, counts_per_rev=1024, seed=5)
+    fast = make_controller("paper", CHAIR, DT)
+    ref = _ReferencePaperController(CHAIR, DT)
+    worst = 0.0
+    for k in range(4000):
+        ob = plant.observe()
+        a, b = fast.act(ob), ref.act(ob)
+        worst = max(worst, float(np.max(np.abs(a - b))))
+        push = (10.0, 8.0) if (k // 700) % 2 else (0.0, 0.0)
+        plant.step(b, push, d_f=-20.0 if k * DT >= 1.5 else 0.0)
+    assert np.max(np.abs(plant.x)) > 1.0  # the run did move the chair
+    assert worst < 1e-9
+    rec = fast.record
+    assert rec.d_f == pytest.approx(ref.x[D_F], abs=1e-9)
+    assert rec.torque_total == pytest.approx(tuple(ref.prev), abs=1e-9)
