@@ -1,6 +1,7 @@
 """The pitch phase plane of SPEC §4 (Fig. 8): balance-point offset, regions, the α law.
 
-Pure functions of floats (no state, no MuJoCo), so the env may use them for ground truth.
+Pure functions of floats (no state, no MuJoCo). The regions come from
+:mod:`wheelchair_env.phase_plane` (also pure), re-exported here.
 
 Coordinates: φ = θp − θtip (rad; negative in normal stance, 0 at the balance point) and ωp
 (rad/s, + nose-up). Linearised about the balance point with τf = 0, φ̈ = k²φ; the stable
@@ -11,37 +12,21 @@ from __future__ import annotations
 
 import math
 
-#: Region labels (SPEC §4).
-REGION_A = "A"  # proper safety: ωp < 0, below the asymptote
-REGION_B = "B"  # semi-safety: φ < 0, ωp ≥ 0, below the asymptote
-REGION_C = "C"  # dangerous: above the asymptote (left alone, the chair goes over)
-REGIONS: tuple[str, ...] = (REGION_A, REGION_B, REGION_C)
+from wheelchair_env.phase_plane import REGIONS, classify_region, separatrix_margin
+
+__all__ = ["REGIONS", "alpha_law", "balance_offset", "classify_region", "region",
+           "separatrix_margin"]
+
+#: The region logic exists once, in the env's pure module (no MuJoCo): the controllers' estimate
+#: and the env's ground truth are classified by the same function. ``region(φ, ωp, k)`` is
+#: :func:`wheelchair_env.phase_plane.classify_region`: C above the separatrix (ωp > −kφ),
+#: below it A when ωp < 0, else B.
+region = classify_region
 
 
 def balance_offset(theta_p: float, theta_tip: float) -> float:
     """φ = θp − θtip, rad."""
     return theta_p - theta_tip
-
-
-def region(phi: float, omega_p: float, k: float) -> str:
-    """Phase-plane region of (φ, ωp) for separatrix slope ``k`` (1/s, > 0).
-
-    C when ωp > −kφ (above the asymptote) and at the balance point itself (φ ≥ 0 with ωp ≥ 0:
-    at or past the balance point and not falling back); otherwise A when ωp < 0, else B.
-
-    Args:
-        phi: φ, rad.
-        omega_p: ωp, rad/s, + nose-up.
-        k: separatrix slope, 1/s (``ChairSummary.k_rad_s``).
-
-    Returns:
-        ``"A"``, ``"B"`` or ``"C"``.
-    """
-    if omega_p + k * phi > 0.0 or (phi >= 0.0 and omega_p >= 0.0):
-        return REGION_C
-    if omega_p < 0.0:
-        return REGION_A
-    return REGION_B
 
 
 def alpha_law(phi: float, omega_p: float, alpha_max: float, beta: float) -> float:

@@ -62,7 +62,14 @@ def test_regions_follow_the_separatrix():
     assert region(-0.3, 0.3 * K - 0.01, K) == "B"
     assert region(0.1, -0.1 * K - 0.01, K) == "A"  # past the balance point but falling back
     assert region(0.1, -0.1 * K + 0.01, K) == "C"
-    assert region(0.0, 0.0, K) == "C"
+    assert region(0.0, 1e-9, K) == "C"  # at the balance point, any nose-up rate goes over
+
+
+def test_controller_regions_are_the_env_truth_regions():
+    """Asserts that the controllers' region is the env's classify_region (one implementation)."""
+    from wheelchair_env.phase_plane import classify_region
+
+    assert region is classify_region
 
 
 @pytest.mark.parametrize("tau_rise,tau_fall", [(0.08, 1.0), (0.02, 0.5)])
