@@ -7,9 +7,10 @@
 Episode ``i`` of an evaluation resets the env with seed ``seed + i`` (the Gymnasium vector-env
 convention), so results depend on ``seed`` and ``episodes`` only: the same with ``jobs=1`` as
 with ``jobs=4``. Whole episodes run in worker processes (``jobs``), which is where the speed
-is: one 1 kHz step of this env costs ~0.1-0.4 ms, about what ``gymnasium.vector.AsyncVectorEnv``
-spends on inter-process traffic per step (≈ 0.3 ms measured here), so vectorisation is for API
-compatibility and processes running whole episodes are for speed.
+is: one 1 kHz step of this env costs ≈ 0.1 ms (``benchmarks/tasks.py``), less than what
+``gymnasium.vector.AsyncVectorEnv`` spends on inter-process traffic per step (≈ 0.3 ms on an
+idle machine, ≈ 0.9 ms measured on a loaded one), so vectorisation is for API compatibility and
+processes running whole episodes are for speed.
 """
 
 from __future__ import annotations
