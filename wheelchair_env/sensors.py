@@ -297,6 +297,14 @@ class SensorSuite:
                 self._dropout.append((f, _slot(f)))
             else:
                 raise ConfigError("faults", f, "BiasStep, NoiseBurst, Stuck or Dropout")
+        # Without faults, one sample is computed on Python floats (`_measure_plain`): a dozen
+        # numpy calls on 10-element arrays cost more than the physics step they follow. The
+        # arithmetic is the same, in the same order, so the two paths agree bit for bit.
+        self._plain = not (self._additive or self._stuck or self._dropout)
+        self._scale_list = self._scale.tolist()
+        self._lo_list = self._lo.tolist()
+        self._hi_list = self._hi.tolist()
+        self._bias = [0.0, 0.0, 0.0]  # gyro bias of the plain path, rad/s
         self._rng: np.random.Generator | None = None
         self._held: list[np.ndarray | None] = [None] * len(self._stuck)
         self._prev: np.ndarray | None = None
@@ -315,6 +323,8 @@ class SensorSuite:
     def gyro_bias_rad_s(self) -> np.ndarray:
         """Copy of the current intrinsic gyro bias (frame axes), rad/s; ground truth for tests
         and ``info``, never part of the observation."""
+        if self._plain:
+            return np.array(self._bias)
         return self._offset[:3].copy() if self._n_base else np.zeros(3)
 
     def bounds(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -333,6 +343,7 @@ class SensorSuite:
         self._offset[:] = 0.0
         if self._init_bias_std > 0.0:
             self._offset[:3] = self._init_bias_std * rng.standard_normal(3)
+        self._bias = self._offset[:3].tolist() if self._n_base else [0.0, 0.0, 0.0]
         self._held = [None] * len(self._stuck)
         self._prev = None
 
@@ -368,6 +379,8 @@ class SensorSuite:
         rng = self._rng
         if rng is None:
             raise RuntimeError("SensorSuite.measure called before reset(rng)")
+        if self._plain:
+            return self._measure_plain(rng, y)
         nb = self._n_base
         n = nb
         bursts = None
@@ -405,6 +418,35 @@ class SensorSuite:
         for f, s in self._dropout:
             if f.start_s <= t < f.end_s:
                 y[s] = np.nan
+        return {"encoder": y[0:2], "gyro": y[2:5], "accelerometer": y[5:8],
+                "pushrim_torque": y[8:10]}
+
+    def _measure_plain(self, rng: np.random.Generator, y: np.ndarray) -> dict[str, np.ndarray]:
+        """:meth:`measure_vector` without faults, on Python floats (same operations)."""
+        v = y.tolist()
+        if self._n_base:
+            z = rng.standard_normal(self._n_base).tolist()
+            sc = self._scale_list
+            bias = self._bias
+            for i in range(3):  # gyro: white noise on top of the bias b[k]
+                v[2 + i] += sc[i] * z[i] + bias[i]
+            for i in range(3, 8):  # accelerometer and push rims: white noise
+                v[2 + i] += sc[i] * z[i] + 0.0
+            if self._has_walk:  # b[k+1] = b[k] + σ_w √dt N(0, 1)
+                for i in range(3):
+                    bias[i] += sc[8 + i] * z[8 + i] + 0.0
+        st = self._step
+        if st:
+            v[0] = math.floor(v[0] / st) * st
+            v[1] = math.floor(v[1] / st) * st
+        lo, hi = self._lo_list, self._hi_list
+        for i in range(10):
+            x = v[i]
+            if x < lo[i]:
+                v[i] = lo[i]
+            elif x > hi[i]:
+                v[i] = hi[i]
+        y[:] = v
         return {"encoder": y[0:2], "gyro": y[2:5], "accelerometer": y[5:8],
                 "pushrim_torque": y[8:10]}
 
