@@ -19,4 +19,8 @@ if ENV_ID not in registry:
         max_episode_steps=EPISODE_SECONDS * CONTROL_HZ,
     )
 
-__all__ = ["ENV_ID"]
+from wheelchair_env.tasks import TASK_IDS, register_tasks  # noqa: E402
+
+register_tasks()
+
+__all__ = ["ENV_ID", "TASK_IDS"]
