@@ -33,16 +33,28 @@ class LagParams:
     Attributes:
         rise_time_constant_s: τ while the push grows, s. Default 0.08 s (paper, Fig. 6).
         fall_time_constant_s: τ while it fades, s. Default 1.0 s (paper, Fig. 6).
+        switch_deadband_nm: a push of magnitude at most this, N·m, never selects the rise time
+            constant (it only fades the lag). Default 1.0 N·m = 5 σ of the env's push-rim
+            noise (``SensorConfig.pushrim_noise_std_nm`` = 0.2 N·m), crossed by noise about
+            once in 3·10⁶ samples (2.5 σ, 0.5 N·m, still let 0.6 % of the samples through and
+            the fade ran 12 % fast over 1 s in the unit test). Without it, each noise
+            sample of sign opposite to a fading lag reads as "an opposite push" and takes a
+            rise-τ step, so the fade ran at ≈ 2·τrise instead of τfall and the two wheels'
+            fades differed by several N·m of assist (measured: 3.5 N·m peak difference on flat
+            ground with a symmetric push), which steered the chair. 1 N·m is far below
+            any deliberate push (10-25 N·m peaks), so a real push still rises at once.
     """
 
     rise_time_constant_s: float = 0.08
     fall_time_constant_s: float = 1.0
+    switch_deadband_nm: float = 1.0
 
     def __post_init__(self) -> None:
         check_range("rise_time_constant_s", self.rise_time_constant_s, 0.0, _INF, "s",
                     low_inclusive=False)
         check_range("fall_time_constant_s", self.fall_time_constant_s, 0.0, _INF, "s",
                     low_inclusive=False)
+        check_range("switch_deadband_nm", self.switch_deadband_nm, 0.0, _INF, "N·m")
 
 
 class SwitchedLag:
@@ -51,15 +63,19 @@ class SwitchedLag:
     def __init__(self, params: LagParams, dt: float) -> None:
         self._a_rise = math.exp(-dt / params.rise_time_constant_s)
         self._a_fall = math.exp(-dt / params.fall_time_constant_s)
+        self._deadband = params.switch_deadband_nm
         self.y = 0.0
 
     def step(self, x: float) -> float:
         """Advance with the push x (N·m) and return the lagged push (N·m).
 
-        Rising when x·(x − y) > 0: the output moves toward x in x's direction (growing in
-        magnitude, or crossing zero toward an opposite push).
+        Rising when x·(x − y) > 0 and |x| > ``switch_deadband_nm``: the output moves toward x
+        in x's direction (growing in magnitude, or crossing zero toward an opposite push);
+        a push inside the deadband (sensor noise about zero) only lets the lag fade.
         """
-        a = self._a_rise if x * (x - self.y) > 0.0 else self._a_fall
+        db = self._deadband
+        rising = (x > db or x < -db) and x * (x - self.y) > 0.0
+        a = self._a_rise if rising else self._a_fall
         self.y = a * self.y + (1.0 - a) * x
         return self.y
 

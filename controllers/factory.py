@@ -20,8 +20,8 @@ from controllers.lateral import LateralCompensator, LateralParams
 from controllers.observer import KalmanObserver, KalmanTuning, ObserverParams
 from wheelchair_env.errors import ConfigError, check_choice
 
-_LATERAL = ("lateral_stiffness_nm_rad", "lateral_damping_nms")
-_LAG = ("rise_time_constant_s", "fall_time_constant_s")
+_LATERAL = ("lateral_stiffness_nm_rad", "lateral_damping_nms", "lateral_reference_deadband_nm")
+_LAG = ("rise_time_constant_s", "fall_time_constant_s", "switch_deadband_nm")
 _GRAVITY = {"damping_nms": "Bd", "inertia_kgm2": "Jd", "stiffness_nm_rad": "Kd",
             "nominal_inertia_kgm2": None, "nominal_damping_nms": None, "realisation": None}
 
@@ -52,8 +52,9 @@ def _conventional(**params) -> PaperController:
 def _paper(**params) -> PaperController:
     """Observer + α law + gravity + lateral.
 
-    params: alpha_max, beta; rise/fall time constants; the GravityParams fields;
-    lateral_stiffness_nm_rad, lateral_damping_nms;
+    params: alpha_max, beta; rise/fall time constants, switch_deadband_nm; the GravityParams
+    fields;
+    lateral_stiffness_nm_rad, lateral_damping_nms, lateral_reference_deadband_nm;
     gravity, lateral (bool, default True); encoder_form, mode; tuning (a KalmanTuning);
     law ("phase_plane" default, or "constant" with ``alpha_max`` as the constant α).
     """

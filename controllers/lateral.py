@@ -53,16 +53,27 @@ class LateralParams:
             (α × 0.2 N·m, correlated over the 1 s fall lag) into a reference heading that
             drifts by tenths of a rad in seconds, which the compensator then *enforces*. With it
             a steady differential push r steers at rΔ/(Bf/2 + 20) rad/s of wheel difference.
+        reference_deadband_nm: soft threshold on the differential reference rΔ (push + assist
+            half-difference), N·m: rΔ − sign(rΔ)·db outside ±db, 0 inside. Default 0.5 N·m
+            = 2.5 × the env's rim noise σ (``SensorConfig.pushrim_noise_std_nm`` = 0.2 N·m),
+            i.e. 3.5 σ of rΔ, whose noise is the half-difference of two rim noises,
+            σ/√2 = 0.14 N·m (measured 0.14 on flat ground with a symmetric push). Without it
+            the nominal model integrates that noise into a heading the compensator then
+            enforces (flat ground, 8 s: 0.7-1.8 mrad of drift against 0.05-0.12 mrad without
+            the compensator). A deliberate steering push is several N·m of rΔ, so steering is
+            kept (its reference is reduced by db).
     """
 
     stiffness_nm_rad: float = 100.0
     damping_nms: float = 20.0
     nominal_damping_nms: float = 20.0
+    reference_deadband_nm: float = 0.5
 
     def __post_init__(self) -> None:
         check_range("stiffness_nm_rad", self.stiffness_nm_rad, 0.0, 1e4, "N·m/rad")
         check_range("damping_nms", self.damping_nms, 0.0, 1e4, "N·m·s/rad")
         check_range("nominal_damping_nms", self.nominal_damping_nms, 0.0, 1e4, "N·m·s/rad")
+        check_range("reference_deadband_nm", self.reference_deadband_nm, 0.0, 100.0, "N·m")
 
 
 class LateralCompensator:
@@ -77,6 +88,7 @@ class LateralCompensator:
         self._G = (0.0, 0.0)
         self._wn, self._thn = 0.0, 0.0
         self._r_prev = 0.0
+        self._deadband = self.params.reference_deadband_nm
         self._started = False
 
     def reset(self, chair, dt: float) -> None:
@@ -107,6 +119,8 @@ class LateralCompensator:
         else:
             # the reference over the period that just ended: that push + last step's assist
             r = 0.5 * (push[0] - push[1]) + self._r_prev
+            db = self._deadband
+            r = r - db if r > db else (r + db if r < -db else 0.0)
             f00, f01, f10, f11 = self._F
             g0, g1 = self._G
             wn, thn = self._wn, self._thn

@@ -77,11 +77,11 @@ def test_lag_step_response_matches_the_rise_and_fall_exponentials(tau_rise, tau_
     """Asserts that the lag output equals 1 − e^{−t/τrise} on, then e^{−t/τfall} off (1e-12)."""
     lag = SwitchedLag(LagParams(tau_rise, tau_fall), DT)
     n_on = 500
-    on = np.array([lag.step(1.0) for _ in range(n_on)])
+    on = np.array([lag.step(5.0) for _ in range(n_on)]) / 5.0  # above the switch deadband
     t = (np.arange(n_on) + 1) * DT  # push held over the period ending at each sample
     np.testing.assert_allclose(on, 1 - np.exp(-t / tau_rise), atol=1e-12)
     y0 = on[-1]
-    off = np.array([lag.step(0.0) for _ in range(2000)])
+    off = np.array([lag.step(0.0) for _ in range(2000)]) / 5.0
     t = (np.arange(2000) + 1) * DT
     np.testing.assert_allclose(off, y0 * np.exp(-t / tau_fall), atol=1e-12)
 
@@ -146,3 +146,20 @@ def test_factory_rejects_unknown_names_and_parameters():
         make_controller("paper", gain=1.0)
     with pytest.raises(ConfigError, match="beta"):
         make_controller("paper", beta=-1.0)
+
+
+def test_rim_noise_during_the_fade_does_not_select_the_rise_time_constant():
+    """Asserts a fading lag fed 0.2 N·m noise decays with τfall (within 3 %), not faster.
+
+    Without the switch deadband each noise sample opposite to the fading output took a rise-τ
+    step (fade ≈ 2·τrise = 0.16 s instead of 1 s). 3 %: the noise (σ 0.2 N·m, lagged by 1 s)
+    moves the output by ≈ 0.2·√(dt/2τ) ≈ 5e-3 N·m against a 3.7 N·m value after 1 s.
+    """
+    lag = SwitchedLag(LagParams(0.08, 1.0), DT)
+    for _ in range(2000):
+        lag.step(10.0)
+    y0 = lag.y
+    rng = np.random.default_rng(0)
+    for x in rng.normal(scale=0.2, size=1000):
+        lag.step(float(x))
+    assert lag.y == pytest.approx(y0 * math.exp(-1.0), rel=0.03)

@@ -232,7 +232,8 @@ class _ReferencePaperController:
 
     Observer: predict + update with the DARE gains; gravity: direct 2-DOF form
     u = Bd e + Jd ė, e = ωn − ω̂f, (ωn, θn) = Pn driven by r; lateral: τΔ = KΔ (θnΔ − θ̂Δ)
-    + BΔ (ωnΔ − ω̂Δ); assistance: eq. 8 lags times the α law; clip to the peak torque.
+    + BΔ (ωnΔ − ω̂Δ), PnΔ driven by the soft-thresholded rΔ; assistance: eq. 8 lags times the
+    α law; clip to the peak torque.
     """
 
     def __init__(self, chair, dt):
@@ -280,7 +281,10 @@ class _ReferencePaperController:
             self.xl = np.array([0.0, self.xd[1]])
         else:
             self.xn = self.Fg @ self.xn + self.Gg * (push.sum() + self.rg)
-            self.xl = self.Fl @ self.xl + self.Gl * (0.5 * (push[0] - push[1]) + self.rl)
+            rd = 0.5 * (push[0] - push[1]) + self.rl
+            db = self.lat.reference_deadband_nm
+            rd = np.sign(rd) * max(0.0, abs(rd) - db)  # soft threshold
+            self.xl = self.Fl @ self.xl + self.Gl * rd
         self.rg, self.rl = assist.sum(), 0.5 * (assist[0] - assist[1])
         e = self.xn[0] - self.x[OMEGA_F]
         ug = self.g.damping_nms * e + self.g.inertia_kgm2 * (e - self.e_prev) / self.dt
