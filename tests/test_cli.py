@@ -69,7 +69,11 @@ def test_the_module_entry_point_runs_as_a_process(tmp_path):
 
 def test_bench_says_not_available_when_its_module_is_missing(monkeypatch, capsys):
     """Asserts that `bench` without scenarios/bench_command.py exits 2 saying so."""
+    import scenarios
+
     monkeypatch.setitem(sys.modules, "scenarios.bench_command", None)
+    # An earlier import leaves the submodule as an attribute of the package: hide it too.
+    monkeypatch.delattr(scenarios, "bench_command", raising=False)
     assert main(["bench"]) == 2
     assert "not available" in capsys.readouterr().err
 
