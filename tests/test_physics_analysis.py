@@ -101,16 +101,20 @@ def test_push_torque_that_lifts_the_casters_matches_moment_balance():
 def test_accelerometer_reads_gravity_along_the_slope_at_rest(angle_deg: float):
     """Asserts that at rest on a slope γ the accelerometer reads g·sinγ along the frame's x.
 
-    Tolerance 2%: tyre compression pitches the frame by up to 0.05° against the slope.
+    Exactly g·sin θp of the frame's true pitch (0.5%, the solver's residual), and g·sinγ within
+    3%: the soft tyre contacts compress by a few tenths of a millimetre more under the casters
+    than under the drive wheels, pitching the frame up to 0.15° nose-down against the slope.
     """
     env = WheelchairEnv(terrain="ramp", terrain_params={"angle_deg": angle_deg}, push="none",
                         sensors="ideal")
     env.reset(seed=0)
     env.set_parking_brake(True)
     for _ in range(200):
-        obs, *_ = env.step(np.zeros(2))
+        obs, _, _, _, info = env.step(np.zeros(2))
     gamma = math.radians(angle_deg)
-    assert obs["accelerometer"][0] == pytest.approx(G * math.sin(gamma), rel=0.02)
+    assert obs["accelerometer"][0] == pytest.approx(G * math.sin(info["pitch_rad"]), rel=0.005)
+    assert obs["accelerometer"][0] == pytest.approx(G * math.sin(gamma), rel=0.03)
+    assert abs(info["pitch_rad"] - gamma) < math.radians(0.15)
     assert obs["accelerometer"][2] == pytest.approx(G * math.cos(gamma), rel=0.002)
 
 

@@ -41,8 +41,10 @@
       </default>
       <default class="caster_wheel">
         <joint type="hinge" axis="0 1 0" damping="0.002"/>
-        <geom type="cylinder" size="0.075 0.014" zaxis="0 1 0" group="3" density="0"
-              friction="1.0 0.005 0.0001"/>
+        <!-- A sphere: one contact point. A cylinder touches with two points 28 mm apart whose
+             friction resists the swivel (scrub) far more than a rolling caster tyre does, and
+             hides the downhill turn on cross slopes. -->
+        <geom type="sphere" size="0.075" group="3" density="0" friction="1.0 0.005 0.0001"/>
       </default>
       <default class="hub_motor">
         <!-- gear = peak hub-motor torque per wheel (N·m); action in [-1, 1]. -->
