@@ -9,6 +9,16 @@ eq. 8 is ambiguous for a time-varying α, and only this order lets the α law cu
 instantly when the chair heads for the balance point (inside the lag the cut would fade with
 τ = 1 s). For a constant α (the conventional unit) the two orders are identical.
 
+**[decision] monotone fade.** While the lag fades (no push rising, see :meth:`SwitchedLag.step`)
+the assist torque of a wheel never grows in magnitude: |T_assist[k]| ≤ |T_assist[k−1]|
+(``LagParams.monotone_fade``, default on). Reason: with α outside the lag, the lag keeps the
+whole push in memory while the α law cuts the assist; when the pitch rate settles (a lift held
+by the wheel torque, ωp ≈ 0) α returns to α_max and the withheld assist was delivered *after*
+the push, with no hand on the rim: measured on the 1:12 ramp with 30 N·m strokes, 20 N·m per
+wheel for 0.6 s after each stroke, which held the casters up until the next stroke tipped the
+chair (3 of 3 seeds, ``gravity=False``). Assist cut by the α law is gone, not postponed. For a
+constant α (conventional unit) the fade is monotone anyway, so nothing changes there.
+
 The lag is discretised exactly for a push held over each control period:
 y[k] = a·y[k−1] + (1 − a)·x[k], a = exp(−dt/τ), with x[k] the push measured at step k (the push
 applied over the period that just ended), so y[k] is the continuous lag's value at t_k.
@@ -21,7 +31,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from controllers.phase_plane import alpha_law, balance_offset
-from wheelchair_env.errors import check_range
+from wheelchair_env.errors import ConfigError, check_range
 
 _INF = math.inf
 
@@ -43,11 +53,14 @@ class LagParams:
             fades differed by several N·m of assist (measured: 3.5 N·m peak difference on flat
             ground with a symmetric push), which steered the chair. 1 N·m is far below
             any deliberate push (10-25 N·m peaks), so a real push still rises at once.
+        monotone_fade: whether the assist of a wheel may only shrink in magnitude while its lag
+            fades (module docstring). Default True.
     """
 
     rise_time_constant_s: float = 0.08
     fall_time_constant_s: float = 1.0
     switch_deadband_nm: float = 1.0
+    monotone_fade: bool = True
 
     def __post_init__(self) -> None:
         check_range("rise_time_constant_s", self.rise_time_constant_s, 0.0, _INF, "s",
@@ -55,6 +68,8 @@ class LagParams:
         check_range("fall_time_constant_s", self.fall_time_constant_s, 0.0, _INF, "s",
                     low_inclusive=False)
         check_range("switch_deadband_nm", self.switch_deadband_nm, 0.0, _INF, "N·m")
+        if not isinstance(self.monotone_fade, bool):
+            raise ConfigError("monotone_fade", self.monotone_fade, "True or False")
 
 
 class SwitchedLag:
@@ -65,6 +80,7 @@ class SwitchedLag:
         self._a_fall = math.exp(-dt / params.fall_time_constant_s)
         self._deadband = params.switch_deadband_nm
         self.y = 0.0
+        self.rising = False
 
     def step(self, x: float) -> float:
         """Advance with the push x (N·m) and return the lagged push (N·m).
@@ -75,6 +91,7 @@ class SwitchedLag:
         """
         db = self._deadband
         rising = (x > db or x < -db) and x * (x - self.y) > 0.0
+        self.rising = rising
         a = self._a_rise if rising else self._a_fall
         self.y = a * self.y + (1.0 - a) * x
         return self.y
@@ -88,6 +105,10 @@ class RatioLaw(Protocol):
 
     def ratio(self, estimate) -> float:
         """α, dimensionless, ≥ 0."""
+
+    @property
+    def max_ratio(self) -> float:
+        """The largest α the law can give, dimensionless (for the safety factor α/α_max)."""
 
 
 @dataclass(frozen=True)
@@ -104,6 +125,11 @@ class ConstantRatio:
 
     def __post_init__(self) -> None:
         check_range("alpha", self.alpha, 0.0, 10.0)
+
+    @property
+    def max_ratio(self) -> float:
+        """The largest α this law gives (the constant itself)."""
+        return self.alpha
 
     def reset(self, chair) -> None:
         """Nothing to take from the chair."""
@@ -138,6 +164,11 @@ class PhasePlaneRatio:
         self.params = params if params is not None else PhasePlaneRatioParams()
         self.theta_tip = math.nan
 
+    @property
+    def max_ratio(self) -> float:
+        """α_max."""
+        return self.params.alpha_max
+
     def reset(self, chair) -> None:
         """θtip from the chair summary, rad."""
         self.theta_tip = chair.theta_tip_rad
@@ -163,17 +194,35 @@ class PowerAssist:
         self.lag_params = lag if lag is not None else LagParams()
         self._lags = (SwitchedLag(self.lag_params, 1.0), SwitchedLag(self.lag_params, 1.0))
         self.alpha = 0.0
+        self._out = (0.0, 0.0)
+
+    @property
+    def safety(self) -> float:
+        """s = α/α_max ∈ [0, 1] of the last step: 1 when the law leaves the ratio at its maximum
+        (a constant ratio always), → 0 as the chair heads for the balance point (eq. 9)."""
+        top = self.law.max_ratio
+        return self.alpha / top if top > 0.0 else 1.0
 
     def reset(self, chair, dt: float) -> None:
         """Rebuild the lags at period dt (s) and reset the law for ``chair``."""
         self._lags = (SwitchedLag(self.lag_params, dt), SwitchedLag(self.lag_params, dt))
         self.law.reset(chair)
         self.alpha = 0.0
+        self._out = (0.0, 0.0)
 
     def torque(self, push: tuple[float, float], estimate) -> tuple[float, float]:
         """Assist torques (left, right), N·m, + forward, for the measured pushes (N·m)."""
-        yl = self._lags[0].step(push[0])
-        yr = self._lags[1].step(push[1])
+        lag_l, lag_r = self._lags
+        yl = lag_l.step(push[0])
+        yr = lag_r.step(push[1])
         a = self.law.ratio(estimate)
         self.alpha = a
-        return a * yl, a * yr
+        tl, tr = a * yl, a * yr
+        if self.lag_params.monotone_fade:
+            pl, pr = self._out
+            if not lag_l.rising and abs(tl) > abs(pl):
+                tl = math.copysign(abs(pl), tl)
+            if not lag_r.rising and abs(tr) > abs(pr):
+                tr = math.copysign(abs(pr), tr)
+        self._out = (tl, tr)
+        return tl, tr

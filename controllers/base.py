@@ -35,8 +35,11 @@ class ControllerRecord:
         alpha: assistance ratio used, dimensionless.
         region: phase-plane region of (φ̂, ω̂p), "A"/"B"/"C", or "" without observer.
         torque_assist: eq. 8 assistance.
-        torque_gravity: gravity compensation (SPEC §5).
-        torque_lateral: lateral compensation (SPEC §6).
+        gate: (left, right) factor on each wheel's forward compensation, in [0, 1]: the
+            safety factor α/α_max where that wheel's compensation is forward, else 1
+            (:mod:`controllers.composed`).
+        torque_gravity: gravity compensation (SPEC §5), as applied (after the gate).
+        torque_lateral: lateral compensation (SPEC §6), as applied (after the gate).
         torque_total: the motor torque commanded (after clipping to the motor limit).
         saturated: whether the clip to ±peak_motor_torque_nm was active.
         missing: (gyro, encoder, accelerometer, push) missing at this step (NaN/inf).
@@ -51,6 +54,7 @@ class ControllerRecord:
     phi: float = _NAN
     alpha: float = _NAN
     region: str = ""
+    gate: tuple[float, float] = (1.0, 1.0)
     torque_assist: tuple[float, float] = _ZERO2
     torque_gravity: tuple[float, float] = _ZERO2
     torque_lateral: tuple[float, float] = _ZERO2

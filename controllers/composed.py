@@ -2,6 +2,22 @@
 
     motor torque = assist + Σ compensators, clipped to ±peak_motor_torque_nm per wheel.
 
+**[decision] the anti-tip gate on the compensators.** The α law (eq. 9) protects only the
+assistance; the paper studies it and the gravity compensator separately. Combined, the
+compensator undid it: in a caster lift the real wheels accelerate less than the nominal model
+Pn driven by the push, so C(Pn r − ω̂f) adds *forward* torque, whose reaction pitches the frame
+further nose-up; held at a curb the same loop amplifies the push by up to Bd/B ≈ 44. Measured
+on the 1:12 ramp with 30 N·m strokes (``WheelchairHillClimb-v0``): +6…+22 N·m per wheel in
+region C with α = 0, 3 of 3 seeds tipped. So the law's safety factor s = α/α_max ∈ [0, 1]
+(:attr:`PowerAssist.safety`) scales the *forward* part of each wheel's compensation
+(Σ compensators, per wheel); braking (negative) compensation passes unchanged, since it pitches
+the frame nose-down. Reason for this choice over a separate φ̂ limit: s is already the
+controller's one statement of "how close to the balance point, how fast", from the same φ̂, ω̂p
+and β, so assistance and compensation fade together and β still sets the trade-off; in normal
+stance (ω̂p ≈ 0) s ≈ 1 and eq. 11 is untouched. ``gate_compensators=False`` restores the
+ungated sum (the paper's parts side by side). The recorded ``torque_gravity`` and
+``torque_lateral`` are the gated values (each scaled by its wheel's gate factor).
+
 Timing. At step k the observation holds the sensors at t_k and the push applied over
 [t_{k−1}, t_k]; the observer is advanced with the total torque of that period (that push plus the
 motor torque commanded at step k−1, as clipped here), then the parts compute the torque held
@@ -46,16 +62,20 @@ class PaperController(Controller):
         assistance: eq. 8 with a ratio law.
         compensators: e.g. ``[GravityCompensator(), LateralCompensator()]``; each has a ``name``
             (``"gravity"`` and ``"lateral"`` are recorded separately).
+        gate_compensators: scale each wheel's forward compensation by the assistance's safety
+            factor α/α_max (module docstring). Default True.
     """
 
     def __init__(self, observer: KalmanObserver | None, assistance: PowerAssist,
-                 compensators: Sequence[Compensator] = ()) -> None:
+                 compensators: Sequence[Compensator] = (), gate_compensators: bool = True
+                 ) -> None:
         if observer is None and compensators:
             raise ConfigError("compensators", [c.name for c in compensators],
                               "none without an observer")
         self.observer = observer
         self.assistance = assistance
         self.compensators = tuple(compensators)
+        self.gate_compensators = gate_compensators
         self._chair = None
         self._peak = 0.0
         self._prev = (0.0, 0.0)
@@ -88,18 +108,25 @@ class PaperController(Controller):
             est.step_values(sig[0], sig[1], sig[2], sig[3], tl + tr, 0.5 * (tl - tr))
         push = (pl, pr)
         assist = self.assistance.torque(push, est)
-        ul, ur = assist
         comps = []
+        sl = sr = 0.0
         for c in self.compensators:
             cl, cr = c.torque(est, push, assist)
             comps.append((cl, cr))
-            ul += cl
-            ur += cr
+            sl += cl
+            sr += cr
+        gl = gr = 1.0
+        if self.gate_compensators and (sl > 0.0 or sr > 0.0):
+            s = self.assistance.safety
+            gl = s if sl > 0.0 else 1.0
+            gr = s if sr > 0.0 else 1.0
+        ul = assist[0] + gl * sl
+        ur = assist[1] + gr * sr
         peak = self._peak
         cl_ = peak if ul > peak else (-peak if ul < -peak else ul)
         cr_ = peak if ur > peak else (-peak if ur < -peak else ur)
         self._prev = (cl_, cr_)
-        self._last = (sig, assist, comps, cl_ != ul or cr_ != ur)
+        self._last = (sig, assist, comps, (gl, gr), cl_ != ul or cr_ != ur)
         return np.array((cl_, cr_))
 
     @property
@@ -107,8 +134,9 @@ class PaperController(Controller):
         """Snapshot built on demand (cheap ``act()``, logging pays only when it reads)."""
         if not self._last:
             return ControllerRecord()
-        sig, assist, torques, saturated = self._last
-        comps = {c.name: t for c, t in zip(self.compensators, torques, strict=True)}
+        sig, assist, torques, (gl, gr), saturated = self._last
+        comps = {c.name: (gl * t[0], gr * t[1])
+                 for c, t in zip(self.compensators, torques, strict=True)}
         extra = {}
         missing = (False, False, False)
         est = self.observer
@@ -120,6 +148,7 @@ class PaperController(Controller):
             missing = est.missing
         return ControllerRecord(
             alpha=self.assistance.alpha,
+            gate=(gl, gr),
             torque_assist=assist,
             torque_gravity=comps.get("gravity", (0.0, 0.0)),
             torque_lateral=comps.get("lateral", (0.0, 0.0)),

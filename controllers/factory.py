@@ -21,7 +21,7 @@ from controllers.observer import KalmanObserver, KalmanTuning, ObserverParams
 from wheelchair_env.errors import ConfigError, check_choice
 
 _LATERAL = ("lateral_stiffness_nm_rad", "lateral_damping_nms", "lateral_reference_deadband_nm")
-_LAG = ("rise_time_constant_s", "fall_time_constant_s", "switch_deadband_nm")
+_LAG = ("rise_time_constant_s", "fall_time_constant_s", "switch_deadband_nm", "monotone_fade")
 _GRAVITY = {"damping_nms": "Bd", "inertia_kgm2": "Jd", "stiffness_nm_rad": "Kd",
             "nominal_inertia_kgm2": None, "nominal_damping_nms": None, "realisation": None}
 
@@ -52,14 +52,16 @@ def _conventional(**params) -> PaperController:
 def _paper(**params) -> PaperController:
     """Observer + α law + gravity + lateral.
 
-    params: alpha_max, beta; rise/fall time constants, switch_deadband_nm; the GravityParams
-    fields;
+    params: alpha_max, beta; rise/fall time constants, switch_deadband_nm, monotone_fade; the
+    GravityParams fields;
     lateral_stiffness_nm_rad, lateral_damping_nms, lateral_reference_deadband_nm;
     gravity, lateral (bool, default True); encoder_form, mode; tuning (a KalmanTuning);
-    law ("phase_plane" default, or "constant" with ``alpha_max`` as the constant α).
+    law ("phase_plane" default, or "constant" with ``alpha_max`` as the constant α);
+    gate_compensators (bool, default True: forward compensation scaled by α/α_max, see
+    :mod:`controllers.composed`).
     """
     allowed = {"alpha_max", "beta", *_LAG, *_GRAVITY, *_LATERAL, "gravity", "lateral",
-               "encoder_form", "mode", "tuning", "law"}
+               "encoder_form", "mode", "tuning", "law", "gate_compensators"}
     _split(params, allowed, "paper")
     law_name = params.get("law", "phase_plane")
     check_choice("paper.law", law_name, ("phase_plane", "constant"))
@@ -73,7 +75,8 @@ def _paper(**params) -> PaperController:
     if params.get("lateral", True):
         lat = {k[len("lateral_"):]: params[k] for k in _LATERAL if k in params}
         comps.append(LateralCompensator(LateralParams(**lat)))
-    return PaperController(obs, PowerAssist(law, LagParams(**_pick(params, _LAG))), comps)
+    return PaperController(obs, PowerAssist(law, LagParams(**_pick(params, _LAG))), comps,
+                           gate_compensators=params.get("gate_compensators", True))
 
 
 CONTROLLERS: Mapping[str, Callable[..., PaperController]] = {

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from controllers import as_policy, make_controller
-from controllers.assistance import LagParams, SwitchedLag
+from controllers.assistance import LagParams, PowerAssist, SwitchedLag
 from controllers.phase_plane import alpha_law, region
 from controllers.synthetic import synthetic_chair
 from wheelchair_env.errors import ConfigError
@@ -163,3 +163,66 @@ def test_rim_noise_during_the_fade_does_not_select_the_rise_time_constant():
     for x in rng.normal(scale=0.2, size=1000):
         lag.step(float(x))
     assert lag.y == pytest.approx(y0 * math.exp(-1.0), rel=0.03)
+
+
+class _ScriptedRatio:
+    """A ratio law that returns the α values it is given, in order (α_max = 3)."""
+
+    max_ratio = 3.0
+
+    def __init__(self, alphas):
+        self._alphas = iter(alphas)
+
+    def reset(self, chair) -> None:
+        """Nothing to take from the chair."""
+
+    def ratio(self, estimate) -> float:
+        """The next scripted α."""
+        return next(self._alphas)
+
+
+def test_assist_cut_by_the_law_does_not_come_back_after_the_push():
+    """Asserts that during the fade an α back at α_max leaves the assist at its cut value, and
+    that without the monotone fade the withheld assist returns (the lift-holding failure).
+
+    Push 10 N·m for 0.5 s, then 0; α = 3, except 0.3 over the last 0.1 s of the push and the
+    first 0.1 s of the fade, then 3 again.
+    """
+    outs = {}
+    for monotone in (True, False):
+        alphas = [3.0] * 400 + [0.3] * 200 + [3.0] * 400
+        pa = PowerAssist(_ScriptedRatio(alphas), LagParams(monotone_fade=monotone))
+        pa.reset(CHAIR, DT)
+        pushes = [10.0] * 500 + [0.0] * 500
+        outs[monotone] = np.array([pa.torque((p, p), None)[0] for p in pushes])
+    cut = outs[True][599]
+    assert np.all(outs[True][600:] <= cut + 1e-12)
+    assert np.all(np.diff(outs[True][500:]) <= 1e-12)  # the fade only shrinks
+    assert outs[False][600] > 5.0 * cut  # the law's cut undone by the lag's memory
+    assert outs[True][:500] == pytest.approx(outs[False][:500])  # the push itself is unchanged
+
+
+class _FixedCompensator:
+    name = "lateral"
+
+    def reset(self, chair, dt: float) -> None:
+        """Nothing to prepare."""
+
+    def torque(self, estimate, push, assist):
+        """+5 N·m left, −5 N·m right."""
+        return 5.0, -5.0
+
+
+def test_gate_scales_forward_compensation_by_the_safety_factor_and_keeps_braking():
+    """Asserts the left (+5 N·m) compensation becomes s·5 and the right (−5 N·m) stays, with
+    s = α/α_max = 0.2; with the gate off both pass unchanged."""
+    from controllers.composed import PaperController
+    from controllers.observer import KalmanObserver
+
+    for gate, expect in ((True, (0.2 * 5.0, -5.0)), (False, (5.0, -5.0))):
+        pa = PowerAssist(_ScriptedRatio([0.6] * 10), LagParams())
+        c = PaperController(KalmanObserver(), pa, [_FixedCompensator()], gate_compensators=gate)
+        c.reset(CHAIR, DT)
+        u = c.act(_obs(push=(0.0, 0.0)))
+        assert tuple(u) == pytest.approx(expect, abs=1e-12)
+        assert c.record.torque_lateral == pytest.approx(expect, abs=1e-12)

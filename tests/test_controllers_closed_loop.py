@@ -167,13 +167,18 @@ def test_gravity_compensator_leaves_the_push_response_on_level_ground_unchanged(
     Not 0: the real chair is not exactly Pn = 1/(Jf s + Bf) (rolling and caster losses, the
     pitch coupling of each stroke), and the compensator answers that mismatch as if it were a
     disturbance. A compensator that fed back speed without the nominal model would brake the
-    push towards B/(B+Bd) ≈ 2 % of it. Measured: 0.33 rad/s against a 17.4 rad/s peak (1.9 %).
+    push towards B/(B+Bd) ≈ 2 % of it. Eq. 10 is a property of the 2-DOF structure, so it is
+    checked on the paper's parts side by side (no anti-tip gate, no monotone fade). Measured:
+    0.29 rad/s against a 17.4 rad/s peak (1.7 %). With the defaults the gate cuts the forward
+    compensation while α dips during each stroke: 0.88 rad/s against 13.3 (6.6 %), bounded at 8 %.
     """
-    without, _ = _run_fast(4.0, push="default", lateral=False, gravity=False)
-    with_, _ = _run_fast(4.0, push="default", lateral=False)
-    w0 = np.array([np.mean(r["wheel_speed_rad_s"]) for r in without])
-    w1 = np.array([np.mean(r["wheel_speed_rad_s"]) for r in with_])
-    assert np.max(np.abs(w1 - w0)) < 0.05 * np.max(np.abs(w0))
+    for params, tol in (({"gate_compensators": False, "monotone_fade": False}, 0.05), ({}, 0.08)):
+        lag = {k: v for k, v in params.items() if k == "monotone_fade"}
+        without, _ = _run_fast(4.0, push="default", lateral=False, gravity=False, **lag)
+        with_, _ = _run_fast(4.0, push="default", lateral=False, **params)
+        w0 = np.array([np.mean(r["wheel_speed_rad_s"]) for r in without])
+        w1 = np.array([np.mean(r["wheel_speed_rad_s"]) for r in with_])
+        assert np.max(np.abs(w1 - w0)) < tol * np.max(np.abs(w0))
 
 
 def test_lateral_compensator_does_not_add_heading_drift_on_flat_ground():

@@ -291,7 +291,9 @@ class _ReferencePaperController:
         self.e_prev = e
         ul = (self.lat.stiffness_nm_rad * (self.xl[1] - self.xd[1])
               + self.lat.damping_nms * (self.xl[0] - self.xd[0]))
-        u = assist + 0.5 * ug + np.array([ul, -ul])
+        comp = 0.5 * ug + np.array([ul, -ul])
+        comp = np.where(comp > 0.0, self.assist.safety * comp, comp)  # the anti-tip gate
+        u = assist + comp
         self.prev = np.clip(u, -self.peak, self.peak)
         return self.prev
 
