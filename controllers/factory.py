@@ -20,7 +20,8 @@ from controllers.lateral import LateralCompensator, LateralParams
 from controllers.observer import KalmanObserver, KalmanTuning, ObserverParams
 from wheelchair_env.errors import ConfigError, check_choice
 
-_LATERAL = ("lateral_stiffness_nm_rad", "lateral_damping_nms", "lateral_reference_deadband_nm")
+_LATERAL = ("lateral_stiffness_nm_rad", "lateral_damping_nms", "lateral_reference_deadband_nm",
+            "lateral_nominal_damping_nms")
 _LAG = ("rise_time_constant_s", "fall_time_constant_s", "switch_deadband_nm", "monotone_fade")
 _GRAVITY = {"damping_nms": "Bd", "inertia_kgm2": "Jd", "stiffness_nm_rad": "Kd",
             "nominal_inertia_kgm2": None, "nominal_damping_nms": None, "realisation": None}
@@ -54,7 +55,8 @@ def _paper(**params) -> PaperController:
 
     params: alpha_max, beta; rise/fall time constants, switch_deadband_nm, monotone_fade; the
     GravityParams fields;
-    lateral_stiffness_nm_rad, lateral_damping_nms, lateral_reference_deadband_nm;
+    lateral_stiffness_nm_rad, lateral_damping_nms, lateral_reference_deadband_nm,
+    lateral_nominal_damping_nms;
     gravity, lateral (bool, default True); encoder_form, mode; tuning (a KalmanTuning);
     law ("phase_plane" default, or "constant" with ``alpha_max`` as the constant α);
     gate_compensators (bool, default True: forward compensation scaled by α/α_max, see

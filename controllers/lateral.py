@@ -41,12 +41,19 @@ class LateralParams:
     """CΔ = BdΔ + KdΔ/s on the half-difference of the wheel speeds.
 
     Attributes:
-        stiffness_nm_rad: KdΔ, N·m/rad. Default 100: a 5° cross slope yaws an adult chair with
-            m g sin γ · x_com ≈ 11 N·m, i.e. dΔ ≈ 11·R/W ≈ 6 N·m; it then leaves
-            dΔ/KdΔ ≈ 0.06 rad of differential wheel angle, a heading offset 2R/W·0.06 ≈ 0.07 rad
-            (4°) instead of a drift that grows until the chair points downhill.
-        damping_nms: BdΔ, N·m·s/rad. Default 20: damping ratio ≈ 0.5 with the chair's
-            differential inertia (≈ 3-5 kg·m²: wheels plus yaw).
+        stiffness_nm_rad: KdΔ, N·m/rad. Default 1000. A 5° cross slope yaws an adult chair with
+            m g sin γ · x_com ≈ 11 N·m; on the one-point caster model the estimated
+            differential disturbance the compensator has to answer is 1.3-5 N·m (measured
+            d̂Δ, paper controller, default strokes). The heading offset it leaves,
+            2R/W·dΔ/KdΔ, must stay small against the drift it replaces: at the former 100 it
+            was 2R/W·1.3/100 ≈ 0.014 rad and the drift at 10 m fell only from 0.027 to 0.021
+            rad (−24 %); at 1000 it is 0.013 rad against 0.027 (−53 %), and with α_max = 0.5
+            (rider-like speed) 0.013 against 0.042. Upper bound: one encoder count of θΔ
+            (π/1024 rad) is then 3 N·m of differential torque, still below the 0.5 mrad
+            flat-ground heading test (``test_controllers_closed_loop``).
+        damping_nms: BdΔ, N·m·s/rad. Default 60: keeps a damping ratio near 0.5 with the
+            stiffer KdΔ, 60/(2·√(1000·J)) ≈ 0.4-0.5 for the chair's differential inertia
+            J ≈ 3-5 kg·m² (wheels plus yaw).
         nominal_damping_nms: extra damping of the nominal differential model PnΔ, N·m·s/rad,
             added to Bf/2. Default 20: the ground resists yaw (scrub) far more than Bf/2, and a
             nominal model without it turns the noise of the measured differential push
@@ -64,8 +71,8 @@ class LateralParams:
             kept (its reference is reduced by db).
     """
 
-    stiffness_nm_rad: float = 100.0
-    damping_nms: float = 20.0
+    stiffness_nm_rad: float = 1000.0
+    damping_nms: float = 60.0
     nominal_damping_nms: float = 20.0
     reference_deadband_nm: float = 0.5
 
