@@ -19,6 +19,21 @@ wheel for 0.6 s after each stroke, which held the casters up until the next stro
 chair (3 of 3 seeds, ``gravity=False``). Assist cut by the α law is gone, not postponed. For a
 constant α (conventional unit) the fade is monotone anyway, so nothing changes there.
 
+**[decision] assisted-speed limit** (:class:`AssistSpeedLimit`, not in the paper). Real
+power-assist units cut assistance above a legal speed: Japanese power-assisted wheelchairs
+(JIS T 9208; the Road Traffic Act treats a wheelchair as a pedestrian, 6 km/h) and EN 12184
+class A/B practice taper assistance to zero at 6 km/h = 1.67 m/s. Without it, α = 3 on the
+env's default strokes (15 N·m at 1 Hz) drove the paper's controller to 9.6 m/s on level ground
+(52 m in 10 s) and the conventional unit at α = 1.5 to 6.7 m/s. It is a property of the *unit*,
+not of the paper's laws, so it applies to every ratio law alike (the conventional baseline and
+eq. 9): the ratio is multiplied by a factor g(|v|) ∈ [0, 1] that is 1 below
+``full_assist_below_m_s``, falls linearly to 0 at ``no_assist_above_m_s`` and stays 0 above.
+It only cuts assist that *drives along the motion* (T_assist·v > 0): a rider braking a fast
+chair (push against the motion) keeps the assisted braking. The speed v comes from the unit's
+own sensors (:mod:`controllers.speed`): R·ω̂f with the observer, a low-pass-filtered encoder
+speed without it. The same factor also scales the compensators' torque along the motion
+(:mod:`controllers.composed`); braking is never cut.
+
 The lag is discretised exactly for a push held over each control period:
 y[k] = a·y[k−1] + (1 − a)·x[k], a = exp(−dt/τ), with x[k] the push measured at step k (the push
 applied over the period that just ended), so y[k] is the continuous lag's value at t_k.
@@ -95,6 +110,41 @@ class SwitchedLag:
         a = self._a_rise if rising else self._a_fall
         self.y = a * self.y + (1.0 - a) * x
         return self.y
+
+
+@dataclass(frozen=True)
+class AssistSpeedLimit:
+    """Assisted-speed limit: the ratio tapers linearly to 0 between two speeds (module docstring).
+
+    g(v) = 1 for |v| ≤ v₁, (v₂ − |v|)/(v₂ − v₁) for v₁ < |v| < v₂, 0 for |v| ≥ v₂ (and for an
+    unknown, NaN, speed: no assistance on an unknown speed is the safe choice).
+
+    Attributes:
+        full_assist_below_m_s: v₁, m/s. Default 1.2 m/s (4.3 km/h): full assistance up to a
+            brisk walking pace, so everyday propulsion (0.9-1.4 m/s, the rider alone on the
+            env's default strokes reaches 1.4) is assisted almost fully.
+        no_assist_above_m_s: v₂, m/s (> v₁). Default 1.67 m/s = 6 km/h: the legal speed of a
+            wheelchair in Japan (JIS T 9208, Road Traffic Act) and the EN 12184 class A/B
+            assistance cut-off.
+    """
+
+    full_assist_below_m_s: float = 1.2
+    no_assist_above_m_s: float = 1.67
+
+    def __post_init__(self) -> None:
+        check_range("full_assist_below_m_s", self.full_assist_below_m_s, 0.0, 10.0, "m/s")
+        check_range("no_assist_above_m_s", self.no_assist_above_m_s,
+                    self.full_assist_below_m_s, 10.0, "m/s", low_inclusive=False)
+
+    def factor(self, speed_m_s: float) -> float:
+        """g(v) ∈ [0, 1], dimensionless, for a forward speed v (m/s, either sign)."""
+        v = abs(speed_m_s)
+        lo, hi = self.full_assist_below_m_s, self.no_assist_above_m_s
+        if v <= lo:
+            return 1.0
+        if v < hi:
+            return (hi - v) / (hi - lo)
+        return 0.0  # at or above v₂, and NaN (comparisons false above: v ≤ lo fails)
 
 
 class RatioLaw(Protocol):
@@ -184,16 +234,25 @@ class PhasePlaneRatio:
 class PowerAssist:
     """Eq. 8 per wheel with a ratio law: T_assist,i = α · L(s) T_human,i.
 
+    With a speed limit, a wheel's assist that drives along the motion (T·v > 0) is multiplied by
+    g(v) (:class:`AssistSpeedLimit`) before the monotone fade, so assist cut by the limit is
+    not delivered later in the same fade either.
+
     Args:
         law: the ratio law (:class:`ConstantRatio`, :class:`PhasePlaneRatio`, …).
         lag: :class:`LagParams`.
+        speed_limit: :class:`AssistSpeedLimit`, or None (default) for eq. 8 alone (the
+            factory's named units all have one).
     """
 
-    def __init__(self, law: RatioLaw, lag: LagParams | None = None) -> None:
+    def __init__(self, law: RatioLaw, lag: LagParams | None = None,
+                 speed_limit: AssistSpeedLimit | None = None) -> None:
         self.law = law
         self.lag_params = lag if lag is not None else LagParams()
+        self.speed_limit = speed_limit
         self._lags = (SwitchedLag(self.lag_params, 1.0), SwitchedLag(self.lag_params, 1.0))
         self.alpha = 0.0
+        self.speed_factor = 1.0
         self._out = (0.0, 0.0)
 
     @property
@@ -208,16 +267,35 @@ class PowerAssist:
         self._lags = (SwitchedLag(self.lag_params, dt), SwitchedLag(self.lag_params, dt))
         self.law.reset(chair)
         self.alpha = 0.0
+        self.speed_factor = 1.0
         self._out = (0.0, 0.0)
 
-    def torque(self, push: tuple[float, float], estimate) -> tuple[float, float]:
-        """Assist torques (left, right), N·m, + forward, for the measured pushes (N·m)."""
+    def torque(self, push: tuple[float, float], estimate, speed_m_s: float = math.nan
+               ) -> tuple[float, float]:
+        """Assist torques (left, right), N·m, + forward.
+
+        Args:
+            push: the measured hand-rim torques (left, right), N·m, + forward.
+            estimate: the observer, or None (for the ratio law).
+            speed_m_s: the unit's forward speed, m/s, + forward (used only with a speed limit;
+                NaN, the default, then gives no assistance along either direction).
+        """
         lag_l, lag_r = self._lags
         yl = lag_l.step(push[0])
         yr = lag_r.step(push[1])
         a = self.law.ratio(estimate)
         self.alpha = a
         tl, tr = a * yl, a * yr
+        lim = self.speed_limit
+        if lim is not None:
+            g = lim.factor(speed_m_s)
+            self.speed_factor = g
+            if g < 1.0:
+                v = speed_m_s
+                if not tl * v < 0.0:  # along the motion (or unknown speed): tapered
+                    tl *= g
+                if not tr * v < 0.0:
+                    tr *= g
         if self.lag_params.monotone_fade:
             pl, pr = self._out
             if not lag_l.rising and abs(tl) > abs(pl):

@@ -32,12 +32,17 @@ class ControllerRecord:
         d_f: d̂f, N·m (both wheels).
         d_wheels: (d̂L, d̂R), N·m.
         phi: φ̂ = θ̂p − θtip, rad.
-        alpha: assistance ratio used, dimensionless.
+        alpha: assistance ratio of the ratio law (eq. 9 or constant), dimensionless, before the
+            speed limit.
+        speed_m_s: the unit's own forward speed estimate used by the speed limit, m/s,
+            + forward (NaN without a limit).
+        speed_factor: the assisted-speed limit's factor g(v) ∈ [0, 1] (1 without a limit).
         region: phase-plane region of (φ̂, ω̂p), "A"/"B"/"C", or "" without observer.
         torque_assist: eq. 8 assistance.
-        gate: (left, right) factor on each wheel's forward compensation, in [0, 1]: the
-            safety factor α/α_max where that wheel's compensation is forward, else 1
-            (:mod:`controllers.composed`).
+        gate: (left, right) factor on each wheel's compensation, in [0, 1]: the safety factor
+            α/α_max where that wheel's compensation is forward, times the speed limit's g(v)
+            where it drives along the motion, times the share the motors deliver when they
+            saturate; else 1 (:mod:`controllers.composed`).
         torque_gravity: gravity compensation (SPEC §5), as applied (after the gate).
         torque_lateral: lateral compensation (SPEC §6), as applied (after the gate).
         torque_total: the motor torque commanded (after clipping to the motor limit).
@@ -53,6 +58,8 @@ class ControllerRecord:
     d_wheels: tuple[float, float] = (_NAN, _NAN)
     phi: float = _NAN
     alpha: float = _NAN
+    speed_m_s: float = _NAN
+    speed_factor: float = 1.0
     region: str = ""
     gate: tuple[float, float] = (1.0, 1.0)
     torque_assist: tuple[float, float] = _ZERO2

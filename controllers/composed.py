@@ -16,7 +16,24 @@ controller's one statement of "how close to the balance point, how fast", from t
 and β, so assistance and compensation fade together and β still sets the trade-off; in normal
 stance (ω̂p ≈ 0) s ≈ 1 and eq. 11 is untouched. ``gate_compensators=False`` restores the
 ungated sum (the paper's parts side by side). The recorded ``torque_gravity`` and
-``torque_lateral`` are the gated values (each scaled by its wheel's gate factor).
+``torque_lateral`` are the applied values (gate, speed limit and motor room below).
+
+**[decision] the assisted-speed limit on the compensators.** The speed limit of the unit
+(:class:`~controllers.assistance.AssistSpeedLimit`) tapers the assistance above 1.2 m/s to 0 at
+1.67 m/s. On level ground the 2-DOF gravity compensator is assistance too: its nominal model
+Pn = 1/(Jf s + Bf) has only the bearing damping Bf ≈ 1 N·m·s/rad, so the rider's strokes alone
+(≈ 7.6 N·m mean) give Pn a speed of ≈ 2.3 m/s and C(Pn r − ω̂f) makes up the chair's rolling
+losses toward it. So each wheel's compensation that drives *along the motion*
+(compensation · v > 0) is multiplied by the same factor g(v); compensation against the motion
+(gravity braking on a descent, a chair rolling back on a climb) is never cut. With the anti-tip
+gate, forward compensation of a forward-rolling chair is scaled by s·g.
+
+**[decision] motor room and the applied compensation.** After the motor clip (±peak per wheel)
+the assistance has priority: the compensation a wheel actually receives is the clipped total
+minus the clipped assist, shared among the compensators in proportion to their (gated) torques.
+Each compensator that has an ``applied(left, right)`` method is told what it got (gate, speed
+limit and clip included), so that its internal model can track it (anti-windup, see
+:mod:`controllers.gravity`).
 
 Timing. At step k the observation holds the sensors at t_k and the push applied over
 [t_{k−1}, t_k]; the observer is advanced with the total torque of that period (that push plus the
@@ -36,6 +53,7 @@ from controllers.base import Controller, ControllerRecord
 from controllers.measurements import read_signals
 from controllers.observer import KalmanObserver
 from controllers.phase_plane import balance_offset, region
+from controllers.speed import EncoderSpeed, ObserverSpeed, SpeedSource
 from wheelchair_env.errors import ConfigError
 
 
@@ -50,7 +68,10 @@ class Compensator(Protocol):
     def torque(self, estimate, push: tuple[float, float], assist: tuple[float, float]
                ) -> tuple[float, float]:
         """(left, right) torque, N·m, + forward, from the estimate, the measured push (applied
-        over the period that just ended) and this step's assistance (the 2-DOF reference)."""
+        over the period that just ended) and this step's assistance (the 2-DOF reference).
+
+        A compensator may also define ``applied(left, right)``: called after each
+        :meth:`torque` with what the motors actually deliver of it, N·m (module docstring)."""
 
 
 class PaperController(Controller):
@@ -64,11 +85,14 @@ class PaperController(Controller):
             (``"gravity"`` and ``"lateral"`` are recorded separately).
         gate_compensators: scale each wheel's forward compensation by the assistance's safety
             factor α/α_max (module docstring). Default True.
+        speed: the unit's speed source for the assisted-speed limit; None (default) picks
+            :class:`~controllers.speed.ObserverSpeed` with an observer, else
+            :class:`~controllers.speed.EncoderSpeed`. Unused when the assistance has no limit.
     """
 
     def __init__(self, observer: KalmanObserver | None, assistance: PowerAssist,
-                 compensators: Sequence[Compensator] = (), gate_compensators: bool = True
-                 ) -> None:
+                 compensators: Sequence[Compensator] = (), gate_compensators: bool = True,
+                 speed: SpeedSource | None = None) -> None:
         if observer is None and compensators:
             raise ConfigError("compensators", [c.name for c in compensators],
                               "none without an observer")
@@ -76,6 +100,12 @@ class PaperController(Controller):
         self.assistance = assistance
         self.compensators = tuple(compensators)
         self.gate_compensators = gate_compensators
+        if speed is None:
+            speed = ObserverSpeed() if observer is not None else EncoderSpeed()
+        self.speed = speed
+        self._limited = assistance.speed_limit is not None
+        self._applied = tuple(getattr(c, "applied", None) for c in self.compensators)
+        self._v = float("nan")
         self._chair = None
         self._peak = 0.0
         self._prev = (0.0, 0.0)
@@ -88,8 +118,10 @@ class PaperController(Controller):
         if self.observer is not None:
             self.observer.reset(chair, dt)
         self.assistance.reset(chair, dt)
+        self.speed.reset(chair, dt)
         for c in self.compensators:
             c.reset(chair, dt)
+        self._v = float("nan")
         self._prev = (0.0, 0.0)
         self._last = ()
 
@@ -107,7 +139,9 @@ class PaperController(Controller):
             tl, tr = pl + prev_l, pr + prev_r
             est.step_values(sig[0], sig[1], sig[2], sig[3], tl + tr, 0.5 * (tl - tr))
         push = (pl, pr)
-        assist = self.assistance.torque(push, est)
+        v = self._v = self.speed.update(sig[1], sig[2], est) if self._limited else float("nan")
+        pa = self.assistance
+        assist = pa.torque(push, est, v)
         comps = []
         sl = sr = 0.0
         for c in self.compensators:
@@ -117,16 +151,34 @@ class PaperController(Controller):
             sr += cr
         gl = gr = 1.0
         if self.gate_compensators and (sl > 0.0 or sr > 0.0):
-            s = self.assistance.safety
+            s = pa.safety
             gl = s if sl > 0.0 else 1.0
             gr = s if sr > 0.0 else 1.0
-        ul = assist[0] + gl * sl
-        ur = assist[1] + gr * sr
+        if self._limited:
+            g = pa.speed_factor
+            if g < 1.0:  # along the motion (or unknown speed): tapered like the assistance
+                if not sl * v < 0.0:
+                    gl *= g
+                if not sr * v < 0.0:
+                    gr *= g
+        al, ar = assist
+        ul = al + gl * sl
+        ur = ar + gr * sr
         peak = self._peak
         cl_ = peak if ul > peak else (-peak if ul < -peak else ul)
         cr_ = peak if ur > peak else (-peak if ur < -peak else ur)
+        saturated = cl_ != ul or cr_ != ur
+        fl = fr = 1.0  # share of the gated compensation the motors deliver
+        if saturated:
+            fl = _delivered(cl_, al, gl * sl, peak)
+            fr = _delivered(cr_, ar, gr * sr, peak)
+        gl *= fl
+        gr *= fr
+        for hook, (cl, cr) in zip(self._applied, comps, strict=True):
+            if hook is not None:
+                hook(gl * cl, gr * cr)
         self._prev = (cl_, cr_)
-        self._last = (sig, assist, comps, (gl, gr), cl_ != ul or cr_ != ur)
+        self._last = (sig, assist, comps, (gl, gr), saturated)
         return np.array((cl_, cr_))
 
     @property
@@ -148,6 +200,8 @@ class PaperController(Controller):
             missing = est.missing
         return ControllerRecord(
             alpha=self.assistance.alpha,
+            speed_m_s=self._v,
+            speed_factor=self.assistance.speed_factor,
             gate=(gl, gr),
             torque_assist=assist,
             torque_gravity=comps.get("gravity", (0.0, 0.0)),
@@ -157,3 +211,13 @@ class PaperController(Controller):
             missing=(*missing, sig[6]),
             **extra,
         )
+
+
+def _delivered(total: float, assist: float, comp: float, peak: float) -> float:
+    """Share in [0, 1] of a wheel's compensation ``comp`` (N·m) that the clipped ``total`` (N·m)
+    delivers once the assistance, itself clipped to ±``peak`` (N·m), has had its part."""
+    if comp == 0.0:
+        return 1.0
+    a = peak if assist > peak else (-peak if assist < -peak else assist)
+    f = (total - a) / comp
+    return 0.0 if f < 0.0 else (1.0 if f > 1.0 else f)

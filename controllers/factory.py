@@ -8,6 +8,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 
 from controllers.assistance import (
+    AssistSpeedLimit,
     ConstantRatio,
     LagParams,
     PhasePlaneRatio,
@@ -18,11 +19,13 @@ from controllers.composed import PaperController
 from controllers.gravity import GravityCompensator, GravityParams
 from controllers.lateral import LateralCompensator, LateralParams
 from controllers.observer import KalmanObserver, KalmanTuning, ObserverParams
+from controllers.speed import EncoderSpeed, EncoderSpeedParams
 from wheelchair_env.errors import ConfigError, check_choice
 
 _LATERAL = ("lateral_stiffness_nm_rad", "lateral_damping_nms", "lateral_reference_deadband_nm",
             "lateral_nominal_damping_nms")
 _LAG = ("rise_time_constant_s", "fall_time_constant_s", "switch_deadband_nm", "monotone_fade")
+_SPEED = ("speed_limit", "full_assist_below_m_s", "no_assist_above_m_s")
 _GRAVITY = {"damping_nms": "Bd", "inertia_kgm2": "Jd", "stiffness_nm_rad": "Kd",
             "nominal_inertia_kgm2": None, "nominal_damping_nms": None, "realisation": None}
 
@@ -38,23 +41,43 @@ def _pick(params: Mapping, keys) -> dict:
     return {k: params[k] for k in keys if k in params}
 
 
+def _speed_limit(params: Mapping) -> AssistSpeedLimit | None:
+    """The unit's :class:`AssistSpeedLimit` (on unless ``speed_limit=False``)."""
+    on = params.get("speed_limit", True)
+    if not isinstance(on, bool):
+        raise ConfigError("speed_limit", on, "True or False")
+    if not on:
+        return None
+    return AssistSpeedLimit(**_pick(params, ("full_assist_below_m_s", "no_assist_above_m_s")))
+
+
 def _none(**params) -> PaperController:
     _split(params, set(), "none")
     return PaperController(None, PowerAssist(ConstantRatio(0.0)))
 
 
 def _conventional(**params) -> PaperController:
-    """Eq. 8 with constant α; params: alpha, rise/fall time constants."""
-    _split(params, {"alpha", *_LAG}, "conventional")
+    """Eq. 8 with constant α and the unit's speed limit.
+
+    params: alpha; rise/fall time constants, switch_deadband_nm, monotone_fade; speed_limit
+    (bool, default True), full_assist_below_m_s, no_assist_above_m_s; encoder_speed_cutoff_hz
+    (the filter of the encoder speed the limit reads, :class:`EncoderSpeedParams`).
+    """
+    _split(params, {"alpha", *_LAG, *_SPEED, "encoder_speed_cutoff_hz"}, "conventional")
     law = ConstantRatio(**_pick(params, ("alpha",)))
-    return PaperController(None, PowerAssist(law, LagParams(**_pick(params, _LAG))))
+    cutoff = {"cutoff_hz": params["encoder_speed_cutoff_hz"]} \
+        if "encoder_speed_cutoff_hz" in params else {}
+    speed = EncoderSpeed(EncoderSpeedParams(**cutoff))
+    return PaperController(None, PowerAssist(law, LagParams(**_pick(params, _LAG)),
+                                             _speed_limit(params)), speed=speed)
 
 
 def _paper(**params) -> PaperController:
     """Observer + α law + gravity + lateral.
 
-    params: alpha_max, beta; rise/fall time constants, switch_deadband_nm, monotone_fade; the
-    GravityParams fields;
+    params: alpha_max, beta; rise/fall time constants, switch_deadband_nm, monotone_fade;
+    speed_limit (bool, default True: :class:`AssistSpeedLimit` read from R·ω̂f),
+    full_assist_below_m_s, no_assist_above_m_s; the GravityParams fields;
     lateral_stiffness_nm_rad, lateral_damping_nms, lateral_reference_deadband_nm,
     lateral_nominal_damping_nms;
     gravity, lateral (bool, default True); encoder_form, mode; tuning (a KalmanTuning);
@@ -62,7 +85,7 @@ def _paper(**params) -> PaperController:
     gate_compensators (bool, default True: forward compensation scaled by α/α_max, see
     :mod:`controllers.composed`).
     """
-    allowed = {"alpha_max", "beta", *_LAG, *_GRAVITY, *_LATERAL, "gravity", "lateral",
+    allowed = {"alpha_max", "beta", *_LAG, *_SPEED, *_GRAVITY, *_LATERAL, "gravity", "lateral",
                "encoder_form", "mode", "tuning", "law", "gate_compensators"}
     _split(params, allowed, "paper")
     law_name = params.get("law", "phase_plane")
@@ -77,7 +100,8 @@ def _paper(**params) -> PaperController:
     if params.get("lateral", True):
         lat = {k[len("lateral_"):]: params[k] for k in _LATERAL if k in params}
         comps.append(LateralCompensator(LateralParams(**lat)))
-    return PaperController(obs, PowerAssist(law, LagParams(**_pick(params, _LAG))), comps,
+    assist = PowerAssist(law, LagParams(**_pick(params, _LAG)), _speed_limit(params))
+    return PaperController(obs, assist, comps,
                            gate_compensators=params.get("gate_compensators", True))
 
 

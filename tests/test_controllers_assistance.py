@@ -8,8 +8,15 @@ import numpy as np
 import pytest
 
 from controllers import as_policy, make_controller
-from controllers.assistance import LagParams, PowerAssist, SwitchedLag
+from controllers.assistance import (
+    AssistSpeedLimit,
+    ConstantRatio,
+    LagParams,
+    PowerAssist,
+    SwitchedLag,
+)
 from controllers.phase_plane import alpha_law, region
+from controllers.speed import EncoderSpeed
 from controllers.synthetic import synthetic_chair
 from wheelchair_env.errors import ConfigError
 
@@ -226,3 +233,65 @@ def test_gate_scales_forward_compensation_by_the_safety_factor_and_keeps_braking
         u = c.act(_obs(push=(0.0, 0.0)))
         assert tuple(u) == pytest.approx(expect, abs=1e-12)
         assert c.record.torque_lateral == pytest.approx(expect, abs=1e-12)
+
+
+def test_speed_limit_factor_is_the_linear_taper():
+    """Asserts g(v) = 1 up to v₁, (v₂ − |v|)/(v₂ − v₁) between, 0 from v₂ (either sign, NaN → 0)."""
+    lim = AssistSpeedLimit(full_assist_below_m_s=1.2, no_assist_above_m_s=1.67)
+    for v in (0.0, 0.5, 1.2, -1.2):
+        assert lim.factor(v) == 1.0
+    for v in (1.3, 1.435, 1.6, -1.435):
+        assert lim.factor(v) == pytest.approx((1.67 - abs(v)) / 0.47, rel=1e-12)
+    assert lim.factor(1.435) == pytest.approx(0.5, rel=1e-12)
+    for v in (1.67, 2.0, -5.0, math.nan):
+        assert lim.factor(v) == 0.0
+    with pytest.raises(ConfigError, match="no_assist_above_m_s"):
+        AssistSpeedLimit(full_assist_below_m_s=1.5, no_assist_above_m_s=1.5)
+
+
+def test_speed_limit_cuts_assist_along_the_motion_and_keeps_assisted_braking():
+    """Asserts that at 1.435 m/s (g = 0.5) a forward push's assist halves, a braking push's
+    assist is unchanged, and that backward the roles swap; α (the law's ratio) is untouched."""
+    def assist(push, v):
+        pa = PowerAssist(ConstantRatio(3.0), LagParams(), AssistSpeedLimit())
+        pa.reset(CHAIR, DT)
+        for _ in range(100):
+            out = pa.torque((push, push), None, v)
+        return out[0], pa
+
+    free, _ = assist(10.0, 0.0)
+    assert free == pytest.approx(30.0 * (1 - math.exp(-0.1 / 0.08)), rel=1e-12)
+    fwd, pa = assist(10.0, 1.435)
+    assert fwd == pytest.approx(0.5 * free, rel=1e-12)
+    assert pa.alpha == 3.0 and pa.speed_factor == pytest.approx(0.5)
+    assert assist(-10.0, 1.435)[0] == pytest.approx(-free, rel=1e-12)  # braking kept
+    assert assist(-10.0, -1.435)[0] == pytest.approx(-0.5 * free, rel=1e-12)
+    assert assist(10.0, -1.435)[0] == pytest.approx(free, rel=1e-12)
+    assert assist(10.0, 2.0)[0] == 0.0
+
+
+def test_encoder_speed_converges_to_the_quantised_speed_with_its_time_constant():
+    """Asserts the filtered speed of a 1024-count encoder at 1.5 m/s is within 0.03 m/s of it
+    after 5 τ, and at 1 τ is 1 − e⁻¹ of it (5 %), τ = 1/(2π·2 Hz).
+
+    0.03 m/s: the count noise left by the filter, ≈ q·R/τ = 6.1e-3·0.305/0.08 = 0.023 m/s.
+    5 % at 1 τ: that noise against a 0.95 m/s value.
+    """
+    sp = EncoderSpeed()
+    sp.reset(CHAIR, DT)
+    q = 2 * math.pi / 1024
+    w = 1.5 / CHAIR.wheel_radius_m
+    tau = 1.0 / (2 * math.pi * 2.0)
+    out = []
+    for k in range(round(6 * tau / DT) + 1):
+        theta = q * math.floor(w * k * DT / q)
+        out.append(sp.update(theta, theta))
+    assert out[0] == 0.0  # the first reading: at rest
+    assert out[round(tau / DT)] == pytest.approx(1.5 * (1 - math.exp(-1)), rel=0.05)
+    assert max(abs(v - 1.5) for v in out[round(5 * tau / DT):]) < 0.03
+    # a missing reading holds the value, the next one differences over the whole gap
+    held = sp.update(math.nan, math.nan)
+    assert held == out[-1]
+    k = len(out) + 1
+    theta = q * math.floor(w * k * DT / q)
+    assert abs(sp.update(theta, theta) - 1.5) < 0.03

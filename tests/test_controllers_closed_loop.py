@@ -88,20 +88,19 @@ def test_without_compensation_the_chair_accelerates_down_the_ramp():
 def test_lateral_compensation_at_least_halves_the_heading_drift_on_a_5deg_cross_slope():
     """Asserts |heading| after 10 m on a 5° cross slope is at most half the uncompensated one.
 
-    Symmetric default strokes, paper controller with α_max = 0.5 (gravity compensation on),
-    with and without the lateral compensator. Why α_max = 0.5: with the default α_max = 3 the
-    strokes drive the chair to > 5 m/s, 10 m pass in 4.6 s and the yaw drift, which grows with
-    time more than with distance, is only 0.027 rad (compensated 0.013, also halved); at 0.5
-    the chair is closer to a rider's pace (10 m in 7.1 s; the rider alone takes 9.9 s and drifts
-    0.16 rad) and the drift is clearly present. Measured (seed 0): 0.042 without, 0.013 rad with.
-    0.03 rad: ten counts of the encoders' heading resolution (2R/W·2π/1024 ≈ 3.3 mrad), so the
-    uncompensated drift is no quantisation artefact.
+    Symmetric default strokes, default paper controller (gravity compensation and the
+    assisted-speed limit on), with and without the lateral compensator. Before the speed limit
+    α_max = 3 drove the chair to > 5 m/s (10 m in 4.6 s, drift 0.027 rad) and the test ran at
+    α_max = 0.5; with the limit the chair settles near 1.6 m/s (10 m in 6.7-7.0 s, inside the
+    8 s run). Measured (seed 0): 0.105 without, 0.029 rad with. 0.03 rad: ten counts of the
+    encoders' heading resolution (2R/W·2π/1024 ≈ 3.3 mrad), so the uncompensated drift is no
+    quantisation artefact.
     """
     heads = {}
     for lateral in (False, True):
         rows, tipped, _ = _run("paper", 8.0, terrain="cross_slope",
                                terrain_params={"angle_deg": 5.0}, push="default",
-                               lateral=lateral, alpha_max=0.5)
+                               lateral=lateral)
         assert not tipped
         at = next(r for r in rows if r[0]["distance_m"] >= 10.0)
         heads[lateral] = abs(at[0]["heading_rad"])
@@ -201,3 +200,63 @@ def test_lateral_compensator_does_not_add_heading_drift_on_flat_ground():
         rows, _ = _run_fast(8.0, push="default", lateral=lateral)
         heads[lateral] = max(abs(r["heading_rad"]) for r in rows)
     assert heads[True] <= heads[False] + 5e-4
+
+
+def _limit_run(name, seconds, push, **params):
+    """(true forward speed m/s, summed motor torque N·m, record) per step at 500 Hz, flat."""
+    env = WheelchairEnv(terrain="flat", push=push, control_hz=500.0)
+    ctrl = make_controller(name, **params)
+    policy = as_policy(ctrl, env.chair, env.control_dt)
+    obs, info = env.reset(seed=0)
+    v, u, rec = [], [], []
+    for _ in range(round(seconds * 500.0)):
+        obs, _, term, _, info = env.step(policy(obs))
+        assert not term
+        v.append(info["forward_speed_m_s"])
+        u.append(float(np.sum(info["motor_torque_nm"])))
+        rec.append(ctrl.record)
+    return np.array(v), np.array(u), rec
+
+
+GENTLE_RIDER = PushStrokes(peak_torque_nm=6.0)  # alone: 0.9 m/s after 30 s
+
+
+@pytest.mark.parametrize("name,params", [("paper", {}), ("conventional", {})])
+def test_speed_limit_holds_an_assisted_chair_below_6_km_h(name, params):
+    """Asserts that with α = 3 and 6 N·m strokes the chair settles between 1.2 and 1.8 m/s with
+    the speed limit, and exceeds 3 m/s without it (both controllers).
+
+    6 N·m (a gentle rider, who alone reaches 0.9 m/s in 30 s): the env's default 15 N·m strokes
+    take the rider *alone* past 6 km/h (1.41 m/s at 8-10 s, 2.25 m/s at 25-30 s; the push model
+    has no hand-speed limit), which no assistance limit can undo (see the next test). Window
+    12-15 s: after the taper has settled (it holds from ≈ 5 s). 1.8 m/s: the taper ends at
+    1.67, plus a stroke's speed swing. Measured: 1.61 m/s with (both), 5.8-5.9 without.
+    """
+    v, _, rec = _limit_run(name, 15.0, GENTLE_RIDER, **params)
+    late = v[6000:]
+    assert late.mean() > 1.2
+    assert late.max() < 1.8
+    assert min(r.speed_factor for r in rec[6000:]) < 1.0  # it is the limit that acts
+    v_free, _, _ = _limit_run(name, 15.0, GENTLE_RIDER, speed_limit=False, **params)
+    assert v_free[6000:].mean() > 3.0
+
+
+def test_above_the_limit_the_motors_add_no_forward_torque():
+    """Asserts that under the default 15 N·m strokes, wherever the true speed is ≥ 1.75 m/s the
+    motor torque (both wheels, gravity and lateral compensation included) is ≤ 0.5 N·m, while
+    the chair does pass 1.75 m/s (the rider's own strokes).
+
+    Paper controller (α_max = 3) and conventional unit at α = 1.5 (at α = 3 the conventional
+    unit tips over backwards on the first default stroke, at 1.0 s: no speed to limit). 1.75 m/s:
+    the taper's end, 1.67 m/s, plus 0.08 m/s for the speed estimates' error (the encoder
+    filter's lag during a stroke, ≈ 80 ms × 1 m/s²). 0.5 N·m: the compensators' answer to
+    rim-noise-driven reference jitter. Without the speed factor on the compensators (assist
+    tapered, compensation not) the gravity compensator gave up to 12.4 N·m here (the nominal
+    model, ≈ 2.3 m/s on the rider's strokes alone, runs ahead of the chair). Measured with the
+    cut: ≤ 0 N·m.
+    """
+    for name, params in (("paper", {}), ("conventional", {"alpha": 1.5})):
+        v, u, _ = _limit_run(name, 10.0, "default", **params)
+        fast = v >= 1.75
+        assert fast.sum() > 500  # at least 1 s above it
+        assert u[fast].max() <= 0.5

@@ -6,7 +6,10 @@ t = 10 s and a constant gyro bias of 0.005 rad/s, i.e. 1 σ of the default start
 (``SensorConfig.gyro_initial_bias_std_rad_s``; drawn at random the seed-0 value is only 0.16 σ,
 too small to show the drift the paper shows):
 
-* level: flat ground, default push strokes, the full paper controller;
+* level: flat ground, default push strokes, the full paper controller without the
+  assisted-speed limit (its α = 3 strokes swing the speed by ≈ 3 rad/s each, which the lag
+  measurement below needs; with the limit the swing is the rider's ≈ 0.8 rad/s, below the
+  few-sample encoder filter's noise, and the measured lag is noise);
 * wheelie: flat ground, a rider who lifts the casters with a hard push at 8 s and then holds
   the chair at its balance point (a PD law on the true pitch, as a rider balances by feel); the
   motors are off (observer only), so the rider alone balances;
@@ -73,7 +76,7 @@ def _run(kind: str) -> dict:
     if kind == "wheelie":
         ctrl = PaperController(KalmanObserver(), PowerAssist(ConstantRatio(0.0)))
     else:
-        ctrl = make_controller("paper")
+        ctrl = make_controller("paper", speed_limit=kind != "level")
     ctrl.reset(chair, dt)
     paper_form = KalmanObserver(ObserverParams(encoder_form="paper"))
     paper_form.reset(chair, dt)

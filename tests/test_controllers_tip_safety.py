@@ -38,14 +38,16 @@ def _episode(seed: int, seconds: float, **params) -> tuple[bool, float, float]:
 @pytest.mark.parametrize("seed", SEEDS)
 def test_full_paper_controller_climbs_the_ramp_without_tipping(seed):
     """Asserts the ungated paper parts tip within 4 s and the default controller does not in
-    6 s, climbs at least 5 m and keeps > 0.1 rad from the balance point.
+    7 s, climbs at least 5 m and keeps > 0.1 rad from the balance point.
 
     0.1 rad: the lowest peak margin of the three seeds is 0.16 rad (measured peaks of φ
-    −0.16, −0.27, −0.19 rad; distances 6.0-6.7 m in 6 s), so a controller that merely survives by
-    luck at the balance point fails. 5 m: the task's own success distance.
+    −0.16, −0.27, −0.19 rad), so a controller that merely survives by luck at the balance point
+    fails. 5 m: the task's own success distance (its episode is 15 s). 7 s: with the
+    assisted-speed limit the chair climbs at ≤ 1.8 m/s (without it up to 2.9 m/s on the ramp)
+    and seed 1 had 4.9 m at 6 s; measured 6.6-7.1 m in 7 s.
     """
     tipped_before, _, _ = _episode(seed, 4.0, gate_compensators=False, monotone_fade=False)
-    tipped, peak, distance = _episode(seed, 6.0)
+    tipped, peak, distance = _episode(seed, 7.0)
     assert tipped_before
     assert not tipped
     assert peak < -0.1
