@@ -31,9 +31,13 @@ gate, forward compensation of a forward-rolling chair is scaled by s·g.
 **[decision] motor room and the applied compensation.** After the motor clip (±peak per wheel)
 the assistance has priority: the compensation a wheel actually receives is the clipped total
 minus the clipped assist, shared among the compensators in proportion to their (gated) torques.
-Each compensator that has an ``applied(left, right)`` method is told what it got (gate, speed
-limit and clip included), so that its internal model can track it (anti-windup, see
-:mod:`controllers.gravity`).
+Each compensator that has an ``applied(left, right)`` method is told what the *hard* limits
+left of it (speed limit and motor room; only on steps where they cut), so that its internal
+model can track it (anti-windup, see :mod:`controllers.gravity`). The anti-tip gate is not
+reported: it is a deliberate scaling, and in normal stance the gyro noise on ω̂p keeps
+s = α/α_max at ≈ 0.9-1; a nominal model that tracked that small persistent cut leaked toward
+the measured speed, and on the 5° ramp the chair crept back at 0.87 rad/s instead of
+d/(B+Bd) = 0.64 (measured).
 
 Timing. At step k the observation holds the sensors at t_k and the push applied over
 [t_{k−1}, t_k]; the observer is advanced with the total torque of that period (that push plus the
@@ -149,34 +153,35 @@ class PaperController(Controller):
             comps.append((cl, cr))
             sl += cl
             sr += cr
-        gl = gr = 1.0
+        gl = gr = 1.0  # anti-tip gate
         if self.gate_compensators and (sl > 0.0 or sr > 0.0):
             s = pa.safety
             gl = s if sl > 0.0 else 1.0
             gr = s if sr > 0.0 else 1.0
+        hl = hr = 1.0  # hard limits: speed limit, motor room (reported to the compensators)
         if self._limited:
             g = pa.speed_factor
             if g < 1.0:  # along the motion (or unknown speed): tapered like the assistance
                 if not sl * v < 0.0:
-                    gl *= g
+                    hl = g
                 if not sr * v < 0.0:
-                    gr *= g
+                    hr = g
         al, ar = assist
-        ul = al + gl * sl
-        ur = ar + gr * sr
+        ul = al + gl * hl * sl
+        ur = ar + gr * hr * sr
         peak = self._peak
         cl_ = peak if ul > peak else (-peak if ul < -peak else ul)
         cr_ = peak if ur > peak else (-peak if ur < -peak else ur)
         saturated = cl_ != ul or cr_ != ur
-        fl = fr = 1.0  # share of the gated compensation the motors deliver
-        if saturated:
-            fl = _delivered(cl_, al, gl * sl, peak)
-            fr = _delivered(cr_, ar, gr * sr, peak)
-        gl *= fl
-        gr *= fr
-        for hook, (cl, cr) in zip(self._applied, comps, strict=True):
-            if hook is not None:
-                hook(gl * cl, gr * cr)
+        if saturated:  # share of the compensation the motors deliver
+            hl *= _delivered(cl_, al, gl * hl * sl, peak)
+            hr *= _delivered(cr_, ar, gr * hr * sr, peak)
+        if hl != 1.0 or hr != 1.0:
+            for hook, (cl, cr) in zip(self._applied, comps, strict=True):
+                if hook is not None:
+                    hook(hl * cl, hr * cr)
+        gl *= hl
+        gr *= hr
         self._prev = (cl_, cr_)
         self._last = (sig, assist, comps, (gl, gr), saturated)
         return np.array((cl_, cr_))

@@ -27,7 +27,8 @@ _LATERAL = ("lateral_stiffness_nm_rad", "lateral_damping_nms", "lateral_referenc
 _LAG = ("rise_time_constant_s", "fall_time_constant_s", "switch_deadband_nm", "monotone_fade")
 _SPEED = ("speed_limit", "full_assist_below_m_s", "no_assist_above_m_s")
 _GRAVITY = {"damping_nms": "Bd", "inertia_kgm2": "Jd", "stiffness_nm_rad": "Kd",
-            "nominal_inertia_kgm2": None, "nominal_damping_nms": None, "realisation": None}
+            "nominal_inertia_kgm2": None, "nominal_damping_nms": None, "realisation": None,
+            "anti_windup": None}
 
 
 def _split(params: Mapping, allowed: set[str], name: str) -> None:

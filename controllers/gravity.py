@@ -20,6 +20,26 @@ within the observer's disturbance bandwidth (tens of Hz with the default tuning,
 (d̂f is held between samples); the output at step k uses d̂f[k], so it is causal.
 The compensation is split equally between the wheels.
 
+**[decision] anti-windup.** Held against a curb (``terrain="step"``, 30 N·m strokes) the chair
+does not move while Pn, driven by push + assist, keeps accelerating: the direct form's
+u = C(Pn r − ω̂f) wound up to 1200 N·m per wheel within 8 s (the motors saturated at 40 N·m
+throughout, between strokes too, and would have kept pushing for Pn's J/B ≈ 19 s after the
+rider stopped). Two standard measures, both on the direct form:
+
+* the compensation is clamped to ± ``peak_motor_torque_nm`` per wheel (what a motor can give);
+* back-calculation: whenever less than the law's u is delivered (this clamp, or what
+  :class:`~controllers.composed.PaperController` reports through :meth:`applied`: the speed
+  limit and the motor room left by the assistance; not the anti-tip gate, see there), the
+  nominal state ωn is reset
+  so that the law gives exactly the delivered torque, Bd e + Jd (e − e₋₁)/dt + Kd ∫e = u_applied,
+  e = ωn − ω̂f. So Pn never runs away from the measured speed by more than the motors can make
+  up; with nothing delivered e relaxes to 0 with Jd/Bd = 0.125 s.
+
+The reference r fed to Pn is the rider's push plus the assistance as the motor can give it
+(clipped to ± peak per wheel), not as commanded. When nothing is cut the back-calculation is
+the identity (u_applied = u), so eq. 10-11 are untouched. The disturbance form has no model
+driven by r (F is a stable filter of d̂f, whose input is the applied torque): it is clamped only.
+
 What this realisation does not do: it acts on d̂f only, never on the wheel speed itself, so the
 plant's own modes (J/B ≈ 19 s) are those of the bare chair. The residue of the estimate's lag
 therefore decays with J/B: with Kd > 0 the chair stops to within ≈ 1e-3 rad/s and then creeps
@@ -57,6 +77,9 @@ class GravityParams:
         nominal_damping_nms: B of Pn, N·m·s/rad; None (default) = Bf of the chair summary.
         realisation: ``"direct"`` (default) or ``"disturbance"`` (see
             :class:`GravityCompensator`).
+        anti_windup: clamp the compensation to ± peak motor torque per wheel and back-calculate
+            the nominal model from the delivered torque (module docstring). Default True;
+            False gives the unbounded law (kept to show the wind-up).
     """
 
     damping_nms: float = 40.0
@@ -65,8 +88,11 @@ class GravityParams:
     nominal_inertia_kgm2: float | None = None
     nominal_damping_nms: float | None = None
     realisation: str = "direct"
+    anti_windup: bool = True
 
     def __post_init__(self) -> None:
+        if not isinstance(self.anti_windup, bool):
+            raise ConfigError("anti_windup", self.anti_windup, "True or False")
         check_range("damping_nms", self.damping_nms, 0.0, 1e4, "N·m·s/rad")
         check_range("inertia_kgm2", self.inertia_kgm2, 0.0, 1e3, "kg·m²")
         check_range("stiffness_nm_rad", self.stiffness_nm_rad, 0.0, 1e5, "N·m/rad")
@@ -167,6 +193,12 @@ class GravityCompensator:
         self._dt = 1.0
         self._direct = self.params.realisation == "direct"
         self._started = False
+        self._limit = math.inf  # |u| limit, N·m (both wheels)
+        self._peak = math.inf  # per wheel, N·m
+        self._u = 0.0  # the last u returned (clamped), N·m
+        self._w_hat = 0.0  # ω̂f and the Kd term of the last step (for the back-calculation)
+        self._k_term = 0.0
+        self._e_before = 0.0  # e of the step before the last
 
     def reset(self, chair, dt: float) -> None:
         """Discretise Pn (and F) at period dt (s); nominal J, B default to the chair's Jf, Bf."""
@@ -192,6 +224,15 @@ class GravityCompensator:
         self._r_prev = 0.0
         self._dt = dt
         self._started = False
+        if p.anti_windup:
+            self._peak = chair.peak_motor_torque_nm
+            self._limit = 2.0 * self._peak
+        else:
+            self._peak = self._limit = math.inf
+        self._u = 0.0
+        self._w_hat = 0.0
+        self._k_term = 0.0
+        self._e_before = 0.0
 
     def total(self, d_hat: float) -> float:
         """Disturbance form: advance F with d̂f (N·m), return −F·d̂f, N·m (+ forward)."""
@@ -219,11 +260,33 @@ class GravityCompensator:
             self._thn = f10 * wn + f11 * thn + g1 * r_prev
         e = self._wn - omega_hat
         de = (e - self._e_prev) / self._dt
+        self._e_before = self._e_prev
         self._e_prev = e
-        u = p.damping_nms * e + p.inertia_kgm2 * de
+        self._w_hat = omega_hat
+        k_term = 0.0
         if p.stiffness_nm_rad > 0.0:
-            u += p.stiffness_nm_rad * (self._thn - theta_hat)
+            k_term = p.stiffness_nm_rad * (self._thn - theta_hat)
+        self._k_term = k_term
+        u = p.damping_nms * e + p.inertia_kgm2 * de + k_term
         return u if math.isfinite(u) else 0.0
+
+    def _back_calculate(self, u_applied: float) -> None:
+        """Reset ωn so that the direct law gives ``u_applied`` (N·m) at the last step."""
+        p = self.params
+        gain = p.damping_nms + p.inertia_kgm2 / self._dt
+        if gain <= 0.0 or not math.isfinite(self._w_hat):
+            return
+        e = (u_applied - self._k_term + p.inertia_kgm2 / self._dt * self._e_before) / gain
+        self._e_prev = e
+        self._wn = self._w_hat + e
+
+    def applied(self, left: float, right: float) -> None:
+        """What the motors delivered of the last :meth:`torque` (N·m per wheel): below it the
+        nominal model is back-calculated (module docstring, anti-windup)."""
+        u_applied = left + right
+        if self._direct and u_applied != self._u and self.params.anti_windup:
+            self._back_calculate(u_applied)
+            self._u = u_applied
 
     def torque(self, estimate, push=(0.0, 0.0), assist=(0.0, 0.0)) -> tuple[float, float]:
         """Per-wheel compensation (left, right), N·m.
@@ -233,10 +296,20 @@ class GravityCompensator:
             push: rider's torques applied over the period that just ended, N·m.
             assist: this step's assistance, N·m (applied over the coming period).
         """
+        lim = self._limit
         if not self._direct:
             u = self.total(estimate.d_f)
+            u = lim if u > lim else (-lim if u < -lim else u)
         else:
             r = push[0] + push[1] + self._r_prev
-            self._r_prev = assist[0] + assist[1]
+            peak = self._peak
+            al, ar = assist
+            al = peak if al > peak else (-peak if al < -peak else al)
+            ar = peak if ar > peak else (-peak if ar < -peak else ar)
+            self._r_prev = al + ar  # the reference as the motors can give it
             u = self.direct(estimate.omega_f, estimate.theta_f, r)
+            if u > lim or u < -lim:
+                u = lim if u > lim else -lim
+                self._back_calculate(u)
+        self._u = u
         return 0.5 * u, 0.5 * u

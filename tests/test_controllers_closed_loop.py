@@ -260,3 +260,39 @@ def test_above_the_limit_the_motors_add_no_forward_torque():
         fast = v >= 1.75
         assert fast.sum() > 500  # at least 1 s above it
         assert u[fast].max() <= 0.5
+
+
+def test_compensation_at_a_curb_stays_within_the_motor_limit():
+    """Asserts that with the casters against the 5 cm step (``terrain="step"``, 30 N·m strokes)
+    the gravity compensation the controller commands stays within ± peak motor torque per wheel,
+    where without the anti-windup it winds up past 100 N·m (the nominal model accelerating
+    while the chair is held).
+
+    Measured (500 Hz, 5 s): ≤ 40 N·m with, 390 N·m without (1200 N·m after 8 s at 1 kHz).
+    """
+    peak = None
+    worst = {}
+    for anti_windup in (True, False):
+        env = WheelchairEnv(terrain="step", push=PushStrokes(peak_torque_nm=30.0),
+                            control_hz=500.0)
+        peak = env.chair.peak_motor_torque_nm
+        ctrl = make_controller("paper", anti_windup=anti_windup)
+        grav = ctrl.compensators[0]
+        raw = []
+        torque = grav.torque
+
+        def spy(*args, torque=torque, raw=raw):
+            out = torque(*args)
+            raw.append(max(abs(out[0]), abs(out[1])))
+            return out
+
+        grav.torque = spy
+        policy = as_policy(ctrl, env.chair, env.control_dt)
+        obs, info = env.reset(seed=0)
+        for _ in range(2500):
+            obs, _, term, _, info = env.step(policy(obs))
+            assert not term
+        assert info["distance_m"] < 0.6  # held: casters at the step (1 m), axle at 0.52 m
+        worst[anti_windup] = max(raw)
+    assert worst[True] <= peak + 1e-9
+    assert worst[False] > 100.0

@@ -157,3 +157,40 @@ def test_nan_disturbance_estimate_gives_no_compensation_jump():
     c.reset(CHAIR, DT)
     assert np.isfinite(c.total(float("nan")))
     assert np.isfinite(c.total(5.0))
+
+
+class _Blocked:
+    """An observer reading a chair held still (ω̂f = θ̂f = 0)."""
+
+    omega_f = 0.0
+    theta_f = 0.0
+    d_f = 0.0
+
+
+def test_blocked_chair_compensation_stays_within_the_motor_limit_and_tracks_what_is_delivered():
+    """Asserts that with the chair held still under a 2 × 30 N·m push (assist 2 × 90 N·m) the
+    compensation stays within ± peak per wheel, and that when nothing is delivered
+    (``applied(0, 0)``) the nominal model stays within what the motors can make up,
+    |ωn − ω̂f| ≤ 2·peak/Bd; without the anti-windup it runs away (u > 10 × peak after 1 s).
+
+    Closed form of the back-calculation: after it, Bd e + Jd (e − e₋₁)/dt = u_applied (1e-9).
+    """
+    peak = CHAIR.peak_motor_torque_nm
+    for anti_windup in (True, False):
+        comp = GravityCompensator(GravityParams(anti_windup=anti_windup))
+        comp.reset(CHAIR, DT)
+        us, es = [], []
+        for _ in range(1000):
+            ul, _ = comp.torque(_Blocked(), (30.0, 30.0), (90.0, 90.0))
+            comp.applied(0.0, 0.0)
+            us.append(ul)
+            es.append(comp._wn)
+        if anti_windup:
+            assert max(abs(u) for u in us) <= peak + 1e-9
+            assert max(abs(e) for e in es) <= 2.0 * peak / comp.params.damping_nms + 1e-9
+            e = comp._e_prev
+            p = comp.params
+            law = p.damping_nms * e + p.inertia_kgm2 * (e - comp._e_before) / DT
+            assert law == pytest.approx(0.0, abs=1e-9)
+        else:
+            assert us[-1] > 10.0 * peak

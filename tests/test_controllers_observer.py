@@ -303,12 +303,14 @@ def test_fast_paper_controller_commands_the_torques_of_a_plain_reference():
 
     Same observation stream (the linear plant with noise, a 1024-count encoder, pushes of
     unequal sides, a slope from 1.5 s) for 4 s; 1e-9 N·m: only floating-point summation order
-    differs (fused product vs predict + update), ≈ 1e-13 relative per step.
+    differs (fused product vs predict + update), ≈ 1e-13 relative per step. The reference is
+    the paper's laws, so the unit's additions (assisted-speed limit, anti-windup) are off; they
+    have their own tests (test_controllers_assistance, test_controllers_gravity).
     """
     from controllers import make_controller
 
     plant = LinearPlant(CHAIR, DT, gyro_std=0.005, accel_std=0.05, counts_per_rev=1024, seed=5)
-    fast = make_controller("paper", CHAIR, DT)
+    fast = make_controller("paper", CHAIR, DT, speed_limit=False, anti_windup=False)
     ref = _ReferencePaperController(CHAIR, DT)
     worst = 0.0
     for k in range(4000):
