@@ -1,16 +1,21 @@
 """Closed-loop tests: the α law and the compensators together do not tip the chair (issue 3).
 
-The setting is the benchmark task ``WheelchairHillClimb-v0`` (1:12 ramp, scripted rider with
-30 N·m strokes, randomised rider and start per seed), the controller used as its policy.
+The settings: the benchmark task ``WheelchairHillClimb-v0`` (1:12 ramp, scripted rider with
+30 N·m strokes, randomised rider and start per seed), the controller used as its policy; and
+the 5 cm step (``terrain="step"``) with a rider who times a strong stroke before the curb.
 """
 
 from __future__ import annotations
+
+import math
 
 import gymnasium as gym
 import pytest
 
 import wheelchair_env  # noqa: F401  (registers the tasks)
 from controllers import as_policy, make_controller
+from wheelchair_env.env import WheelchairEnv
+from wheelchair_env.push import CallablePush
 
 TASK = "WheelchairHillClimb-v0"
 #: Seeds whose riders the combined controller tipped before the gate and the monotone fade
@@ -52,3 +57,56 @@ def test_full_paper_controller_climbs_the_ramp_without_tipping(seed):
     assert not tipped
     assert peak < -0.1
     assert distance > 5.0
+
+
+def _curb_push(t: float, measured) -> tuple[float, float]:
+    """Approach with 15 N·m strokes (1 Hz, 0.4 s) from 0.5 s, one 45 N·m half-sine stroke over
+    0.3 s at 0.9 s, then hands off (N·m per wheel)."""
+    if t < CURB_PUSH_S:
+        phase = (t - 0.5) % 1.0
+        v = 15.0 * math.sin(math.pi * phase / 0.4) if t >= 0.5 and phase < 0.4 else 0.0
+    elif t < CURB_PUSH_S + 0.3:
+        v = 45.0 * math.sin(math.pi * (t - CURB_PUSH_S) / 0.3)
+    else:
+        v = 0.0
+    return v, v
+
+
+CURB_PUSH_S = 0.9
+
+
+def _curb(beta: float) -> tuple[bool, float, float]:
+    """(tipped, peak φ rad, distance m) over 4 s at the 5 cm step, paper controller."""
+    env = WheelchairEnv(terrain="step", push=CallablePush(_curb_push), control_hz=500.0)
+    policy = as_policy(make_controller("paper", beta=beta), env.chair, env.control_dt)
+    obs, info = env.reset(seed=0)
+    peak = -1.0
+    for _ in range(2000):
+        obs, _, term, _, info = env.step(policy(obs))
+        peak = max(peak, info["phi_rad"])
+        if term:
+            break
+    return info["tipped"], peak, info["distance_m"]
+
+
+def test_beta_3_lifts_the_casters_over_the_curb_where_beta_half_tips():
+    """Asserts the paper's Fig. 11 claim on the 5 cm step: with β = 3 the chair lifts its casters,
+    crosses the step (axle > 1.5 m, the step is at 1 m) and keeps > 0.1 rad from the balance
+    point; with β = 0.5 the same rider tips it over.
+
+    The rider approaches with default strokes and gives one strong stroke (45 N·m, 0.3 s) at
+    0.9 s, before the casters reach the step: the α = 3 assist of the approach stroke has lifted
+    them at 0.67 s, the α law holds the lift (peak φ −0.23 rad) while the chair rolls on its
+    rear wheels, the casters land on the step at 1.32 s and the rear wheels climb it. From the
+    curb itself (casters already blocked) nothing tried got over: periodic strokes of 30 and
+    45 N·m stay blocked, 60 and 80 N·m tip; single strokes of 30-60 N·m at 1.3-1.7 s stay
+    blocked, roll back or tip (report of issue 3).
+    Measured (seeds 0-2 alike): β = 3 2.5-2.8 m, φ ≤ −0.22; β = 0.5 tipped at ≈ 0.8 m. Without
+    assistance the same rider rolls back off the step (−0.66 m).
+    """
+    tipped, peak, distance = _curb(3.0)
+    assert not tipped
+    assert distance > 1.5
+    assert peak < -0.1
+    tipped_half, _, _ = _curb(0.5)
+    assert tipped_half
