@@ -138,7 +138,9 @@ def test_lateral_compensation_reduces_heading_drift_on_the_cross_slope():
     """Asserts that the lateral compensator (SPEC §6) turns the chair downhill less."""
     drift = {}
     for lateral in ("on", "off"):
-        s, v = apply_params(load("cross-slope"), [("duration_s", "5"), ("lateral", lateral)])
+        s, v = apply_params(load("cross-slope"), [("duration_s", "10"), ("lateral", lateral)])
         drift[lateral] = abs(run_scenario(s, v).metrics["heading_drift_rad"])
-    # Measured 10 s: 0.077 rad with vs 0.196 rad without; ask for a clear (≥ 25 %) reduction.
-    assert drift["on"] < 0.75 * drift["off"]
+    # Measured on the 5° built-in, 10 s (≈ 12 m): 0.014 rad with vs 0.31 rad without. The issue
+    # asks for at least halving; ask for that with margin against seed-to-seed spread.
+    assert drift["off"] > 0.1  # the downhill turn is real
+    assert drift["on"] < 0.5 * drift["off"]
