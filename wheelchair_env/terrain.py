@@ -68,14 +68,15 @@ class Terrain:
             on dry concrete is 0.8-1.0 (standard tyre/road tables) and 1 is MuJoCo's default.
         name: label for logs, e.g. the preset name.
         behind_m: length, m, by which the first segment extends behind x = 0, (0, 50], default
-            2.0 (room for the chair to roll back between pushes). Ignored for a single infinite
-            segment, which extends forever both ways.
+            10.0: room for the chair to roll back between pushes or after a failed curb climb
+            (a chair rolling back at 1 m/s for 10 s stays on the ground). Ignored for a single
+            infinite segment, which extends forever both ways.
     """
 
     segments: tuple[Segment, ...]
     friction: float = 1.0
     name: str = "custom"
-    behind_m: float = 2.0
+    behind_m: float = 10.0
     _profile: TerrainProfile = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
