@@ -141,9 +141,9 @@ def test_composed_sequence_matches_closed_form():
 
 
 def test_first_segment_extends_behind_the_start_with_its_own_geometry():
-    """Asserts that behind x = 0 a first ramp keeps sloping (2 m), and beyond that is NaN."""
+    """Asserts that behind x = 0 a first ramp keeps sloping (behind_m), and beyond that is NaN."""
     g = 0.1
-    t = Terrain((Ramp(g, 3.0), Flat(math.inf)))
+    t = Terrain((Ramp(g, 3.0), Flat(math.inf)), behind_m=2.0)
     assert t.height(0.0) == 0.0
     assert t.height(-1.0) == pytest.approx(-math.tan(g))
     assert t.distance_along(-1.0) == pytest.approx(-1.0 / math.cos(g))
