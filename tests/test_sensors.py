@@ -3,7 +3,9 @@ configured distributions, tolerances from the sampling distribution of each esti
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -18,6 +20,7 @@ from wheelchair_env.faults import (
     gyro_noise_burst,
 )
 from wheelchair_env.sensors import (
+    NOISE_BLOCK,
     SensorConfig,
     SensorSuite,
     TrueSignals,
@@ -339,3 +342,55 @@ def test_wrongly_shaped_truth_raises_value_error():
     bad = TrueSignals(np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(2))
     with pytest.raises(ValueError, match="shapes"):
         suite(SensorConfig()).measure(0.0, bad)
+
+
+def _reference_suite(config: SensorConfig, seed: int) -> SensorSuite:
+    """The same config with a fault that never fires: the one-sample-at-a-time path."""
+    never = Stuck("encoder", start_s=1e9)
+    return suite(dataclasses.replace(config, faults=(never,)), seed)
+
+
+@pytest.mark.parametrize("config", [SensorConfig(), SensorConfig(gyro_bias_walk_rad_s_sqrt_s=0.0),
+                                    SensorConfig.ideal()])
+def test_block_drawn_noise_equals_one_sample_at_a_time_across_block_boundaries(config):
+    """Asserts that the fault-free path (noise drawn NOISE_BLOCK samples at once) gives the
+    readings and gyro bias of the per-sample path bit for bit over 2.5 blocks."""
+    fast, ref = suite(config, 11), _reference_suite(config, 11)
+    rng = np.random.default_rng(0)
+    for k in range(int(2.5 * NOISE_BLOCK)):
+        tr = truth(enc=rng.normal(0, 3, 2), gyro=rng.normal(0, 1, 3), acc=rng.normal(0, 9, 3),
+                   tq=rng.normal(0, 20, 2))
+        a, b = fast.measure(k * DT, tr), ref.measure(k * DT, tr)
+        for name in CHANNEL_SIZES:
+            assert np.array_equal(a[name], b[name]), (k, name)
+        assert np.array_equal(fast.gyro_bias_rad_s, ref.gyro_bias_rad_s), k
+
+
+def test_measure_values_equals_measure_and_saturates():
+    """Asserts that measure_values (the env's float path) matches measure bit for bit, inside
+    and beyond the full scales, and leaves its input unchanged."""
+    cfg = SensorConfig()
+    a, b = suite(cfg, 4), suite(cfg, 4)
+    for scale in (1.0, 1e3):
+        v = [0.5, -0.7, 0.1 * scale, -0.2, 0.3, 1.0, -2.0 * scale, G, 30.0 * scale, -5.0]
+        before = list(v)
+        x = a.measure_values(0.0, v)
+        y = b.measure(0.0, truth(v[0:2], v[2:5], v[5:8], v[8:10]))
+        assert v == before
+        for name in CHANNEL_SIZES:
+            assert np.array_equal(x[name], y[name]), name
+            assert x[name].dtype == np.float64
+    high = observation_bounds(cfg)["pushrim_torque"][1]
+    assert x["pushrim_torque"][0] == high[0]  # a 30 kN·m truth saturates
+
+
+def test_pickled_suite_continues_mid_block_and_reset_discards_the_block():
+    """Asserts that a suite pickled in the middle of a noise block continues identically, and
+    that reset with an equally seeded generator restarts the readings from the first sample."""
+    s = suite(SensorConfig(), 9)
+    first = run(s, 10)["gyro"]
+    run(s, NOISE_BLOCK // 2)
+    clone = pickle.loads(pickle.dumps(s))
+    assert np.array_equal(run(s, NOISE_BLOCK)["gyro"], run(clone, NOISE_BLOCK)["gyro"])
+    s.reset(np.random.default_rng(9))
+    assert np.array_equal(run(s, 10)["gyro"], first)

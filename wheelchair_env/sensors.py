@@ -19,16 +19,27 @@ Per-sample pipeline of :meth:`SensorSuite.measure` (the order is part of the con
 7. :class:`~wheelchair_env.faults.Stuck`, then :class:`~wheelchair_env.faults.Dropout` (NaN).
 
 All random numbers of one sample come from a single ``rng.standard_normal(n)`` call, so the same
-seed gives bit-identical readings. Measured cost of :meth:`SensorSuite.measure` (best of 5 × 1e5
-calls, CPython 3.11, numpy 2.4, a shared 2-core Xeon VM): default config ≈ 8 µs, ideal ≈ 3.5 µs,
-with an active noise burst ≈ 11 µs. About a dozen numpy calls on 2- to 10-element arrays, each
-≈ 0.5-1 µs, make up the cost; the encoder floor is done on Python floats for that reason.
+seed gives bit-identical readings. Without faults the draws of ``NOISE_BLOCK`` samples are made
+at once, ``rng.standard_normal((NOISE_BLOCK, n))``: the generator yields the same numbers in the
+same order as ``NOISE_BLOCK`` single calls, the white noise is scaled and the bias walk summed
+(``cumsum``, carried from block to block) with the same floating-point operations in the same
+order, so sample ``k`` carries the same noise bit for bit wherever the block boundaries fall.
+The block is drawn when its first sample is measured and discarded by :meth:`SensorSuite.reset`.
+The generator is thus up to ``NOISE_BLOCK`` samples ahead: anything else drawing from it during
+an episode (e.g. a push function handed the generator at reset) gets later numbers than with
+per-sample draws; runs stay deterministic per seed. With faults, each sample draws its own
+numbers (bursts add draws). Measured cost per sample (callgrind, CPython 3.11, numpy 2.4,
+default config): :meth:`SensorSuite.measure_values` (the env's hot path, Python floats) ≈ 21k
+instructions, of which ≈ 12k create the array, its four views and the dict, and ≈ 3.6k are the
+block draw spread over its samples; the faulty path takes about a dozen numpy calls on 2- to
+10-element arrays, each ≈ 0.5-1 µs.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,6 +55,10 @@ from wheelchair_env.faults import (
     Stuck,
 )
 
+#: Samples whose noise is drawn in one call when there are no faults (≈ 90 kB of floats per
+#: suite; the draw costs ≈ 1 ms and is spread over 1 s of 1 kHz samples).
+NOISE_BLOCK = 1024
+
 #: Standard gravity, m/s² (ISO 80000-3), used only to express the accelerometer full scale in g.
 STANDARD_GRAVITY_M_S2 = 9.80665
 
@@ -57,6 +72,10 @@ _N_SLOTS = _n
 del _n, _name
 _ENC = slice(_OFFSET["encoder"], _OFFSET["encoder"] + 2)
 _GYRO = slice(_OFFSET["gyro"], _OFFSET["gyro"] + 3)
+_ACC = slice(_OFFSET["accelerometer"], _OFFSET["accelerometer"] + 3)
+_PUSH = slice(_OFFSET["pushrim_torque"], _OFFSET["pushrim_torque"] + 2)
+_floor = math.floor
+_array = np.array
 
 
 @dataclass(frozen=True, slots=True)
@@ -304,7 +323,21 @@ class SensorSuite:
         self._scale_list = self._scale.tolist()
         self._lo_list = self._lo.tolist()
         self._hi_list = self._hi.tolist()
-        self._bias = [0.0, 0.0, 0.0]  # gyro bias of the plain path, rad/s
+        self._bias = [0.0, 0.0, 0.0]  # gyro bias of the plain path, rad/s (next block's b[0])
+        # Noise block of the plain path: rows of the 8 additive noises of slots 2:10 (gyro
+        # white noise + bias b[k], accelerometer, push rim), the bias of each row (+ one after),
+        # and the next row to use (NOISE_BLOCK: draw a new block).
+        self._rows: list[tuple[float, ...]] = []
+        self._bias_rows: np.ndarray | None = None
+        self._k = NOISE_BLOCK
+        # Saturation test of the plain path: squared full scales per channel (the bounds are
+        # symmetric); a channel whose sum of squares is below it cannot saturate.
+        h = self._hi_list
+        self._sq = (h[0] * h[0], h[2] * h[2], h[5] * h[5], h[8] * h[8])
+        if not all(h[i] == -self._lo_list[i] and h[i] == h[j] for i, j in
+                   ((0, 1), (2, 3), (3, 4), (5, 6), (6, 7), (8, 9), (1, 1), (4, 4), (7, 7),
+                    (9, 9))):
+            raise RuntimeError("observation bounds must be symmetric and equal per channel")
         self._rng: np.random.Generator | None = None
         self._held: list[np.ndarray | None] = [None] * len(self._stuck)
         self._prev: np.ndarray | None = None
@@ -324,7 +357,9 @@ class SensorSuite:
         """Copy of the current intrinsic gyro bias (frame axes), rad/s; ground truth for tests
         and ``info``, never part of the observation."""
         if self._plain:
-            return np.array(self._bias)
+            if self._bias_rows is None:
+                return np.array(self._bias)
+            return self._bias_rows[self._k].copy()
         return self._offset[:3].copy() if self._n_base else np.zeros(3)
 
     def bounds(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -344,6 +379,9 @@ class SensorSuite:
         if self._init_bias_std > 0.0:
             self._offset[:3] = self._init_bias_std * rng.standard_normal(3)
         self._bias = self._offset[:3].tolist() if self._n_base else [0.0, 0.0, 0.0]
+        self._rows = []
+        self._bias_rows = None
+        self._k = NOISE_BLOCK
         self._held = [None] * len(self._stuck)
         self._prev = None
 
@@ -374,13 +412,13 @@ class SensorSuite:
 
         The layout is encoder (2), gyro (3), accelerometer (3), push-rim torque (2). ``y`` is
         modified in place and becomes the buffer of the returned readings: pass a fresh array.
-        This is the env's hot path (no dataclass, no concatenation).
+        No dataclass, no concatenation (the env itself uses :meth:`measure_values`).
         """
         rng = self._rng
         if rng is None:
             raise RuntimeError("SensorSuite.measure called before reset(rng)")
         if self._plain:
-            return self._measure_plain(rng, y)
+            return self._measure_plain(t, y)
         nb = self._n_base
         n = nb
         bursts = None
@@ -421,32 +459,81 @@ class SensorSuite:
         return {"encoder": y[0:2], "gyro": y[2:5], "accelerometer": y[5:8],
                 "pushrim_torque": y[8:10]}
 
-    def _measure_plain(self, rng: np.random.Generator, y: np.ndarray) -> dict[str, np.ndarray]:
-        """:meth:`measure_vector` without faults, on Python floats (same operations)."""
-        v = y.tolist()
+    def measure_values(self, t: float, v: Sequence[float]) -> dict[str, np.ndarray]:
+        """Like :meth:`measure_vector`, from the truth as 10 Python floats (same layout).
+
+        ``v`` is not modified. This is the env's hot path: without faults the sample is
+        computed on Python floats with the noise of a pre-drawn block, and the readings are
+        views of one new array.
+        """
+        if not self._plain or self._rng is None:
+            return self.measure_vector(t, np.array(v, dtype=np.float64))
+        e0, e1, g0, g1, g2, c0, c1, c2, p0, p1 = v
         if self._n_base:
-            z = rng.standard_normal(self._n_base).tolist()
-            sc = self._scale_list
-            bias = self._bias
-            for i in range(3):  # gyro: white noise on top of the bias b[k]
-                v[2 + i] += sc[i] * z[i] + bias[i]
-            for i in range(3, 8):  # accelerometer and push rims: white noise
-                v[2 + i] += sc[i] * z[i] + 0.0
-            if self._has_walk:  # b[k+1] = b[k] + σ_w √dt N(0, 1)
-                for i in range(3):
-                    bias[i] += sc[8 + i] * z[8 + i] + 0.0
+            k = self._k
+            if k == NOISE_BLOCK:
+                self._draw_block()
+                k = 0
+            self._k = k + 1
+            # gyro white noise + bias b[k], accelerometer, push rim
+            n0, n1, n2, n3, n4, n5, n6, n7 = self._rows[k]
+            g0 += n0
+            g1 += n1
+            g2 += n2
+            c0 += n3
+            c1 += n4
+            c2 += n5
+            p0 += n6
+            p1 += n7
         st = self._step
         if st:
-            v[0] = math.floor(v[0] / st) * st
-            v[1] = math.floor(v[1] / st) * st
-        lo, hi = self._lo_list, self._hi_list
-        for i in range(10):
-            x = v[i]
-            if x < lo[i]:
-                v[i] = lo[i]
-            elif x > hi[i]:
-                v[i] = hi[i]
-        y[:] = v
+            e0 = _floor(e0 / st) * st
+            e1 = _floor(e1 / st) * st
+        se, sg, sa, sp = self._sq
+        if (e0 * e0 + e1 * e1 < se and g0 * g0 + g1 * g1 + g2 * g2 < sg
+                and c0 * c0 + c1 * c1 + c2 * c2 < sa and p0 * p0 + p1 * p1 < sp):
+            y = _array((e0, e1, g0, g1, g2, c0, c1, c2, p0, p1))
+        else:  # rare: some reading may lie outside its full scale (or is not finite)
+            lo, hi = self._lo_list, self._hi_list
+            out = [e0, e1, g0, g1, g2, c0, c1, c2, p0, p1]
+            for i in range(_N_SLOTS):
+                x = out[i]
+                if x < lo[i]:
+                    out[i] = lo[i]
+                elif x > hi[i]:
+                    out[i] = hi[i]
+            y = _array(out)
+        return {"encoder": y[_ENC], "gyro": y[_GYRO], "accelerometer": y[_ACC],
+                "pushrim_torque": y[_PUSH]}
+
+    def _draw_block(self) -> None:
+        """Draw the noise of the next ``NOISE_BLOCK`` fault-free samples (see the module doc).
+
+        Same operations, in the same order, as one sample at a time: white noise ``σ·z``;
+        gyro ``σ·z + b[k]``; others ``σ·z + 0.0``; ``b[k+1] = b[k] + (σ_w √dt · z + 0.0)``.
+        """
+        z = self._rng.standard_normal((NOISE_BLOCK, self._n_base))
+        sc = self._scale
+        noise = z[:, :8] * sc[:8]
+        bias = np.empty((NOISE_BLOCK + 1, 3))
+        bias[0] = self._bias
+        if self._has_walk:
+            inc = z[:, 8:11] * sc[8:11]
+            inc += 0.0
+            bias[1:] = inc
+            np.cumsum(bias, axis=0, out=bias)  # sequential: b[k+1] = b[k] + inc[k]
+        else:
+            bias[1:] = bias[0]
+        noise[:, :3] += bias[:NOISE_BLOCK]
+        noise[:, 3:] += 0.0
+        self._rows = list(map(tuple, noise.tolist()))  # tuples of floats: left alone by the gc
+        self._bias_rows = bias
+        self._bias = bias[NOISE_BLOCK].tolist()
+        self._k = 0
+
+    def _measure_plain(self, t: float, y: np.ndarray) -> dict[str, np.ndarray]:
+        """:meth:`measure_vector` without faults: :meth:`measure_values`, written into ``y``."""
+        y[:] = self.measure_values(t, y.tolist())["encoder"].base
         return {"encoder": y[0:2], "gyro": y[2:5], "accelerometer": y[5:8],
                 "pushrim_torque": y[8:10]}
 
