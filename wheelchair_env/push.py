@@ -21,6 +21,11 @@ import numpy as np
 
 from wheelchair_env.errors import ConfigError, check_choice, check_range
 
+_zeros = np.zeros
+_array = np.array
+_sin = math.sin
+_PI = math.pi
+
 #: Stroke shapes of :class:`PushStrokes`.
 PUSH_SHAPES: tuple[str, ...] = ("half-sine", "trapezoid")
 #: Upper limit of a scripted peak torque, N·m: the default push-rim sensor full scale
@@ -176,19 +181,21 @@ class PushStrokes(PushModel):
         return self._push_time
 
     def __call__(self, t: float, measured: Mapping[str, np.ndarray]) -> np.ndarray:
+        # Called every control step: module-level aliases, precomputed constants.
         s = t - self._t0
         if s < 0.0 or t >= self.stop_s:
-            return np.zeros(2)
+            return _zeros(2)
         k, r = divmod(s, self._period)
-        if r >= self._push_time or k >= self._n_max:
-            return np.zeros(2)
-        x = r / self._push_time
+        push_time = self._push_time
+        if r >= push_time or k >= self._n_max:
+            return _zeros(2)
+        x = r / push_time
         if self._half_sine:
-            f = math.sin(math.pi * x)
+            f = _sin(_PI * x)
         else:
             f = min(1.0, x / self.ramp_fraction, (1.0 - x) / self.ramp_fraction)
         tau = self.peak_torque_nm * f
-        return np.array((tau * self.left_scale, tau * self.right_scale))
+        return _array((tau * self.left_scale, tau * self.right_scale))
 
 
 @dataclass(frozen=True)
