@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import pickle
 import subprocess
 import sys
@@ -157,8 +158,9 @@ def test_start_options_set_rolling_speed_heading_and_push_phase():
     _, info = env.reset(seed=0, options={"initial_speed_m_s": 0.2, "initial_heading_rad": 0.01,
                                          "push_phase_s": 0.3})
     assert info["forward_speed_m_s"] == pytest.approx(0.2, rel=0.02)  # cos(slope) of 2°
-    # turned about the surface normal, tilted 2°: the horizontal yaw is ≈ 0.01·cos 2°
-    assert info["heading_rad"] == pytest.approx(0.01, rel=2e-3)
+    # turned about the surface normal, tilted 2°: the horizontal yaw is ≈ 0.01·cos 2°; the
+    # braked chair also yaws by up to 0.1 mrad while settling on the cross slope (tyre creep).
+    assert info["heading_rad"] == pytest.approx(0.01 * math.cos(math.radians(2.0)), abs=1e-4)
     pushes = []
     for _ in range(1000):
         _, _, _, _, info = env.step(np.zeros(2, np.float32))
