@@ -6,6 +6,11 @@ the same state, so contacts and speeds are alike. Gymnasium's InvertedPendulum-v
 1.34× its bare physics time per step; the target here is at most 1.5×.
 
 Run: ``python benchmarks/env_step.py [--steps N] [--repeats R]``.
+
+Wall-clock times on a shared machine are noisy (min over repeats helps). Instruction counts are
+repeatable under load: run a script that resets, warms up and then steps N times under
+``PYTHONHASHSEED=0 valgrind --tool=callgrind`` for N = 0 and N = 20000 in separate processes and
+divide the difference by N; ``callgrind_annotate --inclusive=yes`` gives ``mj_step``'s own share.
 """
 
 from __future__ import annotations

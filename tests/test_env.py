@@ -6,6 +6,7 @@ import pickle
 import warnings
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
@@ -14,6 +15,7 @@ import wheelchair_env
 from wheelchair_env.env import WheelchairEnv
 from wheelchair_env.errors import ConfigError
 from wheelchair_env.faults import gyro_noise_burst
+from wheelchair_env.phase_plane import classify_region
 from wheelchair_env.sensors import SensorConfig
 from wheelchair_env.terrain import PRESETS
 
@@ -252,3 +254,39 @@ def test_braked_chair_slides_only_where_ground_friction_is_below_the_slope(frict
     for _ in range(1000):
         _, _, _, _, info = env.step(np.zeros(2))
     assert (info["distance_m"] < -0.05) == slides
+
+
+def test_info_truth_equals_the_physics_terrain_and_phase_plane_helpers():
+    """Asserts that the step's inlined truth (angles, contacts, slope, distance, region) equals
+    ChairPhysics, Terrain and classify_region bit for bit on a course with ramps and a step."""
+    env = WheelchairEnv(terrain="course", sensors="ideal")
+    env.reset(seed=1)
+    ph, terrain = env.unwrapped.physics, env.unwrapped.terrain
+    rng = np.random.default_rng(2)
+    for k in range(3000):
+        _, _, terminated, _, info = env.step(rng.uniform(-0.2, 1.0, 2) if k % 50 else np.ones(2))
+        assert (info["pitch_rad"], info["roll_rad"], info["heading_rad"]) == ph.frame_angles()
+        assert info["pitch_rate_rad_s"] == ph.pitch_rate()
+        assert info["casters_on_ground"] is ph.casters_on_ground()
+        x = float(ph.axle_position()[0])
+        assert info["slope_rad"] == terrain.slope(x)
+        assert info["distance_m"] == terrain.distance_along(x)
+        assert info["region"] == classify_region(info["phi_rad"], info["pitch_rate_rad_s"],
+                                                 env.chair.k_rad_s)
+        assert type(info["tipped"]) is bool and not info["tipped"] and not terminated
+    assert info["distance_m"] > 1.0  # it did cross pieces of the course
+
+
+def test_unpickled_env_drives_and_watches_its_own_data():
+    """Asserts that after unpickling the env writes its controls into, and reads warnings from,
+    its own (copied) MjData, not the original's."""
+    env = WheelchairEnv(push="none")
+    env.reset(seed=0)
+    clone = pickle.loads(pickle.dumps(env))
+    clone.step(np.array([0.7, -0.3]))
+    assert clone.data.ctrl[:2].tolist() == [0.7, -0.3]
+    assert env.data.ctrl[:2].tolist() == [0.0, 0.0]
+    clone.data.warning.number[int(mujoco.mjtWarning.mjWARN_BADQACC)] = 1
+    assert "physics_error" not in env.step(np.zeros(2))[4]
+    _, _, terminated, _, info = clone.step(np.zeros(2))
+    assert terminated and "BADQACC" in info["physics_error"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import operator
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -13,17 +14,24 @@ from gymnasium import spaces
 
 from wheelchair_env.chair_config import ChairConfig, RiderConfig, make_chair_config
 from wheelchair_env.errors import ConfigError, check_range
-from wheelchair_env.phase_plane import classify_region
 from wheelchair_env.physics import MAX_PHYSICS_TIMESTEP_S, ChairPhysics
 from wheelchair_env.push import PushModel, make_push
 from wheelchair_env.reward import RewardConfig
 from wheelchair_env.sensors import SensorConfig, SensorSuite, make_sensor_config
 from wheelchair_env.terrain import Terrain, make_terrain
+from wheelchair_env.terrain_profile import Piece
 
 TIP_MARGIN_RAD = 0.35
 """The chair counts as tipped once θp exceeds θtip by this much, rad (20°): far inside region C,
 where neither rider nor motor can bring the CoM back in front of the axle; the handles or head
 touching the ground also count."""
+
+_F64 = np.dtype(np.float64)
+_atan2 = math.atan2
+_hypot = math.hypot
+_cos = math.cos
+_sin = math.sin
+_mj_step = mujoco.mj_step
 
 _WARNINGS = tuple(mujoco.mjtWarning(i).name for i in range(int(mujoco.mjtWarning.mjNWARNING)))
 
@@ -155,20 +163,53 @@ class WheelchairEnv(gym.Env):
         self._k = self.chair.k_rad_s
         self._radius = self.chair.wheel_radius_m
         self._push_limit = self.physics.push_limit_nm
-        self._gyro_y = self.physics.gyro.start + 1
-        self._warning_numbers = self.data.warning.number  # a live view
-        self._no_warnings = bytes(self._warning_numbers.nbytes)
         ph = self.physics
-        self._truth_index = np.r_[
-            np.arange(ph.encoder.start, ph.encoder.stop),
-            np.arange(ph.gyro.start, ph.gyro.stop),
-            np.arange(ph.accel.start, ph.accel.stop),
-            [0, 0],  # placeholders for the push-rim torque
-        ]
+        # Indices into sensordata of what step reads (one tolist() of it per step).
+        self._gyro_y = ph.gyro.start + 1
+        self._wheel_speed_ids = (ph.wheel_speed.start, ph.wheel_speed.start + 1)
+        self._caster_ids = tuple(ph.caster_contact)
+        self._fall_ids = ph.fall_contact
+        truth = [*range(ph.encoder.start, ph.encoder.stop), *range(ph.gyro.start, ph.gyro.stop),
+                 *range(ph.accel.start, ph.accel.stop)]
+        self._truth_get = operator.itemgetter(*truth)  # encoder, gyro, accel; push appended
+        self._bind_views()
+        self._piece: Piece | None = None  # terrain piece under the axle at the last step
+        self._piece_cos = 1.0  # cos(its slope)
         self._obs: dict[str, np.ndarray] = {}
         self._push: tuple[float, float] = (0.0, 0.0)  # rider's hand-rim torque, N·m
         self._action: tuple[float, float] = (0.0, 0.0)  # applied motor command, fraction
         self._distance = 0.0
+
+    def _bind_views(self) -> None:
+        """Live views into ``self.data`` read on every step (rebound after unpickling)."""
+        d = self.data
+        ph = self.physics
+        self._warning_numbers = numbers = d.warning.number
+        # The whole mjWarningStat array ({int lastinfo; int number} per warning) as 8-byte
+        # words: all zero until MuJoCo raises a warning; a memoryview compares in ~0.1 µs.
+        last = d.warning.lastinfo
+        addr = numbers.__array_interface__["data"][0]
+        if (numbers.dtype == np.int32 and last.dtype == np.int32 and numbers.strides == (8,)
+                and last.strides == (8,)
+                and last.__array_interface__["data"][0] == addr - 4):
+            whole = np.lib.stride_tricks.as_strided(last, shape=(2 * len(numbers),),
+                                                    strides=(4,))
+            self._warning_words: Any = memoryview(whole).cast("B").cast("Q")
+            self._no_warning_words: Any = memoryview(bytes(whole.nbytes)).cast("Q")
+        else:  # unknown layout: compare a copy of the counters (slower)
+            self._warning_words = self._no_warning_words = None
+        self._no_warnings = bytes(numbers.nbytes)
+        self._ctrl: Any = memoryview(d.ctrl)  # item writes: ~0.3 µs cheaper than numpy's
+        self._sensordata = d.sensordata
+        self._frame_xmat = d.xmat[ph.frame_id]
+        self._frame_xpos = d.xpos[ph.frame_id]
+        self._root_vel = d.qvel[ph.root_dof:ph.root_dof + 2]
+
+    def _warnings_fired(self) -> bool:
+        """True when MuJoCo has raised a warning since the last reset of ``data``."""
+        if self._warning_words is not None:
+            return self._warning_words != self._no_warning_words
+        return self._warning_numbers.tobytes() != self._no_warnings
 
     def _check_terrain_supported(self) -> None:
         """Reject terrain so steep that the chair, parked facing uphill, would tip backwards."""
@@ -192,6 +233,8 @@ class WheelchairEnv(gym.Env):
         self.push_model.reset(self.np_random)
         self._push = (0.0, 0.0)
         self._action = (0.0, 0.0)
+        self._piece = None
+        self._piece_cos = 1.0
         x = float(self.physics.axle_position()[0])
         self._distance = self.terrain.distance_along(x)
         self._obs = self._observe()
@@ -199,41 +242,56 @@ class WheelchairEnv(gym.Env):
         return self._obs, info
 
     def step(self, action):
-        a = np.asarray(action, dtype=np.float64)
+        # A float64 array passes as is (np.asarray would return it unchanged).
+        a = (action if type(action) is np.ndarray and action.dtype is _F64
+             else np.asarray(action, dtype=np.float64))
         if a.shape != (2,):
             raise ValueError(f"action must have shape (2,), got {a.shape}")
         a0, a1 = a.tolist()
-        if not (math.isfinite(a0) and math.isfinite(a1)):
-            raise ValueError(f"action must be finite, got {[a0, a1]}")
+        if not (-1.0 <= a0 <= 1.0 and -1.0 <= a1 <= 1.0):  # out of range, or NaN
+            if not (math.isfinite(a0) and math.isfinite(a1)):
+                raise ValueError(f"action must be finite, got {[a0, a1]}")
+            a0 = 1.0 if a0 > 1.0 else (-1.0 if a0 < -1.0 else a0)
+            a1 = 1.0 if a1 > 1.0 else (-1.0 if a1 < -1.0 else a1)
         d = self.data
-        a0 = 1.0 if a0 > 1.0 else (-1.0 if a0 < -1.0 else a0)
-        a1 = 1.0 if a1 > 1.0 else (-1.0 if a1 < -1.0 else a1)
-        p0, p1 = self.push_model(d.time, self._obs).tolist()
+        t = d.time
+        # .__call__: a Python-level call, cheaper than going through the type's call slot.
+        p0, p1 = self.push_model.__call__(t, self._obs).tolist()
         lim = self._push_limit
-        p0 = lim if p0 > lim else (-lim if p0 < -lim else p0)
-        p1 = lim if p1 > lim else (-lim if p1 < -lim else p1)
+        if not (-lim <= p0 <= lim and -lim <= p1 <= lim):  # beyond the rim limit, or NaN
+            p0 = lim if p0 > lim else (-lim if p0 < -lim else p0)
+            p1 = lim if p1 > lim else (-lim if p1 < -lim else p1)
         self._action = (a0, a1)
-        self._push = (p0, p1)
-        ctrl = d.ctrl
+        self._push = push = (p0, p1)
+        ctrl = self._ctrl
         ctrl[0] = a0
         ctrl[1] = a1
         ctrl[2] = p0
         ctrl[3] = p1
-        t_expected = d.time + self.control_dt
-        mujoco.mj_step(self.model, d, nstep=self.n_substeps)
+        _mj_step(self.model, d, self.n_substeps)
+        t1 = d.time
 
         error = None
-        if self._warning_numbers.tobytes() != self._no_warnings or d.time < 0.5 * t_expected:
+        ww = self._warning_words
+        if ((ww != self._no_warning_words if ww is not None else self._warnings_fired())
+                or t1 < 0.5 * (t + self.control_dt)):
             error = self._warning_name()
-        angles = self.physics.frame_angles()
-        tipped = error is None and (angles[0] - self._theta_tip > TIP_MARGIN_RAD
-                                    or self.physics.fallen_part_on_ground())
-        self._obs = obs = self._observe()
-        info = self._info(angles, tipped=tipped, error=error)
+        # Frame angles as in ChairPhysics.frame_angles, from the live view of the frame's xmat.
+        r0, _, _, r3, _, _, r6, r7, r8 = self._frame_xmat.tolist()
+        pitch = _atan2(r6, _hypot(r0, r3))
+        s = self._sensordata.tolist()
+        if error is None:
+            f0, f1, f2, f3 = self._fall_ids  # as in ChairPhysics.fallen_part_on_ground
+            tipped = (pitch - self._theta_tip > TIP_MARGIN_RAD
+                      or s[f0] > 0 or s[f1] > 0 or s[f2] > 0 or s[f3] > 0)
+        else:
+            tipped = False
+        self._obs = obs = self.sensors.measure_values(t1, self._truth_get(s) + push)
+        info = self._info_from(s, t1, pitch, _atan2(r7, r8), _atan2(r3, r0), tipped, error)
         reward = info["reward_progress"] + info["reward_rider_effort"] + info["reward_tip"]
         if self.render_mode == "human":
             self.render()
-        return obs, reward, bool(tipped or error), False, info
+        return obs, reward, tipped or error is not None, False, info
 
     def render(self):
         if self.render_mode is None:
@@ -271,40 +329,58 @@ class WheelchairEnv(gym.Env):
 
     def _observe(self) -> dict[str, np.ndarray]:
         """Sensor readings from the truth: hinge angles, IMU, and the applied push torque."""
-        y = self.data.sensordata[self._truth_index]  # a new array: encoder, gyro, accel, (push)
-        y[8:10] = self._push
-        return self.sensors.measure_vector(self.data.time, y)
+        truth = self._truth_get(self._sensordata.tolist()) + self._push
+        return self.sensors.measure_values(self.data.time, truth)
 
     def _info(
         self, angles: tuple[float, float, float], *, tipped: bool, error: str | None
     ) -> dict[str, Any]:
-        ph = self.physics
-        d = self.data
         pitch, roll, heading = angles
-        s = d.sensordata
-        rate = -s[self._gyro_y].item()
+        return self._info_from(self._sensordata.tolist(), self.data.time, pitch, roll, heading,
+                               tipped, error)
+
+    def _info_from(
+        self, s: list[float], t: float, pitch: float, roll: float, heading: float,
+        tipped: bool, error: str | None,
+    ) -> dict[str, Any]:
+        """``info`` from ``sensordata.tolist()``, the time, s, and the frame angles, rad."""
+        rate = -s[self._gyro_y]
         phi = pitch - self._theta_tip
-        rel0, rel1 = s[ph.wheel_speed].tolist()
-        x, y = ph.axle_position()[:2].tolist()
-        terrain = self.terrain
-        slope = terrain.slope(x)
-        q = ph.root_dof
-        vx, vy = d.qvel[q:q + 2].tolist()
-        forward = (vx * math.cos(heading) + vy * math.sin(heading)) / math.cos(slope)
-        distance = terrain.distance_along(x)
+        w0, w1 = self._wheel_speed_ids
+        rel0 = s[w0]
+        rel1 = s[w1]
+        x, y, _ = self._frame_xpos.tolist()
+        # terrain.slope(x) and terrain.distance_along(x) (Piece.distance), piece cached.
+        piece = self._piece
+        if piece is None or not (piece.x0 <= x < piece.x1):
+            piece = self._piece = self.terrain.profile.piece_at(x)
+            self._piece_cos = _cos(piece.slope) if piece is not None else math.nan
+        cos_slope = self._piece_cos
+        if piece is None:
+            slope = distance = math.nan
+        else:
+            slope = piece.slope
+            distance = piece.s_ref + (x - piece.x_ref) / cos_slope
+        vx, vy = self._root_vel.tolist()
+        forward = (vx * _cos(heading) + vy * _sin(heading)) / cos_slope
         progress = distance - self._distance
         self._distance = distance
         p0, p1 = self._push
-        rider_power = max(0.0, p0 * rel0) + max(0.0, p1 * rel1)
+        w0 = p0 * rel0  # rider power per wheel, W, only positive work counts
+        w1 = p1 * rel1
+        rider_power = (w0 if w0 > 0.0 else 0.0) + (w1 if w1 > 0.0 else 0.0)
+        # phase_plane.classify_region(phi, rate, k), inlined
+        region = "C" if rate > -self._k * phi else ("A" if rate < 0.0 else "B")
         rc = self.reward_config
         peak = self._peak
         a0, a1 = self._action
+        c0, c1 = self._caster_ids
         info = {
-            "time_s": d.time,
+            "time_s": t,
             "pitch_rad": pitch,
             "pitch_rate_rad_s": rate,
             "phi_rad": phi,
-            "region": classify_region(phi, rate, self._k),
+            "region": region,
             "roll_rad": roll,
             "heading_rad": heading,
             # ground-referenced wheel spin: speed relative to the frame minus its pitch rate
@@ -313,8 +389,8 @@ class WheelchairEnv(gym.Env):
             "distance_m": distance,
             "lateral_deviation_m": y,
             "slope_rad": slope,
-            "casters_on_ground": ph.casters_on_ground(),
-            "push_torque_nm": np.array(self._push),
+            "casters_on_ground": s[c0] > 0 and s[c1] > 0,  # as ChairPhysics.casters_on_ground
+            "push_torque_nm": np.array((p0, p1)),
             "motor_torque_nm": np.array((peak * a0, peak * a1)),
             "rider_power_w": rider_power,
             "tipped": tipped,
@@ -330,10 +406,12 @@ class WheelchairEnv(gym.Env):
         state = self.__dict__.copy()
         state["_renderer"] = None
         state["_viewer"] = None
+        # memoryviews (into data, not picklable): rebound by __setstate__
+        state["_warning_words"] = state["_no_warning_words"] = state["_ctrl"] = None
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
         # MjData unpickles as a copy: rebind the views that point into it.
         self.data = self.physics.data
-        self._warning_numbers = self.data.warning.number
+        self._bind_views()
