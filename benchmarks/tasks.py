@@ -8,9 +8,8 @@ speed-up ≥ 1.8×. Part 3 times ``AsyncVectorEnv`` per step against the single 
 inter-process traffic costs more than one 1 kHz step, so vectorisation is for API compatibility
 and processes running whole episodes are for speed.
 
-Run from the repository root: ``python -m benchmarks.tasks [--steps N] [--episodes N]
-[--bench-steps N]`` (``-m``, so that ``benchmarks/controllers.py`` does not shadow the
-``controllers`` package).
+Run from the repository root: ``python benchmarks/tasks.py [--steps N] [--episodes N]
+[--bench-steps N]`` (or ``python -m benchmarks.tasks``).
 """
 
 from __future__ import annotations

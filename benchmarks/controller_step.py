@@ -8,25 +8,18 @@ physics.
 Timing: the minimum over ``--repeats`` batches of ``--calls`` calls each (other processes on a
 shared machine only ever add time, so the minimum is the best estimate of the cost itself).
 
-Run: ``.venv/bin/python benchmarks/controllers.py [--calls N] [--repeats R]``
+Run: ``.venv/bin/python benchmarks/controller_step.py [--calls N] [--repeats R]``
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-from pathlib import Path
 
-# This file is named like the package it measures: run as a script, its own folder would come
-# first on sys.path and shadow ``controllers``. Put the repository root there instead.
-sys.path[0] = str(Path(__file__).resolve().parents[1])
+import gymnasium as gym
+import mujoco
 
-import gymnasium as gym  # noqa: E402
-import mujoco  # noqa: E402
-
-import wheelchair_env  # noqa: E402, F401
-from controllers import as_policy, make_controller  # noqa: E402
+from controllers import as_policy, make_controller
 
 
 def _per_call(fn, n: int, repeats: int) -> float:
