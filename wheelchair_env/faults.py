@@ -141,7 +141,20 @@ class BiasStep(Fault):
 
 
 @dataclass(frozen=True)
-class Stuck(Fault):
+class _WindowFault(Fault):
+    """A fault that only has a channel, an axis and a time window (``Stuck``, ``Dropout``)."""
+
+    channel: str
+    start_s: float
+    end_s: float = math.inf
+    index: int | None = None
+
+    def __post_init__(self) -> None:
+        self._check_common()
+
+
+@dataclass(frozen=True)
+class Stuck(_WindowFault):
     """The reading freezes: from ``start_s`` the chosen axes repeat the last good value.
 
     "Last good value" is the reading (after noise, quantisation and saturation) of the last
@@ -155,17 +168,9 @@ class Stuck(Fault):
         index: axis, or ``None`` for all axes.
     """
 
-    channel: str
-    start_s: float
-    end_s: float = math.inf
-    index: int | None = None
-
-    def __post_init__(self) -> None:
-        self._check_common()
-
 
 @dataclass(frozen=True)
-class Dropout(Fault):
+class Dropout(_WindowFault):
     """The chosen axes read ``NaN`` ("no measurement") while the fault is active.
 
     ``NaN`` lies outside the observation ``Box`` on purpose; consumers treat it as missing.
@@ -176,14 +181,6 @@ class Dropout(Fault):
         end_s: time it comes back, s (default ``inf``).
         index: axis, or ``None`` for all axes.
     """
-
-    channel: str
-    start_s: float
-    end_s: float = math.inf
-    index: int | None = None
-
-    def __post_init__(self) -> None:
-        self._check_common()
 
 
 def gyro_noise_burst(
