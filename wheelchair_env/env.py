@@ -161,7 +161,6 @@ class WheelchairEnv(gym.Env):
         self._peak = self.chair.peak_motor_torque_nm
         self._theta_tip = self.chair.theta_tip_rad
         self._k = self.chair.k_rad_s
-        self._radius = self.chair.wheel_radius_m
         self._push_limit = self.physics.push_limit_nm
         ph = self.physics
         # Indices into sensordata of what step reads (one tolist() of it per step).

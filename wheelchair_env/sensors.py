@@ -316,11 +316,10 @@ class SensorSuite:
                 self._dropout.append((f, _slot(f)))
             else:
                 raise ConfigError("faults", f, "BiasStep, NoiseBurst, Stuck or Dropout")
-        # Without faults, one sample is computed on Python floats (`_measure_plain`): a dozen
+        # Without faults, one sample is computed on Python floats (`measure_values`): a dozen
         # numpy calls on 10-element arrays cost more than the physics step they follow. The
         # arithmetic is the same, in the same order, so the two paths agree bit for bit.
         self._plain = not (self._additive or self._stuck or self._dropout)
-        self._scale_list = self._scale.tolist()
         self._lo_list = self._lo.tolist()
         self._hi_list = self._hi.tolist()
         self._bias = [0.0, 0.0, 0.0]  # gyro bias of the plain path, rad/s (next block's b[0])
