@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 
 from scenarios.params import apply_params
+from scenarios.pool import process_pool
 from scenarios.runner import RunResult, run_scenario
 from scenarios.scenario import Scenario
 
@@ -26,6 +26,6 @@ def run_variants(variants: Sequence[tuple[Scenario, Sequence[tuple[str, str]]]],
         apply_params(s, a)
     if jobs <= 1 or len(items) <= 1:
         return [_run(s, a, body_every) for s, a in items]
-    with ProcessPoolExecutor(max_workers=min(jobs, len(items))) as ex:
+    with process_pool(min(jobs, len(items)), modules=("scenarios.runner",)) as ex:
         futures = [ex.submit(_run, s, a, body_every) for s, a in items]
         return [f.result() for f in futures]

@@ -6,8 +6,14 @@
 
 Episode ``i`` of an evaluation resets the env with seed ``seed + i`` (the Gymnasium vector-env
 convention), so results depend on ``seed`` and ``episodes`` only: the same with ``jobs=1`` as
-with ``jobs=4``. Whole episodes run in worker processes (``jobs``), which is where the speed
-is: one 1 kHz step of this env costs ≈ 0.1 ms (``benchmarks/tasks.py``), less than what
+with ``jobs=4``. Each process keeps one env per (task id, episode length, env kwargs)
+(:class:`EnvCache`) and resets it with the episode's seed: a task env's reset redraws and
+re-places everything (the rider is swapped in place, bit-identical to a fresh compile), so an
+episode on a reused env equals one on a fresh env whatever ran on it before (tested).
+
+Whole episodes run in warm worker processes (``jobs``, :func:`scenarios.pool.process_pool`),
+longest first (by episode length) so that the last ones to finish are short. That is where the
+speed is: one 1 kHz step of this env costs ≈ 0.1 ms (``benchmarks/tasks.py``), less than what
 ``gymnasium.vector.AsyncVectorEnv`` spends on inter-process traffic per step (≈ 0.3 ms on an
 idle machine, ≈ 0.9 ms measured on a loaded one), so vectorisation is for API compatibility and
 processes running whole episodes are for speed.
@@ -16,9 +22,8 @@ processes running whole episodes are for speed.
 from __future__ import annotations
 
 import math
-import multiprocessing
 from collections.abc import Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import as_completed
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -108,47 +113,147 @@ def _make_env(env_id: str, max_episode_steps: int | None,
     return gym.make(env_id, disable_env_checker=True, **kwargs)
 
 
+class EnvCache:
+    """Envs kept for reuse within one process, one per (env id, episode length, env kwargs).
+
+    Building a task env compiles its MuJoCo model (≈ 15 ms); a reset with the episode's seed
+    is all an episode needs (see the module docstring). Envs whose kwargs cannot be hashed are
+    built fresh for each episode.
+
+    Args:
+        size: most envs kept (the oldest is closed beyond it), ≥ 1.
+    """
+
+    def __init__(self, size: int = 16) -> None:
+        check_range("size", size, 1, 1024)
+        self.size = int(size)
+        self._envs: dict[tuple, gym.Env] = {}
+
+    def get(self, env_id: str, max_episode_steps: int | None,
+            env_kwargs: Mapping[str, Any]) -> tuple[gym.Env, bool]:
+        """The env for these arguments and whether it is cached (False: close it after use)."""
+        key = (env_id, max_episode_steps, tuple(sorted(env_kwargs.items())))
+        try:
+            env = self._envs.get(key)
+        except TypeError:  # unhashable kwargs
+            return _make_env(env_id, max_episode_steps, env_kwargs), False
+        if env is None:
+            env = _make_env(env_id, max_episode_steps, env_kwargs)
+            if len(self._envs) >= self.size:
+                self._envs.pop(next(iter(self._envs))).close()
+            self._envs[key] = env
+        return env, True
+
+    def close(self) -> None:
+        """Close every cached env."""
+        for env in self._envs.values():
+            env.close()
+        self._envs.clear()
+
+
+def _episode(policy: Any, env: gym.Env, seed: int) -> EpisodeResult:
+    pol = make_policy(policy)
+    obs, info = env.reset(seed=int(seed))
+    pol.reset(env, int(seed))
+    stats = EpisodeStats(env.unwrapped.control_dt)
+    stats.start(info)
+    total, steps, terminated, truncated = 0.0, 0, False, False
+    while not (terminated or truncated):
+        obs, reward, terminated, truncated, info = env.step(pol(obs))
+        stats.update(info)
+        total += float(reward)
+        steps += 1
+    success = bool(info.get("is_success", not stats.tipped))
+    return EpisodeResult(seed=int(seed), episode_return=total, length=steps, success=success,
+                         terminated=bool(terminated), metrics=stats.metrics())
+
+
 def run_episode(policy: Any, env_id: str, seed: int, *, max_episode_steps: int | None = None,
-                env_kwargs: Mapping[str, Any] | None = None) -> EpisodeResult:
-    """Run one episode of ``policy`` (anything :func:`make_policy` takes) on a fresh env."""
-    env = _make_env(env_id, max_episode_steps, env_kwargs or {})
+                env_kwargs: Mapping[str, Any] | None = None,
+                cache: EnvCache | None = None) -> EpisodeResult:
+    """Run one episode of ``policy`` (anything :func:`make_policy` takes).
+
+    Args:
+        policy: the policy.
+        env_id: the task.
+        seed: the reset seed.
+        max_episode_steps: override the id's episode length.
+        env_kwargs: passed to ``gymnasium.make``.
+        cache: reuse an env from this cache (None: a fresh env, closed after the episode);
+            the result is the same.
+    """
+    kwargs = env_kwargs or {}
+    if cache is None:
+        env, keep = _make_env(env_id, max_episode_steps, kwargs), False
+    else:
+        env, keep = cache.get(env_id, max_episode_steps, kwargs)
     try:
-        pol = make_policy(policy)
-        obs, info = env.reset(seed=int(seed))
-        pol.reset(env, int(seed))
-        stats = EpisodeStats(env.unwrapped.control_dt)
-        stats.start(info)
-        total, steps, terminated, truncated = 0.0, 0, False, False
-        while not (terminated or truncated):
-            obs, reward, terminated, truncated, info = env.step(pol(obs))
-            stats.update(info)
-            total += float(reward)
-            steps += 1
-        success = bool(info.get("is_success", not stats.tipped))
-        return EpisodeResult(seed=int(seed), episode_return=total, length=steps,
-                             success=success, terminated=bool(terminated),
-                             metrics=stats.metrics())
+        return _episode(policy, env, seed)
     finally:
-        env.close()
+        if not keep:
+            env.close()
 
 
-def _run_unit(unit: tuple) -> EpisodeResult:
+_WORKER_CACHE: list[EnvCache] = []
+"""The env cache of a pool worker process (set by its initializer; empty in the parent). The
+one piece of per-process state here: it lives as long as the worker and holds only envs."""
+
+
+def _init_worker() -> None:
+    _WORKER_CACHE.append(EnvCache())
+
+
+def _run_unit(unit: tuple, cache: EnvCache | None = None) -> EpisodeResult:
     policy, env_id, seed, steps, kwargs = unit
-    return run_episode(policy, env_id, seed, max_episode_steps=steps, env_kwargs=kwargs)
+    if cache is None and _WORKER_CACHE:
+        cache = _WORKER_CACHE[0]
+    return run_episode(policy, env_id, seed, max_episode_steps=steps, env_kwargs=kwargs,
+                       cache=cache)
+
+
+def unit_cost(unit: tuple) -> int:
+    """Expected cost of a unit: its episode length, steps (the id's spec length unless
+    overridden; unknown ids: 0). Used to start the longest episodes first."""
+    _, env_id, _, steps, _ = unit
+    if steps is not None:
+        return int(steps)
+    from wheelchair_env.tasks.specs import TASKS
+
+    spec = TASKS.get(env_id)
+    return spec.max_episode_steps if spec is not None else 0
 
 
 def run_units(units: Sequence[tuple], jobs: int = 1) -> list[EpisodeResult]:
-    """Run ``(policy, env_id, seed, max_episode_steps, env_kwargs)`` episodes, in order.
+    """Run ``(policy, env_id, seed, max_episode_steps, env_kwargs)`` episodes; results in the
+    order given.
 
-    ``jobs > 1`` runs them in a pool of ``spawn``-ed processes (no state inherited from the
-    parent: the same results as ``jobs=1``); policies must then be picklable.
+    ``jobs > 1`` runs them in a pool of warm worker processes (:func:`scenarios.pool.
+    process_pool`), longest first (:func:`unit_cost`), each worker pulling the next unit when
+    it finishes one; every episode is seeded from its own seed, so the results equal
+    ``jobs=1``. Policies must then be picklable.
     """
     check_range("jobs", jobs, 1, 256)
     if jobs == 1 or len(units) <= 1:
-        return [_run_unit(u) for u in units]
-    ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=min(int(jobs), len(units)), mp_context=ctx) as pool:
-        return list(pool.map(_run_unit, units, chunksize=1))
+        cache = EnvCache()
+        try:
+            return [_run_unit(u, cache) for u in units]
+        finally:
+            cache.close()
+    from scenarios.pool import process_pool
+
+    # Longest first; the sort is stable, so equal lengths keep the given order.
+    order = sorted(range(len(units)), key=lambda i: -unit_cost(units[i]))
+    out: list[EpisodeResult | None] = [None] * len(units)
+    with process_pool(min(int(jobs), len(units)), initializer=_init_worker) as pool:
+        futures = {pool.submit(_run_unit, units[i]): i for i in order}
+        try:
+            for f in as_completed(futures):
+                out[futures[f]] = f.result()
+        except BaseException:
+            for f in futures:
+                f.cancel()
+            raise
+    return out  # type: ignore[return-value]
 
 
 def evaluate(policy: Any, env_id: str, episodes: int = 10, seed: int = 0, *,
@@ -193,5 +298,5 @@ def fmt_mean_std(mean: float, std: float) -> str:
     return f"{mean:.3g} ± {std:.2g}" if abs(mean) < 100 else f"{mean:.0f} ± {std:.0f}"
 
 
-__all__ = ["EPISODE_METRICS", "SUMMARY_METRICS", "EpisodeResult", "EvaluationResult",
-           "evaluate", "fmt_mean_std", "run_episode", "run_units"]
+__all__ = ["EPISODE_METRICS", "SUMMARY_METRICS", "EnvCache", "EpisodeResult", "EvaluationResult",
+           "evaluate", "fmt_mean_std", "run_episode", "run_units", "unit_cost"]

@@ -5,8 +5,13 @@
   from the base seed and the replicate index, never from the worker or the finishing order, and
   the same for every grid point (common random numbers: two β values see the same sensor noise,
   so their difference is the effect of β).
-* Execution: ``jobs = 1`` runs in this process; otherwise a process pool, or any executor given
-  (e.g. Dask's ``distributed.Client(address).get_executor()``).
+* Execution: ``jobs = 1`` runs in this process; otherwise a pool of warm worker processes
+  (:func:`scenarios.pool.process_pool`: forked while this process has one thread, so workers
+  start in milliseconds), or any executor given (e.g. Dask's
+  ``distributed.Client(address).get_executor()``). Every run is submitted at once and the
+  workers pull the next one as they finish (no static split, so uneven run lengths, e.g. runs
+  that end early by tipping, leave no worker idle until the last run); the parent only writes
+  rows.
 * Results: one CSV row per finished run is appended to ``results.csv`` and flushed + fsynced at
   once, so an interrupted sweep loses at most the runs in flight. Re-running the same sweep
   skips the rows already present (key = scenario + grid values + seed); a torn last line left
@@ -20,7 +25,7 @@ import io
 import itertools
 import os
 from collections.abc import Callable, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from concurrent.futures import Executor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -29,10 +34,13 @@ import numpy as np
 
 from scenarios.metrics import METRIC_NAMES
 from scenarios.params import apply_params
+from scenarios.pool import process_pool
 from scenarios.scenario import Scenario
 from wheelchair_env.errors import ConfigError
 
 RESULTS_FILE = "results.csv"
+SWEEP_WORKER_MODULES: tuple[str, ...] = ("scenarios.runner",)
+"""What a sweep worker imports before its first run (the env, controllers, metrics)."""
 ID_COLUMNS: tuple[str, ...] = ("key", "scenario", "controller", "replicate", "seed")
 
 
@@ -199,28 +207,33 @@ def run_sweep(scenario: Scenario, grid: Sequence[tuple[str, Sequence[str]]], out
     todo = [p for p in points if p.key not in results.keys]
     fixed = tuple(fixed)
     bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(points), initial=len(points) - len(todo), unit="run",
-                   desc=scenario.name)
-
-    def done(row: dict[str, Any]) -> None:
-        cells = results.append(row)
-        if bar is not None:
-            bar.update(1)
-        if on_row is not None:
-            on_row(cells)
-
     own = None
+    futures = []
     try:
-        if executor is None and jobs <= 1:
+        if todo and (executor is not None or jobs > 1):
+            if executor is None:
+                own = executor = process_pool(min(int(jobs), len(todo)),
+                                              modules=SWEEP_WORKER_MODULES)
+            # Submit before the progress bar starts its monitor thread: a fork pool forks
+            # its workers at the first submit (see scenarios.pool).
+            futures = [executor.submit(run_point, scenario, fixed, p) for p in todo]
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=len(points), initial=len(points) - len(todo), unit="run",
+                       desc=scenario.name)
+
+        def done(row: dict[str, Any]) -> None:
+            cells = results.append(row)
+            if bar is not None:
+                bar.update(1)
+            if on_row is not None:
+                on_row(cells)
+
+        if not futures:
             for p in todo:
                 done(run_point(scenario, fixed, p))
         else:
-            if executor is None:
-                own = executor = ProcessPoolExecutor(max_workers=jobs)
-            futures = [executor.submit(run_point, scenario, fixed, p) for p in todo]
             try:
                 for f in as_completed(futures):
                     done(f.result())

@@ -16,7 +16,7 @@ from scenarios.eval_policies import (
     SB3Policy,
     make_policy,
 )
-from scenarios.evaluation import evaluate, run_episode
+from scenarios.evaluation import EnvCache, evaluate, run_episode, run_units, unit_cost
 from wheelchair_env.errors import ConfigError
 
 TASK = "WheelchairCrossSlope-v0"
@@ -58,6 +58,47 @@ def test_two_jobs_give_the_same_results_as_one():
     one = evaluate("random", TASK, episodes=2, seed=4, max_episode_steps=STEPS, jobs=1)
     two = evaluate("random", TASK, episodes=2, seed=4, max_episode_steps=STEPS, jobs=2)
     assert one == two
+
+
+def test_an_episode_on_a_reused_env_equals_one_on_a_fresh_env():
+    """Asserts that cached-env episodes, in any order, equal fresh-env episodes bit for bit."""
+    fresh = {s: run_episode("random", TASK, s, max_episode_steps=STEPS) for s in (0, 1)}
+    cache = EnvCache()
+    try:
+        reused = [run_episode("random", TASK, s, max_episode_steps=STEPS, cache=cache)
+                  for s in (1, 0, 1)]
+    finally:
+        cache.close()
+    assert reused == [fresh[1], fresh[0], fresh[1]]
+    assert fresh[0].metrics != fresh[1].metrics  # riders (and so the episodes) differ by seed
+
+
+def test_env_cache_keeps_one_env_per_task_length_and_kwargs():
+    """Asserts that equal arguments give the same env, other ones another, unhashable none."""
+    cache = EnvCache(size=2)
+    try:
+        a, keep = cache.get(TASK, STEPS, {})
+        assert keep and cache.get(TASK, STEPS, {})[0] is a
+        b, _ = cache.get(TASK, STEPS, {"reset_noise_scale": 0.0})
+        assert b is not a
+        cache.get(TASK, STEPS + 1, {})  # a third env: the oldest (a) is closed and dropped
+        assert cache.get(TASK, STEPS, {})[0] is not a
+        unhashable = {"reset_noise_scale": np.array(0.0)}  # built fresh, not kept
+        env, keep = cache.get(TASK, STEPS, unhashable)
+        assert not keep
+        env.close()
+    finally:
+        cache.close()
+
+
+def test_units_run_longest_first_in_a_pool_and_come_back_in_the_given_order():
+    """Asserts that run_units(jobs=2) on units of mixed lengths equals jobs=1, in order."""
+    units = [("random", TASK, s, n, {}) for s, n in ((0, 50), (1, 150), (2, 100))]
+    assert [unit_cost(u) for u in units] == [50, 150, 100]
+    assert unit_cost(("none", TASK, 0, None, {})) == 10_000  # the spec's 10 s at 1 kHz
+    one = run_units(units, jobs=1)
+    two = run_units(units, jobs=2)
+    assert two == one and [e.length for e in two] == [50, 150, 100]
 
 
 def test_random_policy_is_seeded_from_the_episode_seed():

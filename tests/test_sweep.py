@@ -53,6 +53,13 @@ def test_jobs_2_gives_the_same_rows_as_jobs_1(tmp_path, reference):
     assert len(reference) == 4 and len(_file_rows(tmp_path)) == 4
 
 
+def test_a_progress_bar_on_two_workers_gives_the_same_rows(tmp_path, reference, capsys):
+    """Asserts that --progress with 2 workers (bar started after the fork) changes no row."""
+    rows = _sweep(tmp_path, jobs=2, progress=True)
+    assert rows == reference
+    assert "4/4" in capsys.readouterr().err
+
+
 def test_an_interrupted_sweep_resumes_to_the_uninterrupted_result(tmp_path, reference):
     """Asserts that stopping after 1 row, then re-running, gives complete unique equal rows."""
     class StopError(Exception):
