@@ -21,8 +21,12 @@ import mujoco
 
 from wheelchair_env.env import WheelchairEnv
 
-BARE_STEPS = 40_000
-"""Physics steps per process of the reference (≈ 1-2 s of CPU each on this model)."""
+BARE_STEPS = 20_000
+"""Physics steps per process of the reference (≈ 0.6-1 s of CPU each on this model)."""
+
+REPEATS = 3
+"""Serial and parallel timings alternate this many times; the fastest of each is kept (a burst
+of load from elsewhere then spoils one sample, not the ratio)."""
 
 
 def _bare_model() -> tuple[mujoco.MjModel, mujoco.MjData]:
@@ -46,14 +50,23 @@ def _bare_child(model, data, steps: int, barrier, out) -> None:
     out.put((start, time.perf_counter()))
 
 
-def bare_step_ratio(steps: int = BARE_STEPS) -> tuple[float, float, float]:
-    """(one process, 2 × ``steps`` in a row, s; two processes of ``steps`` at once, s; ratio).
+def bare_step_ratio(steps: int = BARE_STEPS,
+                    repeats: int = REPEATS) -> tuple[float, float, float]:
+    """(one process, 2 × ``steps`` in a row, s; two processes of ``steps`` at once, s; ratio),
+    fastest of ``repeats`` alternating samples.
 
     Start-up is excluded: the two forked children wait on a barrier, and the parallel time runs
     from the first start to the last end.
     """
     model, data = _bare_model()
-    serial = _bare_run(model, data, steps) + _bare_run(model, data, steps)
+    serial = parallel = float("inf")
+    for _ in range(repeats):
+        serial = min(serial, _bare_run(model, data, steps) + _bare_run(model, data, steps))
+        parallel = min(parallel, _parallel(model, data, steps))
+    return serial, parallel, serial / parallel
+
+
+def _parallel(model: mujoco.MjModel, data: mujoco.MjData, steps: int) -> float:
     ctx = multiprocessing.get_context("fork")
     barrier, out = ctx.Barrier(2), ctx.Queue()
     procs = [ctx.Process(target=_bare_child, args=(model, data, steps, barrier, out))
@@ -63,8 +76,7 @@ def bare_step_ratio(steps: int = BARE_STEPS) -> tuple[float, float, float]:
     spans = [out.get() for _ in procs]
     for p in procs:
         p.join()
-    parallel = max(e for _, e in spans) - min(s for s, _ in spans)
-    return serial, parallel, serial / parallel
+    return max(e for _, e in spans) - min(s for s, _ in spans)
 
 
 @dataclass
@@ -96,5 +108,6 @@ class CpuClock:
 def hardware_line() -> str:
     """One line with the bare two-process ratio, measured now."""
     serial, parallel, ratio = bare_step_ratio()
-    return (f"hardware reference, bare mj_step {BARE_STEPS} steps × 2: one process "
+    return (f"hardware reference, bare mj_step {BARE_STEPS} steps × 2 (best of {REPEATS}): one "
+            f"process "
             f"{serial:.2f} s, two processes {parallel:.2f} s, ratio {ratio:.2f}×")

@@ -2,14 +2,21 @@
 
 Part 1 steps each task through ``gymnasium.make`` (TimeLimit/OrderEnforcing/PassiveEnvChecker
 wrappers included, as users run it) with motors off, and the ``paper`` controller's cost on top.
-Part 2 times ``scenarios.bench_command.bench`` (all tasks × the given policies) with ``--jobs 1``
-and ``--jobs 2``; whole episodes run in worker processes, so the target on 2 free cores is a
-speed-up ≥ 1.8×. Part 3 times ``AsyncVectorEnv`` per step against the single env: its
-inter-process traffic costs more than one 1 kHz step, so vectorisation is for API compatibility
-and processes running whole episodes are for speed.
+Part 2 times ``scenarios.bench_command.bench`` (all six tasks × the given policies × episodes,
+full-length episodes by default: 24 episodes, ≈ 35 s on one core) with ``--jobs 1`` and with
+``--jobs 2`` on the same workload, checks that the results are identical and prints both wall
+times, their ratio, the CPU seconds of each (parent for ``--jobs 1``, workers for ``--jobs 2``)
+and, measured in the same run, the ratio of two processes of bare ``mj_step`` (the most the
+hardware gives, ``benchmarks/parallel_reference.py``). Whole episodes run in worker processes,
+so the target on 2 free cores is a speed-up ≥ 1.8× (issue 5). The modules an episode needs
+are imported before either timing starts. Part 3 times ``AsyncVectorEnv`` per step against
+the single env: its inter-process traffic costs more than one 1 kHz step, so vectorisation is
+for API compatibility and processes running whole episodes are for speed.
 
 Run from the repository root: ``python benchmarks/tasks.py [--steps N] [--episodes N]
-[--bench-steps N]`` (or ``python -m benchmarks.tasks``).
+[--bench-steps N] [--skip-steps]`` (or ``python -m benchmarks.tasks``); ≈ 1-1.5 min in all on 2
+idle cores. Wall times are only meaningful on an otherwise idle machine; CPU seconds are
+meaningful under load.
 """
 
 from __future__ import annotations
@@ -22,7 +29,13 @@ import numpy as np
 
 from scenarios.bench_command import bench
 from scenarios.eval_policies import make_policy
+from scenarios.pool import WARM_MODULES, start_method, warm_up
 from wheelchair_env.tasks import TASK_IDS, register_tasks
+
+try:  # python -m benchmarks.tasks (repository root on sys.path)
+    from benchmarks.parallel_reference import CpuClock, hardware_line
+except ImportError:  # python benchmarks/tasks.py (this folder on sys.path)
+    from parallel_reference import CpuClock, hardware_line
 
 
 def steps_per_second(env_id: str, steps: int, policy: str | None) -> float:
@@ -57,35 +70,59 @@ def async_step_cost(env_id: str, steps: int) -> tuple[float, float]:
     return single, per_step
 
 
+def bench_speedup(policies: list[str], episodes: int, steps: int | None) -> None:
+    """Part 2: ``bench`` with ``--jobs 1`` and ``--jobs 2`` on the same workload (printed)."""
+    warm_up(WARM_MODULES)
+    print(hardware_line())
+    print(f"start method for --jobs 2: {start_method()}")
+    walls, cpus, results = {}, {}, {}
+    for jobs in (1, 2):
+        clock = CpuClock().start()
+        results[jobs] = bench(TASK_IDS, policies, episodes, 0, jobs, steps)
+        walls[jobs], own, children = clock.read()
+        cpus[jobs] = (own, children)
+    if repr(results[1]) != repr(results[2]):  # repr: exact floats, and NaN equals NaN
+        raise SystemExit("bench results differ between --jobs 1 and --jobs 2")
+    n = len(TASK_IDS) * len(policies) * episodes
+    length = "full-length" if steps is None else f"≤ {steps} steps"
+    print(f"bench, {n} episodes ({length}): --jobs 1 {walls[1]:.1f} s, "
+          f"--jobs 2 {walls[2]:.1f} s, speed-up {walls[1] / walls[2]:.2f}×")
+    c1 = cpus[1][0]
+    parent, workers = cpus[2]
+    print(f"CPU: --jobs 1 {c1:.2f} s; --jobs 2 workers {workers:.2f} s "
+          f"({workers / c1:.3f}× of --jobs 1), parent {parent:.2f} s; if the workers shared the "
+          f"work evenly and never waited: speed-up {2 * c1 / workers:.2f}× at most")
+    print(hardware_line())
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--steps", type=int, default=5000, help="steps per task (part 1)")
-    parser.add_argument("--episodes", type=int, default=2, help="bench episodes (part 2)")
-    parser.add_argument("--bench-steps", type=int, default=3000,
-                        help="max steps per bench episode (part 2)")
+    parser.add_argument("--episodes", type=int, default=2,
+                        help="bench episodes per task and policy (part 2)")
+    parser.add_argument("--bench-steps", type=int, default=None,
+                        help="max steps per bench episode (part 2; default: full length)")
     parser.add_argument("--policies", nargs="+", default=["none", "paper"])
+    parser.add_argument("--skip-steps", action="store_true",
+                        help="run part 2 only (the speed-up)")
     args = parser.parse_args()
     register_tasks()
 
-    print("| task | steps/s, motors off | steps/s, paper controller |")
-    print("|---|---|---|")
-    for env_id in TASK_IDS:
-        bare = steps_per_second(env_id, args.steps, None)
-        paper = steps_per_second(env_id, args.steps, "paper")
-        print(f"| {env_id} | {bare:,.0f} | {paper:,.0f} |")
+    if not args.skip_steps:
+        print("| task | steps/s, motors off | steps/s, paper controller |")
+        print("|---|---|---|")
+        for env_id in TASK_IDS:
+            bare = steps_per_second(env_id, args.steps, None)
+            paper = steps_per_second(env_id, args.steps, "paper")
+            print(f"| {env_id} | {bare:,.0f} | {paper:,.0f} |")
+        print()
 
-    walls = {}
-    for jobs in (1, 2):
-        start = time.perf_counter()
-        bench(TASK_IDS, args.policies, args.episodes, 0, jobs, args.bench_steps)
-        walls[jobs] = time.perf_counter() - start
-    n = len(TASK_IDS) * len(args.policies) * args.episodes
-    print(f"\nbench, {n} episodes of ≤ {args.bench_steps} steps: --jobs 1 {walls[1]:.1f} s, "
-          f"--jobs 2 {walls[2]:.1f} s, speed-up {walls[1] / walls[2]:.2f}×")
+    bench_speedup(args.policies, args.episodes, args.bench_steps)
 
-    single, vec = async_step_cost(TASK_IDS[1], 2000)
-    print(f"AsyncVectorEnv(2) {vec * 1e3:.3f} ms per step (both envs) vs single env "
-          f"{single * 1e3:.3f} ms: IPC overhead ≈ {(vec - single) * 1e3:.3f} ms per step")
+    if not args.skip_steps:
+        single, vec = async_step_cost(TASK_IDS[1], 2000)
+        print(f"AsyncVectorEnv(2) {vec * 1e3:.3f} ms per step (both envs) vs single env "
+              f"{single * 1e3:.3f} ms: IPC overhead ≈ {(vec - single) * 1e3:.3f} ms per step")
 
 
 if __name__ == "__main__":

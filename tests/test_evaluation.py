@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 import pytest
@@ -17,6 +18,7 @@ from scenarios.eval_policies import (
     make_policy,
 )
 from scenarios.evaluation import EnvCache, evaluate, run_episode, run_units, unit_cost
+from scenarios.pool import start_method
 from wheelchair_env.errors import ConfigError
 
 TASK = "WheelchairCrossSlope-v0"
@@ -99,6 +101,14 @@ def test_units_run_longest_first_in_a_pool_and_come_back_in_the_given_order():
     one = run_units(units, jobs=1)
     two = run_units(units, jobs=2)
     assert two == one and [e.length for e in two] == [50, 150, 100]
+
+
+def test_units_started_by_a_forkserver_while_a_thread_runs_equal_jobs_1(monkeypatch):
+    """Asserts that with another thread in the parent (no fork) the pool gives the same episodes."""
+    monkeypatch.setattr(threading, "active_count", lambda: 2)  # as if a progress bar ran
+    units = [("random", TASK, s, 50, {}) for s in (0, 1)]
+    assert start_method() != "fork"
+    assert run_units(units, jobs=2) == run_units(units, jobs=1)
 
 
 def test_random_policy_is_seeded_from_the_episode_seed():
