@@ -6,8 +6,10 @@
     wheelchair-testbed bench [--tasks ID ...] [--policies NAME ...] [--episodes N]
                              [--seed S] [--jobs N] [--max-episode-steps N] [--out DIR]
 
-All (task, policy, episode) runs go into one pool of ``--jobs`` processes; episode ``i`` of
-every task uses seed ``S + i``, so the leaderboard does not depend on ``--jobs``.
+All (task, policy, episode) runs go into one pool of ``--jobs`` warm processes, longest
+episodes first, each process reusing one env per task (``scenarios.evaluation.run_units``);
+episode ``i`` of every task uses seed ``S + i``, so the leaderboard does not depend on
+``--jobs`` (byte-identical files, tested).
 """
 
 from __future__ import annotations
