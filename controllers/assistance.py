@@ -45,7 +45,7 @@ import math
 from dataclasses import dataclass
 from typing import Protocol
 
-from controllers.phase_plane import alpha_law, balance_offset
+from controllers.phase_plane import alpha_law
 from wheelchair_env.errors import ConfigError, check_range
 
 _INF = math.inf
@@ -213,6 +213,7 @@ class PhasePlaneRatio:
     def __init__(self, params: PhasePlaneRatioParams | None = None) -> None:
         self.params = params if params is not None else PhasePlaneRatioParams()
         self.theta_tip = math.nan
+        self._alpha_max, self._beta = self.params.alpha_max, self.params.beta
 
     @property
     def max_ratio(self) -> float:
@@ -227,8 +228,9 @@ class PhasePlaneRatio:
         """α from the observer's θ̂p, ω̂p (0 when there is no estimate: safe)."""
         if estimate is None:
             return 0.0
-        phi = balance_offset(estimate.theta_p, self.theta_tip)
-        return alpha_law(phi, estimate.omega_p, self.params.alpha_max, self.params.beta)
+        # φ̂ = θ̂p − θtip (phase_plane.balance_offset, written out: this runs every period)
+        return alpha_law(estimate.theta_p - self.theta_tip, estimate.omega_p, self._alpha_max,
+                         self._beta)
 
 
 class PowerAssist:
@@ -251,6 +253,7 @@ class PowerAssist:
         self.lag_params = lag if lag is not None else LagParams()
         self.speed_limit = speed_limit
         self._lags = (SwitchedLag(self.lag_params, 1.0), SwitchedLag(self.lag_params, 1.0))
+        self._monotone = self.lag_params.monotone_fade
         self.alpha = 0.0
         self.speed_factor = 1.0
         self._out = (0.0, 0.0)
@@ -283,24 +286,22 @@ class PowerAssist:
         lag_l, lag_r = self._lags
         yl = lag_l.step(push[0])
         yr = lag_r.step(push[1])
-        a = self.law.ratio(estimate)
-        self.alpha = a
+        a = self.alpha = self.law.ratio(estimate)
         tl, tr = a * yl, a * yr
         lim = self.speed_limit
         if lim is not None:
-            g = lim.factor(speed_m_s)
-            self.speed_factor = g
+            g = self.speed_factor = lim.factor(speed_m_s)
             if g < 1.0:
                 v = speed_m_s
                 if not tl * v < 0.0:  # along the motion (or unknown speed): tapered
                     tl *= g
                 if not tr * v < 0.0:
                     tr *= g
-        if self.lag_params.monotone_fade:
+        if self._monotone:
             pl, pr = self._out
             if not lag_l.rising and abs(tl) > abs(pl):
-                tl = math.copysign(abs(pl), tl)
+                tl = math.copysign(pl, tl)
             if not lag_r.rising and abs(tr) > abs(pr):
-                tr = math.copysign(abs(pr), tr)
+                tr = math.copysign(pr, tr)
         self._out = (tl, tr)
         return tl, tr

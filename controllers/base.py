@@ -89,6 +89,12 @@ class Controller(ABC):
     def act(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
         """Motor torques (left, right), N·m, + forward, shape (2,)."""
 
+    def torques(self, observation: Mapping[str, np.ndarray]) -> tuple[float, float]:
+        """:meth:`act` as two Python floats (left, right), N·m; controllers may override it
+        with a cheaper path (:func:`~controllers.policy.as_policy` calls this one)."""
+        left, right = self.act(observation).tolist()
+        return left, right
+
     @property
     @abstractmethod
     def record(self) -> ControllerRecord:

@@ -60,6 +60,9 @@ from controllers.phase_plane import balance_offset, region
 from controllers.speed import EncoderSpeed, ObserverSpeed, SpeedSource
 from wheelchair_env.errors import ConfigError
 
+_NAN = float("nan")
+_array = np.array
+
 
 class Compensator(Protocol):
     """A torque added to the assistance from the observer's estimate."""
@@ -130,20 +133,23 @@ class PaperController(Controller):
         self._last = ()
 
     def act(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
-        """Motor torques (left, right), N·m, + forward.
+        """Motor torques (left, right), N·m, + forward, as a float64 array (:meth:`torques`)."""
+        return _array(self.torques(observation))
 
-        Hot path on plain floats: no per-step dataclass or dict; :attr:`record` builds the
-        snapshot from what is kept here only when it is read.
+    def torques(self, observation: Mapping[str, np.ndarray]) -> tuple[float, float]:
+        """Motor torques (left, right), N·m, + forward, as Python floats.
+
+        Hot path on plain floats: no per-step dataclass, dict or array; :attr:`record` builds
+        the snapshot from what is kept here only when it is read.
         """
-        sig = read_signals(observation)
-        pl, pr = sig[4], sig[5]
+        w, el, er, a, pl, pr, push_missing = read_signals(observation)
         est = self.observer
-        prev_l, prev_r = self._prev
         if est is not None:
+            prev_l, prev_r = self._prev
             tl, tr = pl + prev_l, pr + prev_r
-            est.step_values(sig[0], sig[1], sig[2], sig[3], tl + tr, 0.5 * (tl - tr))
+            est.step_values(w, el, er, a, tl + tr, 0.5 * (tl - tr))
         push = (pl, pr)
-        v = self._v = self.speed.update(sig[1], sig[2], est) if self._limited else float("nan")
+        v = self._v = self.speed.update(el, er, est) if self._limited else _NAN
         pa = self.assistance
         assist = pa.torque(push, est, v)
         comps = []
@@ -180,18 +186,16 @@ class PaperController(Controller):
             for hook, (cl, cr) in zip(self._applied, comps, strict=True):
                 if hook is not None:
                     hook(hl * cl, hr * cr)
-        gl *= hl
-        gr *= hr
-        self._prev = (cl_, cr_)
-        self._last = (sig, assist, comps, (gl, gr), saturated)
-        return np.array((cl_, cr_))
+        self._prev = out = (cl_, cr_)
+        self._last = (push_missing, assist, comps, gl * hl, gr * hr, saturated)
+        return out
 
     @property
     def record(self) -> ControllerRecord:
         """Snapshot built on demand (cheap ``act()``, logging pays only when it reads)."""
         if not self._last:
             return ControllerRecord()
-        sig, assist, torques, (gl, gr), saturated = self._last
+        push_missing, assist, torques, gl, gr, saturated = self._last
         comps = {c.name: (gl * t[0], gr * t[1])
                  for c, t in zip(self.compensators, torques, strict=True)}
         extra = {}
@@ -213,7 +217,7 @@ class PaperController(Controller):
             torque_lateral=comps.get("lateral", (0.0, 0.0)),
             torque_total=self._prev,
             saturated=saturated,
-            missing=(*missing, sig[6]),
+            missing=(*missing, push_missing),
             **extra,
         )
 

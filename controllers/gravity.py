@@ -191,6 +191,10 @@ class GravityCompensator:
         self._e_prev = 0.0
         self._r_prev = 0.0
         self._dt = 1.0
+        # C(s) = Jd s + Bd + Kd/s (the frozen params, bound for the hot path)
+        self._bd = self.params.damping_nms
+        self._jd = self.params.inertia_kgm2
+        self._kd = self.params.stiffness_nm_rad
         self._direct = self.params.realisation == "direct"
         self._started = False
         self._limit = math.inf  # |u| limit, N·m (both wheels)
@@ -223,6 +227,7 @@ class GravityCompensator:
         self._e_prev = 0.0
         self._r_prev = 0.0
         self._dt = dt
+        self._bd, self._jd, self._kd = p.damping_nms, p.inertia_kgm2, p.stiffness_nm_rad
         self._started = False
         if p.anti_windup:
             self._peak = chair.peak_motor_torque_nm
@@ -247,7 +252,6 @@ class GravityCompensator:
             r_prev: reference torque (push + assist, both wheels) applied over the period that
                 just ended, N·m.
         """
-        p = self.params
         if not self._started:
             self._wn, self._thn = omega_hat, theta_hat
             self._started = True
@@ -259,16 +263,14 @@ class GravityCompensator:
             self._wn = f00 * wn + f01 * thn + g0 * r_prev
             self._thn = f10 * wn + f11 * thn + g1 * r_prev
         e = self._wn - omega_hat
-        de = (e - self._e_prev) / self._dt
-        self._e_before = self._e_prev
+        e_prev = self._e_before = self._e_prev
+        de = (e - e_prev) / self._dt
         self._e_prev = e
         self._w_hat = omega_hat
-        k_term = 0.0
-        if p.stiffness_nm_rad > 0.0:
-            k_term = p.stiffness_nm_rad * (self._thn - theta_hat)
-        self._k_term = k_term
-        u = p.damping_nms * e + p.inertia_kgm2 * de + k_term
-        return u if math.isfinite(u) else 0.0
+        kd = self._kd
+        k_term = self._k_term = kd * (self._thn - theta_hat) if kd > 0.0 else 0.0
+        u = self._bd * e + self._jd * de + k_term
+        return u if u - u == 0.0 else 0.0  # NaN/inf estimate: no compensation
 
     def _back_calculate(self, u_applied: float) -> None:
         """Reset ωn so that the direct law gives ``u_applied`` (N·m) at the last step."""

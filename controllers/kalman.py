@@ -9,10 +9,11 @@ Model, discrete at the control period (exact, :mod:`controllers.linear_model`)::
   Joseph-form update ``P = (I−KH)P(I−KH)ᵀ + KRKᵀ``, which keeps P symmetric positive definite for
   any gain), with P symmetrised after each step.
 * :class:`SteadyStateKalman` — the fast default: the gain of the converged filter, from the
-  discrete algebraic Riccati equation of the *same* (F, H, Q, R). The one-step recursion is folded
-  into x[k] = Ā x[k−1] + b̄ u[k−1] + K z[k] with Ā = (I−KH)F, b̄ = (I−KH)G − KD, evaluated
-  (:meth:`SteadyStateKalman.step_values`) as ONE product [Ā b̄ K]·(x, u, z) on a preallocated
-  buffer: no array is built per step.
+  discrete algebraic Riccati equation of the *same* (F, H, Q, R). One step is
+  x[k] = x⁻ + K (z[k] − H x⁻ − D u[k−1]) with the prior x⁻ = F x[k−1] + G u[k−1]
+  (equivalently x[k] = Ā x[k−1] + b̄ u[k−1] + K z[k], Ā = (I−KH)F, b̄ = (I−KH)G − KD).
+  :class:`~controllers.observer.KalmanObserver` writes this recursion out on Python floats for
+  its two models; the methods here are the generic numpy form on any (F, G, H, D).
 
 Missing measurements (NaN/inf entries of z) are dropped from that step's update: the rows of H,
 D, R for the valid channels only; with none valid the step is predict-only. The steady-state
@@ -60,6 +61,14 @@ class SteadyStateKalman:
 
     Args:
         F, G, H, D, Q, R: discrete model (see module docstring); G, D have one column.
+
+    Attributes:
+        gains: for each valid-channel mask (bit i set = z[i] finite), the gain of that subset
+            as an (n, nz) array whose columns of the missing channels are zero, so that
+            x[k] = x⁻ + gains[mask] · ν with the innovation ν of the valid channels and 0 in
+            the others (all channels missing: a zero gain, predict only).
+        gain: the gain with every channel valid, (n, nz).
+        valid_mask: the mask of the last step.
     """
 
     def __init__(self, F, G, H, D, Q, R) -> None:
@@ -67,41 +76,27 @@ class SteadyStateKalman:
         self.n, self.nz = n, nz
         self.F, self.G, self.H, self.D = F, G.reshape(n), H, D.reshape(nz)
         self.prior_covariance = steady_state_prior_covariance(F, H, Q, R)
-        eye = np.eye(n)
-        self._tables = {}
+        self.gains: dict[int, np.ndarray] = {}
         for k in range(nz + 1):
             for rows in itertools.combinations(range(nz), k):
                 mask = sum(1 << i for i in rows)
+                K = np.zeros((n, nz))
                 if rows:
                     r = list(rows)
-                    K = gain_from_prior(self.prior_covariance, H[r], R[np.ix_(r, r)])
-                    IKH = eye - K @ H[r]
-                    self._tables[mask] = (IKH @ F, IKH @ self.G - K @ self.D[r], K, r)
-                else:
-                    self._tables[mask] = (F, self.G, np.zeros((n, 0)), [])
-        full = (1 << nz) - 1
-        self.gain = self._tables[full][2]
-        IKH = eye - self.gain @ H
+                    K[:, r] = gain_from_prior(self.prior_covariance, H[r], R[np.ix_(r, r)])
+                self.gains[mask] = K
+        self._full = (1 << nz) - 1
+        self.gain = self.gains[self._full]
+        IKH = np.eye(n) - self.gain @ H
         P = IKH @ self.prior_covariance @ IKH.T + self.gain @ R @ self.gain.T
         self._posterior = 0.5 * (P + P.T)
-        self._full = full
-        A, b, K, _ = self._tables[full]
-        # fused recursion on v = (x, u, z): x[k] = [Ā b̄ K] · (x[k−1], u[k−1], z[k])
-        self._fused = np.ascontiguousarray(np.column_stack([A, b, K]))
-        self._v = np.zeros(n + 1 + nz)  # x lives in v[:n]; u, z are written per step
-        self._xnext = np.zeros(n)
-        self._x_view = self._v[:n]
-        # 3 states and 1 channel (the differential observer): Python floats beat numpy's
-        # per-call cost; the estimate then lives in self._xs only
-        self._rows = (tuple(tuple(r) for r in self._fused.tolist()) if (n, nz) == (3, 1)
-                      else None)
-        self._xs = [0.0] * n  # the estimate as Python floats
-        self.valid_mask = full
+        self._x = np.zeros(n)
+        self.valid_mask = self._full
 
     @property
     def x(self) -> np.ndarray:
-        """State estimate (n,), a new array."""
-        return np.array(self._xs)
+        """State estimate (n,), a copy."""
+        return self._x.copy()
 
     @property
     def P(self) -> np.ndarray:
@@ -110,54 +105,22 @@ class SteadyStateKalman:
 
     def initialise(self, x0: np.ndarray) -> None:
         """Set the state estimate."""
-        self._v[:self.n] = np.asarray(x0, dtype=float)
-        self._xs = self._x_view.tolist()
+        self._x = np.array(x0, dtype=float).reshape(self.n)
 
     def step(self, u: float, z: np.ndarray) -> None:
         """Predict with u[k−1], update with z[k] (NaN entries dropped)."""
         z = np.asarray(z, dtype=float)
         mask = _mask(z)
         self.valid_mask = mask
-        A, b, K, r = self._tables[mask]
-        # x = (I−KH)F x + ((I−KH)G − KD) u + K z   (rows of the valid channels only)
-        x = A @ np.array(self._xs) + b * u
-        if r:
-            x = x + K @ z[r]
-        self._v[:self.n] = x
-        self._xs = x.tolist()
+        prior = self.F @ self._x + self.G * u
+        # ν = z − H x⁻ − D u on the valid channels, 0 on the others (their gain column is 0)
+        innovation = np.where(np.isfinite(z), z - self.H @ prior - self.D * u, 0.0)
+        self._x = prior + self.gains[mask] @ innovation
 
     def step_values(self, u: float, z: tuple[float, ...]) -> list[float]:
-        """:meth:`step` on plain floats, returning the new estimate as a list (hot path).
-
-        With every channel finite this is x[k] = [Ā b̄ K]·(x[k−1], u, z[k]), the same arithmetic
-        as :meth:`step`: one matrix-vector product on preallocated arrays, or, for the
-        3-state 1-channel filter, the same sums on Python floats (cheaper than numpy's
-        per-call cost there). With a NaN/inf channel it falls back to :meth:`step`.
-        """
-        s = sum(z)
-        if s - s != 0.0:  # a NaN/inf channel (inf − inf and NaN compare unequal)
-            self.step(u, np.array(z, dtype=float))
-            return self._xs
-        self.valid_mask = self._full
-        if self._rows is not None:  # 3 states, 1 channel: the sums written out
-            x0, x1, x2 = self._xs
-            (z0,) = z
-            x = [a0 * x0 + a1 * x1 + a2 * x2 + b * u + k * z0
-                 for a0, a1, a2, b, k in self._rows]
-            self._xs = x
-            return x
-        v, n = self._v, self.n
-        v[n] = u
-        if self.nz == 3:  # the mean observer: item writes are the cheapest numpy access
-            v[n + 1], v[n + 2], v[n + 3] = z
-        else:
-            v[n + 1:] = z
-        out = self._xnext
-        np.dot(self._fused, v, out=out)
-        v[:n] = out
-        x = out.tolist()
-        self._xs = x
-        return x
+        """:meth:`step` on a tuple of floats, returning the new estimate as a list."""
+        self.step(u, np.array(z, dtype=float))
+        return self._x.tolist()
 
 
 class TimeVaryingKalman:

@@ -96,6 +96,8 @@ class LateralCompensator:
         self._wn, self._thn = 0.0, 0.0
         self._r_prev = 0.0
         self._deadband = self.params.reference_deadband_nm
+        # CΔ = BdΔ + KdΔ/s (the frozen params, bound for the hot path)
+        self._kd, self._bd = self.params.stiffness_nm_rad, self.params.damping_nms
         self._started = False
 
     def reset(self, chair, dt: float) -> None:
@@ -134,8 +136,7 @@ class LateralCompensator:
             self._wn = f00 * wn + f01 * thn + g0 * r
             self._thn = f10 * wn + f11 * thn + g1 * r
         self._r_prev = 0.5 * (assist[0] - assist[1])
-        p = self.params
-        u = p.stiffness_nm_rad * (self._thn - th_hat) + p.damping_nms * (self._wn - w_hat)
+        u = self._kd * (self._thn - th_hat) + self._bd * (self._wn - w_hat)
         if u != u:  # NaN estimate: no lateral torque
             return 0.0, 0.0
         return u, -u

@@ -74,16 +74,14 @@ def read_signals(observation: Mapping[str, np.ndarray]
         (ωp from the gyro, encoder left, encoder right, a_x, push left, push right,
         push_missing), units and NaN/0 rules as in :class:`Measurements`.
     """
-    enc = observation["encoder"]
-    push = observation["pushrim_torque"]
     w = -observation["gyro"].item(1)  # pitch_rate_from_gyro
-    el, er = enc.item(0), enc.item(1)
+    el, er = observation["encoder"].tolist()  # one call for both wheels
     a = observation["accelerometer"].item(0)  # forward_specific_force
     s = w + el + er + a
     if s - s != 0.0:  # some reading is NaN/inf (inf − inf and NaN compare unequal)
         w, el, er, a = (_finite_or_nan(w), _finite_or_nan(el), _finite_or_nan(er),
                         _finite_or_nan(a))
-    pl, pr = push.item(0), push.item(1)
+    pl, pr = observation["pushrim_torque"].tolist()
     s = pl + pr
     push_missing = s - s != 0.0
     if push_missing:

@@ -44,6 +44,7 @@ from wheelchair_env.errors import ConfigError, check_choice, check_range
 FILTER_MODES: tuple[str, ...] = ("steady_state", "time_varying")
 
 _INF = math.inf
+_finite = math.isfinite
 
 
 @dataclass(frozen=True)
@@ -174,8 +175,24 @@ class KalmanObserver:
     Call :meth:`reset`, then :meth:`step` once per control period with that period's sample and
     the torques applied during the period that just ended.
 
+    The estimates are plain float attributes, rewritten by every step (the controllers read
+    them every period). In the steady-state mode both recursions are written out on Python
+    floats (:meth:`step_values`); ``mean_filter`` and ``diff_filter`` then hold the models and
+    gains (their own state is not advanced). The time-varying mode steps the filterpy filters.
+
     Args:
         params: :class:`ObserverParams`.
+
+    Attributes:
+        omega_p: ω̂p, rad/s, + nose-up.
+        omega_f: ω̂f, rad/s, + forward.
+        theta_p: θ̂p, rad, + nose-up, from the horizon.
+        theta_f: θ̂f, rad, + forward (absolute wheel angle: vf = R ω̂f).
+        d_p: d̂p, N·m.
+        d_f: d̂f, N·m, + forward (negative when gravity pulls back uphill).
+        omega_diff: ω̂Δ = (ω̂L − ω̂R)/2, rad/s.
+        theta_diff: θ̂Δ = (θ̂L − θ̂R)/2, rad.
+        d_diff: d̂Δ = (d̂L − d̂R)/2, N·m.
     """
 
     def __init__(self, params: ObserverParams | None = None) -> None:
@@ -185,9 +202,12 @@ class KalmanObserver:
         self._started = False
         self._g = 9.81
         self._enc_pitch = 0.0
-        # the latest estimates as plain floats (the controllers read them every step)
-        self._x = [0.0] * 6
-        self._xd = [0.0] * 3
+        self._mean_coef: tuple[float, ...] | None = None
+        self._mean_gains: dict[int, tuple[float, ...]] = {}
+        self._diff_coef: tuple[float, ...] | None = None
+        self._diff_gains: dict[int, tuple[float, ...]] = {}
+        self._valid = _ALL_VALID
+        self._set_state([0.0] * 6, [0.0] * 3)
 
     def reset(self, chair, dt: float) -> None:
         """Build both filters for ``chair`` (a ChairSummary) at control period ``dt`` (s)."""
@@ -197,9 +217,12 @@ class KalmanObserver:
         self._enc_pitch = ENCODER_PITCH_SIGN if p.encoder_form == "relative" else 0.0
         mean = build_discrete_model(axis, p.tuning, p.encoder_form, dt)
         diff = build_differential_model(axis, p.tuning, dt)
+        self._mean_coef = self._diff_coef = None
         if p.mode == "steady_state":
             self.mean_filter = SteadyStateKalman(*mean)
             self.diff_filter = SteadyStateKalman(*diff)
+            self._mean_coef, self._mean_gains = _written_out(self.mean_filter, _MEAN_PATTERN)
+            self._diff_coef, self._diff_gains = _written_out(self.diff_filter, _DIFF_PATTERN)
         else:
             p0 = np.diag(np.square(p.initial_std))
             s = p.initial_std
@@ -207,8 +230,14 @@ class KalmanObserver:
             self.diff_filter = TimeVaryingKalman(
                 *diff, P0=np.diag(np.square([s[OMEGA_F], s[THETA_F], s[D_F] / 2.0])))
         self._started = False
-        self._x = [0.0] * 6
-        self._xd = [0.0] * 3
+        self._valid = _ALL_VALID
+        self._set_state([0.0] * 6, [0.0] * 3)
+
+    def _set_state(self, x, xd) -> None:
+        """Store the mean state x (6, state order) and the differential state xd (3)."""
+        (self.omega_p, self.omega_f, self.theta_p, self.theta_f, self.d_p,
+         self.d_f) = x
+        self.omega_diff, self.theta_diff, self.d_diff = xd
 
     def step(self, m: Measurements, torque_total: float, torque_diff: float) -> None:
         """Advance both filters by one period.
@@ -226,6 +255,22 @@ class KalmanObserver:
                     accel_forward: float, torque_total: float, torque_diff: float) -> None:
         """:meth:`step` on plain floats (the hot path of :class:`PaperController`).
 
+        Steady-state mode, mean axis (state indices of :mod:`controllers.linear_model`; the
+        zeros of F, G, H, D that the sums leave out are checked when the filter is built,
+        :data:`_MEAN_PATTERN`): the prior x⁻ = F x + G u is, block by block (pitch axis
+        ωp, θp, dp and wheel axis ωf, θf, df are uncoupled in eq. 2),
+
+            ωp⁻ = F₀₀ ωp + F₀₄ dp                θp⁻ = F₂₀ ωp + F₂₂ θp + F₂₄ dp
+            ωf⁻ = F₁₁ ωf + F₁₅ df + G₁ u         θf⁻ = F₃₁ ωf + F₃₃ θf + F₃₅ df + G₃ u
+            dp⁻ = F₄₄ dp                         df⁻ = F₅₅ df
+
+        the innovation ν = z − H x⁻ − D u (eq. 5: gyro ωp; encoder θf + s·θp; a_x from ωf, θp,
+        df and u), and x = x⁻ + K ν with the steady-state gain of the valid channels (a missing
+        channel has ν = 0 and a zero gain column). Differential axis (ωΔ, θΔ, dΔ): the same with
+        ωΔ⁻ = F₀₀ ωΔ + F₀₂ dΔ + G₀ u, θΔ⁻ = F₁₀ ωΔ + F₁₁ θΔ + F₁₂ dΔ + G₁ u, dΔ⁻ = F₂₂ dΔ and
+        ν = θΔ,meas − H₁ θΔ⁻ (D = 0). Same algebra as :meth:`SteadyStateKalman.step`, to
+        round-off.
+
         Args:
             gyro_pitch_rate: ωp from the gyro, rad/s (NaN = missing).
             encoder_left: left encoder, rad, relative to the frame (NaN = missing).
@@ -239,9 +284,65 @@ class KalmanObserver:
         if not self._started:
             self._initialise(gyro_pitch_rate, accel_forward, enc_mean, enc_diff)
             return
-        self._x = self.mean_filter.step_values(torque_total,
-                                               (gyro_pitch_rate, enc_mean, accel_forward))
-        self._xd = self.diff_filter.step_values(torque_diff, (enc_diff,))
+        coef = self._mean_coef
+        if coef is None:  # time-varying reference (filterpy)
+            self._set_state(
+                self.mean_filter.step_values(torque_total,
+                                             (gyro_pitch_rate, enc_mean, accel_forward)),
+                self.diff_filter.step_values(torque_diff, (enc_diff,)))
+            self._valid = self.mean_filter.valid_mask
+            return
+        u = torque_total
+        (f00, f04, f11, f15, f20, f22, f24, f31, f33, f35, f44, f55, g1, g3,
+         h00, h12, h13, h21, h22, h25, d2) = coef
+        wp, wf, tp, df = self.omega_p, self.omega_f, self.theta_p, self.d_f
+        dp = self.d_p
+        # prior x⁻ = F x + G u
+        tp = f20 * wp + f22 * tp + f24 * dp
+        tf = f31 * wf + f33 * self.theta_f + f35 * df + g3 * u
+        wp = f00 * wp + f04 * dp
+        wf = f11 * wf + f15 * df + g1 * u
+        dp = f44 * dp
+        df = f55 * df
+        # innovation ν = z − H x⁻ − D u
+        n0 = gyro_pitch_rate - h00 * wp
+        n1 = enc_mean - (h12 * tp + h13 * tf)
+        n2 = accel_forward - (h21 * wf + h22 * tp + h25 * df + d2 * u)
+        s = gyro_pitch_rate + enc_mean + accel_forward
+        if s - s == 0.0:  # every channel finite (NaN, inf − inf compare unequal)
+            self._valid = _ALL_VALID
+            gains = self._mean_gains[_ALL_VALID]
+        else:
+            mask = (_finite(gyro_pitch_rate) << GYRO | _finite(enc_mean) << ENC
+                    | _finite(accel_forward) << ACC)
+            self._valid = mask
+            gains = self._mean_gains[mask]
+            n0 = n0 if mask >> GYRO & 1 else 0.0
+            n1 = n1 if mask >> ENC & 1 else 0.0
+            n2 = n2 if mask >> ACC & 1 else 0.0
+        (k00, k01, k02, k10, k11, k12, k20, k21, k22, k30, k31, k32, k40, k41, k42,
+         k50, k51, k52) = gains
+        self.omega_p = wp + k00 * n0 + k01 * n1 + k02 * n2
+        self.omega_f = wf + k10 * n0 + k11 * n1 + k12 * n2
+        self.theta_p = tp + k20 * n0 + k21 * n1 + k22 * n2
+        self.theta_f = tf + k30 * n0 + k31 * n1 + k32 * n2
+        self.d_p = dp + k40 * n0 + k41 * n1 + k42 * n2
+        self.d_f = df + k50 * n0 + k51 * n1 + k52 * n2
+        # differential axis
+        u = torque_diff
+        c00, c02, c10, c11, c12, c22, e0, e1, hd = self._diff_coef
+        w, d = self.omega_diff, self.d_diff
+        th = c10 * w + c11 * self.theta_diff + c12 * d + e1 * u
+        w = c00 * w + c02 * d + e0 * u
+        d = c22 * d
+        n = enc_diff - hd * th
+        if enc_diff - enc_diff == 0.0:  # encoders finite
+            kw, kt, kd = self._diff_gains[1]
+            self.omega_diff = w + kw * n
+            self.theta_diff = th + kt * n
+            self.d_diff = d + kd * n
+        else:  # encoder missing: predict only
+            self.omega_diff, self.theta_diff, self.d_diff = w, th, d
 
     def _initialise(self, gyro: float, accel: float, enc_mean: float, enc_diff: float) -> None:
         """First sample: pitch from the accelerometer (chair assumed at rest), θf from it."""
@@ -255,68 +356,67 @@ class KalmanObserver:
         xd0 = np.array([0.0, enc_diff if math.isfinite(enc_diff) else 0.0, 0.0])
         self.mean_filter.initialise(x0)
         self.diff_filter.initialise(xd0)
-        self._x, self._xd = x0.tolist(), xd0.tolist()
+        self._set_state(x0.tolist(), xd0.tolist())
         self._started = True
 
     # ---- estimates -----------------------------------------------------------------------
     @property
     def state(self) -> np.ndarray:
         """(ωp, ωf, θp, θf, dp, df): rad/s, rad/s, rad, rad, N·m, N·m (a copy)."""
-        return np.array(self._x)
-
-    @property
-    def omega_p(self) -> float:
-        """ω̂p, rad/s, + nose-up."""
-        return self._x[OMEGA_P]
-
-    @property
-    def theta_p(self) -> float:
-        """θ̂p, rad, + nose-up, from the horizon."""
-        return self._x[THETA_P]
-
-    @property
-    def omega_f(self) -> float:
-        """ω̂f, rad/s, + forward."""
-        return self._x[OMEGA_F]
-
-    @property
-    def theta_f(self) -> float:
-        """θ̂f, rad, + forward (absolute wheel angle: vf = R ω̂f)."""
-        return self._x[THETA_F]
-
-    @property
-    def d_p(self) -> float:
-        """d̂p, N·m."""
-        return self._x[D_P]
-
-    @property
-    def d_f(self) -> float:
-        """d̂f, N·m, + forward (negative when gravity pulls back uphill)."""
-        return self._x[D_F]
-
-    @property
-    def d_diff(self) -> float:
-        """d̂Δ = (d̂L − d̂R)/2, N·m."""
-        return self._xd[2]
-
-    @property
-    def omega_diff(self) -> float:
-        """ω̂Δ = (ω̂L − ω̂R)/2, rad/s."""
-        return self._xd[0]
-
-    @property
-    def theta_diff(self) -> float:
-        """θ̂Δ = (θ̂L − θ̂R)/2, rad."""
-        return self._xd[1]
+        return np.array([self.omega_p, self.omega_f, self.theta_p, self.theta_f, self.d_p,
+                         self.d_f])
 
     @property
     def d_wheels(self) -> tuple[float, float]:
         """(d̂L, d̂R) = (d̂f/2 + d̂Δ, d̂f/2 − d̂Δ), N·m."""
-        half, dd = 0.5 * self._x[D_F], self._xd[2]
+        half, dd = 0.5 * self.d_f, self.d_diff
         return half + dd, half - dd
 
     @property
     def missing(self) -> tuple[bool, bool, bool]:
         """Whether (gyro, encoder, accelerometer) was missing at the last step."""
-        mask = self.mean_filter.valid_mask if self._started else 7
+        mask = self._valid if self._started else _ALL_VALID
         return (not mask >> GYRO & 1, not mask >> ENC & 1, not mask >> ACC & 1)
+
+
+#: Every mean-axis channel valid (bits GYRO, ENC, ACC).
+_ALL_VALID = (1 << GYRO) | (1 << ENC) | (1 << ACC)
+
+#: Entries of (F, G, H, D) that :meth:`KalmanObserver.step_values` writes out, in the order of
+#: its coefficient tuple; every other entry must be exactly 0 (checked by :func:`_written_out`).
+#: Mean axis: eq. 2 and 5 (the pitch and wheel axes meet only in the encoder and a_x rows).
+_MEAN_PATTERN = (
+    (("F", OMEGA_P, OMEGA_P), ("F", OMEGA_P, D_P), ("F", OMEGA_F, OMEGA_F), ("F", OMEGA_F, D_F),
+     ("F", THETA_P, OMEGA_P), ("F", THETA_P, THETA_P), ("F", THETA_P, D_P),
+     ("F", THETA_F, OMEGA_F), ("F", THETA_F, THETA_F), ("F", THETA_F, D_F),
+     ("F", D_P, D_P), ("F", D_F, D_F), ("G", OMEGA_F, 0), ("G", THETA_F, 0),
+     ("H", GYRO, OMEGA_P), ("H", ENC, THETA_P), ("H", ENC, THETA_F),
+     ("H", ACC, OMEGA_F), ("H", ACC, THETA_P), ("H", ACC, D_F), ("D", ACC, 0)))
+#: Differential axis (ωΔ, θΔ, dΔ) of :func:`build_differential_model`, y = θΔ.
+_DIFF_PATTERN = (
+    (("F", 0, 0), ("F", 0, 2), ("F", 1, 0), ("F", 1, 1), ("F", 1, 2), ("F", 2, 2),
+     ("G", 0, 0), ("G", 1, 0), ("H", 0, 1)))
+
+
+def _written_out(kf: SteadyStateKalman, pattern) -> tuple[tuple[float, ...],
+                                                         dict[int, tuple[float, ...]]]:
+    """Coefficients of ``pattern`` from the filter's (F, G, H, D), and its gains per valid-channel
+    mask as row-major tuples, for the written-out recursion of :meth:`KalmanObserver.step_values`.
+
+    Raises:
+        ValueError: when an entry outside ``pattern`` is not exactly 0 (the model changed and
+            the written-out sums would leave it out).
+    """
+    mats = {"F": np.array(kf.F), "G": kf.G.reshape(kf.n, 1), "H": np.array(kf.H),
+            "D": kf.D.reshape(kf.nz, 1)}
+    rest = {k: m.copy() for k, m in mats.items()}
+    coef = []
+    for name, i, j in pattern:
+        coef.append(float(mats[name][i, j]))
+        rest[name][i, j] = 0.0
+    for name, m in rest.items():
+        if np.any(m != 0.0):
+            raise ValueError(f"observer model: {name} has entries outside the written-out "
+                             f"pattern at {np.argwhere(m != 0.0).tolist()}")
+    gains = {mask: tuple(K.ravel().tolist()) for mask, K in kf.gains.items()}
+    return tuple(coef), gains

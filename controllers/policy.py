@@ -23,12 +23,14 @@ def as_policy(controller: Controller, chair, dt: float
     """
     controller.reset(chair, dt)
     scale = chair.torque_to_action(1.0)
+    torques = controller.torques  # Python floats: no float64 array built and read back
+    array, f32 = np.array, np.float32
 
     def policy(observation: Mapping[str, np.ndarray]) -> np.ndarray:
-        t0, t1 = controller.act(observation).tolist()
+        t0, t1 = torques(observation)
         a0, a1 = t0 * scale, t1 * scale
         a0 = 1.0 if a0 > 1.0 else (-1.0 if a0 < -1.0 else a0)
         a1 = 1.0 if a1 > 1.0 else (-1.0 if a1 < -1.0 else a1)
-        return np.array((a0, a1), dtype=np.float32)
+        return array((a0, a1), dtype=f32)
 
     return policy
