@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from scenarios.blas_threads import blas_thread_limit
 from scenarios.params import apply_params
 from scenarios.pool import process_pool
 from scenarios.runner import RunResult, run_scenario
@@ -25,7 +26,8 @@ def run_variants(variants: Sequence[tuple[Scenario, Sequence[tuple[str, str]]]],
     for s, a in items:
         apply_params(s, a)
     if jobs <= 1 or len(items) <= 1:
-        return [_run(s, a, body_every) for s, a in items]
+        with blas_thread_limit(1):  # as in the pool's workers (scenarios.blas_threads)
+            return [_run(s, a, body_every) for s, a in items]
     with process_pool(min(jobs, len(items)), modules=("scenarios.runner",)) as ex:
         futures = [ex.submit(_run, s, a, body_every) for s, a in items]
         return [f.result() for f in futures]

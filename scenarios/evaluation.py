@@ -234,9 +234,12 @@ def run_units(units: Sequence[tuple], jobs: int = 1) -> list[EpisodeResult]:
     """
     check_range("jobs", jobs, 1, 256)
     if jobs == 1 or len(units) <= 1:
+        from scenarios.blas_threads import blas_thread_limit
+
         cache = EnvCache()
         try:
-            return [_run_unit(u, cache) for u in units]
+            with blas_thread_limit(1):  # as in the pool's workers (scenarios.blas_threads)
+                return [_run_unit(u, cache) for u in units]
         finally:
             cache.close()
     from scenarios.pool import process_pool

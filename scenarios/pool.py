@@ -15,6 +15,9 @@ Start method (:func:`start_method`):
   modules are preloaded into it, so it pays the imports once, not once per worker);
 * else ``spawn``.
 
+Each worker runs one BLAS thread (:mod:`scenarios.blas_threads`: OpenBLAS's helper threads
+spin on the core the other worker needs and gain nothing on this project's tiny matrices).
+
 Results never depend on the start method: every run and episode is seeded from its own seed
 (nothing is drawn from state inherited from the parent), and the tests compare ``--jobs 2``
 with the in-process run bit for bit.
@@ -29,6 +32,7 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
+from scenarios.blas_threads import set_blas_threads
 from wheelchair_env.errors import check_range
 
 WARM_MODULES: tuple[str, ...] = (
@@ -55,16 +59,19 @@ def warm_up(modules: Sequence[str] = WARM_MODULES) -> None:
         importlib.import_module(name)
 
 
-def _init_worker(modules: tuple[str, ...], initializer: Callable[..., Any] | None,
-                 initargs: tuple) -> None:
-    warm_up(modules)
+def _init_worker(modules: tuple[str, ...], blas_threads: int | None,
+                 initializer: Callable[..., Any] | None, initargs: tuple) -> None:
+    warm_up(modules)  # first, so that the BLAS libraries below are loaded
+    if blas_threads is not None:
+        set_blas_threads(blas_threads)
     if initializer is not None:
         initializer(*initargs)
 
 
 def process_pool(jobs: int, *, initializer: Callable[..., Any] | None = None,
                  initargs: tuple = (), modules: Sequence[str] = WARM_MODULES,
-                 method: str | None = None) -> ProcessPoolExecutor:
+                 method: str | None = None,
+                 blas_threads: int | None = 1) -> ProcessPoolExecutor:
     """A ``ProcessPoolExecutor`` of ``jobs`` warm workers.
 
     Args:
@@ -74,6 +81,7 @@ def process_pool(jobs: int, *, initializer: Callable[..., Any] | None = None,
         initargs: its arguments.
         modules: modules imported before any task runs (see :data:`WARM_MODULES`).
         method: start method; None chooses with :func:`start_method`.
+        blas_threads: OpenBLAS threads per worker (None: leave the library's default).
     """
     check_range("jobs", jobs, 1, 256)
     modules = tuple(modules)
@@ -84,7 +92,7 @@ def process_pool(jobs: int, *, initializer: Callable[..., Any] | None = None,
     elif method == "forkserver":
         ctx.set_forkserver_preload(list(modules))
     return ProcessPoolExecutor(max_workers=int(jobs), mp_context=ctx, initializer=_init_worker,
-                               initargs=(modules, initializer, tuple(initargs)))
+                               initargs=(modules, blas_threads, initializer, tuple(initargs)))
 
 
 __all__ = ["WARM_MODULES", "process_pool", "start_method", "warm_up"]

@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from scenarios.blas_threads import blas_thread_limit
 from scenarios.metrics import METRIC_NAMES
 from scenarios.params import apply_params
 from scenarios.pool import process_pool
@@ -231,8 +232,9 @@ def run_sweep(scenario: Scenario, grid: Sequence[tuple[str, Sequence[str]]], out
                 on_row(cells)
 
         if not futures:
-            for p in todo:
-                done(run_point(scenario, fixed, p))
+            with blas_thread_limit(1):  # as in the pool's workers (scenarios.blas_threads)
+                for p in todo:
+                    done(run_point(scenario, fixed, p))
         else:
             try:
                 for f in as_completed(futures):
