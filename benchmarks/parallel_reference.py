@@ -7,7 +7,7 @@ is below 2 (1.75-1.9× measured on this project's 2-core VM). ``benchmarks/sweep
 can be compared under the same load.
 
 Also CPU-time accounting helpers: wall ratios are meaningless while other jobs share the
-machine; CPU seconds per worker are not.
+machine; CPU seconds are steadier (sharing a core with them still inflates CPU seconds).
 """
 
 from __future__ import annotations

@@ -1,16 +1,17 @@
 """Sweep wall time with --jobs 2 against --jobs 1 (issue 4 target: ≥ 1.8× on 2 cores).
 
-    python -m benchmarks.sweep [--runs 32] [--seeds 4] [--duration 10] [--jobs 2]
+    python -m benchmarks.sweep [--runs 64] [--seeds 8] [--duration 10] [--jobs 2]
 
-Runs the same tip-over β grid × seeds (β = 0.5, 1.0, ...; default 8 × 4 = 32 runs of 10 s
-simulated, ≈ 1.5 min in all on 2 idle cores) with ``--jobs 1`` and with ``--jobs N``, each into
+Runs the same tip-over β grid × seeds (β = 0.5, 1.0, ...; default 8 × 8 = 64 runs of 10 s
+simulated, ≈ 70 s in all on 2 idle cores) with ``--jobs 1`` and with ``--jobs N``, each into
 a fresh output folder (nothing is resumed), checks that the rows are identical, and prints both
 wall times, their ratio, the CPU seconds of each (the parent's for ``--jobs 1``, the workers'
 for ``--jobs N``: their excess is the cost of running side by side) and, measured in the same
 run before and after, the ratio of two processes of bare ``mj_step`` (the most the hardware
 gives, see ``benchmarks/parallel_reference.py``). The modules a run needs are imported before
 either timing starts, as a ``sweep`` command has them by its first run either way. Wall times
-are only meaningful on an otherwise idle machine; the CPU seconds are meaningful under load.
+are only meaningful on an otherwise idle machine; CPU seconds are steadier under load, though
+other jobs sharing the cores inflate them too (up to ≈ 1.3× seen).
 """
 
 from __future__ import annotations
@@ -31,9 +32,9 @@ except ImportError:  # python benchmarks/sweep.py (this folder on sys.path)
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", type=int, default=32,
+    ap.add_argument("--runs", type=int, default=64,
                     help="runs in all (β values 0.5, 1.0, ... × --seeds, rounded up)")
-    ap.add_argument("--seeds", type=int, default=4, help="seed replicates per β")
+    ap.add_argument("--seeds", type=int, default=8, help="seed replicates per β")
     ap.add_argument("--duration", type=float, default=10.0, help="simulated s per run")
     ap.add_argument("--jobs", type=int, default=2)
     a = ap.parse_args()

@@ -3,20 +3,22 @@
 Part 1 steps each task through ``gymnasium.make`` (TimeLimit/OrderEnforcing/PassiveEnvChecker
 wrappers included, as users run it) with motors off, and the ``paper`` controller's cost on top.
 Part 2 times ``scenarios.bench_command.bench`` (all six tasks × the given policies × episodes,
-full-length episodes by default: 24 episodes, ≈ 35 s on one core) with ``--jobs 1`` and with
-``--jobs 2`` on the same workload, checks that the results are identical and prints both wall
-times, their ratio, the CPU seconds of each (parent for ``--jobs 1``, workers for ``--jobs 2``)
-and, measured in the same run, the ratio of two processes of bare ``mj_step`` (the most the
-hardware gives, ``benchmarks/parallel_reference.py``). Whole episodes run in worker processes,
-so the target on 2 free cores is a speed-up ≥ 1.8× (issue 5). The modules an episode needs
-are imported before either timing starts. Part 3 times ``AsyncVectorEnv`` per step against
-the single env: its inter-process traffic costs more than one 1 kHz step, so vectorisation is
-for API compatibility and processes running whole episodes are for speed.
+full-length by default: 6 × 2 × 3 = 36 episodes, ≈ 33 s on one idle core) with ``--jobs 1``
+and with ``--jobs 2`` on the same workload, checks that the results are identical and prints
+both wall times, their ratio, the CPU seconds of each (parent for ``--jobs 1``, workers for
+``--jobs 2``) and, measured in the same run before and after, the ratio of two processes of
+bare ``mj_step`` (the most the hardware gives, ``benchmarks/parallel_reference.py``). Whole
+episodes run in worker processes, so the target on 2 free cores is a speed-up ≥ 1.8× (issue
+5). The modules an episode needs are imported before either timing starts.
+
+Part 3 times ``AsyncVectorEnv`` per step against the single env: its inter-process traffic
+costs more than one 1 kHz step, so vectorisation is for API compatibility and processes running
+whole episodes are for speed.
 
 Run from the repository root: ``python benchmarks/tasks.py [--steps N] [--episodes N]
 [--bench-steps N] [--skip-steps]`` (or ``python -m benchmarks.tasks``); ≈ 1-1.5 min in all on 2
 idle cores. Wall times are only meaningful on an otherwise idle machine; CPU seconds are
-meaningful under load.
+steadier under load, though other jobs sharing the cores inflate them too (up to ≈ 1.3× seen).
 """
 
 from __future__ import annotations
@@ -98,7 +100,7 @@ def bench_speedup(policies: list[str], episodes: int, steps: int | None) -> None
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--steps", type=int, default=5000, help="steps per task (part 1)")
-    parser.add_argument("--episodes", type=int, default=2,
+    parser.add_argument("--episodes", type=int, default=3,
                         help="bench episodes per task and policy (part 2)")
     parser.add_argument("--bench-steps", type=int, default=None,
                         help="max steps per bench episode (part 2; default: full length)")
