@@ -7,7 +7,10 @@ Start method (:func:`start_method`):
   SciPy via filterpy ...), where a ``spawn``-ed one re-imports them: ≈ 1.5-2 s of CPU per worker
   measured here, serial before its first run. Forking a process that runs other threads (a tqdm
   monitor, a Dask client, rerun's sender) can copy a lock held by one of them and deadlock the
-  child, so fork is used only while :func:`threading.active_count` is 1. Python 3.11's
+  child, so fork is used only while :func:`threading.active_count` is 1 and no module of
+  :data:`NATIVE_THREAD_MODULES` is imported (their threads are native, invisible to
+  ``threading``). OpenBLAS's own helper threads are native too, but OpenBLAS quiesces them
+  around a fork (``pthread_atfork``), so NumPy and SciPy do not prevent it. Python 3.11's
   ``ProcessPoolExecutor`` with a fork context launches all its workers at the first ``submit``,
   before its own manager thread starts, so call :func:`process_pool` and submit before starting
   any thread (a progress bar) in the parent.
@@ -27,6 +30,7 @@ from __future__ import annotations
 
 import importlib
 import multiprocessing
+import sys
 import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -44,11 +48,17 @@ task envs): imported in the parent before a fork, preloaded into a forkserver, o
 the worker initializer after a spawn, so no run pays for them."""
 
 
+NATIVE_THREAD_MODULES: tuple[str, ...] = ("rerun",)
+"""Modules that run native threads once used (rerun's SDK streams from Rust threads): while one
+is imported, workers are not forked."""
+
+
 def start_method() -> str:
     """``"fork"`` when available and this process has one thread, else ``"forkserver"`` when
     available, else ``"spawn"`` (see the module docstring)."""
     methods = multiprocessing.get_all_start_methods()
-    if "fork" in methods and threading.active_count() == 1:
+    native = any(name in sys.modules for name in NATIVE_THREAD_MODULES)
+    if "fork" in methods and threading.active_count() == 1 and not native:
         return "fork"
     return "forkserver" if "forkserver" in methods else "spawn"
 
@@ -95,4 +105,4 @@ def process_pool(jobs: int, *, initializer: Callable[..., Any] | None = None,
                                initargs=(modules, blas_threads, initializer, tuple(initargs)))
 
 
-__all__ = ["WARM_MODULES", "process_pool", "start_method", "warm_up"]
+__all__ = ["NATIVE_THREAD_MODULES", "WARM_MODULES", "process_pool", "start_method", "warm_up"]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import multiprocessing
 import sys
 import threading
+import types
 
 import pytest
 
@@ -23,6 +24,15 @@ def test_fork_only_while_this_process_runs_one_thread(monkeypatch):
     monkeypatch.setattr(threading, "active_count", lambda: 1)
     assert start_method() == "fork"
     monkeypatch.setattr(threading, "active_count", lambda: 2)  # e.g. a tqdm monitor thread
+    assert start_method() == "forkserver"
+
+
+@pytest.mark.skipif("fork" not in multiprocessing.get_all_start_methods(),
+                    reason="no fork on this platform")
+def test_no_fork_once_a_module_with_native_threads_is_imported(monkeypatch):
+    """Asserts that an imported rerun (Rust threads, unseen by threading) rules out fork."""
+    monkeypatch.setattr(threading, "active_count", lambda: 1)
+    monkeypatch.setitem(sys.modules, "rerun", types.ModuleType("rerun"))
     assert start_method() == "forkserver"
 
 
