@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import operator
+import struct
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -32,6 +33,9 @@ _hypot = math.hypot
 _cos = math.cos
 _sin = math.sin
 _mj_step = mujoco.mj_step
+_frombuffer = np.frombuffer
+_bytearray = bytearray
+_pack = struct.Struct("16d").pack  # 10 readings + 6 info values, native float64
 
 _WARNINGS = tuple(mujoco.mjtWarning(i).name for i in range(int(mujoco.mjtWarning.mjNWARNING)))
 
@@ -175,6 +179,7 @@ class WheelchairEnv(gym.Env):
         self._piece: Piece | None = None  # terrain piece under the axle at the last step
         self._piece_cos = 1.0  # cos(its slope)
         self._obs: dict[str, np.ndarray] = {}
+        self._sample: tuple[float, ...] = ()  # the 10 readings of the last observation
         self._push: tuple[float, float] = (0.0, 0.0)  # rider's hand-rim torque, N·m
         self._action: tuple[float, float] = (0.0, 0.0)  # applied motor command, fraction
         self._distance = 0.0
@@ -236,8 +241,9 @@ class WheelchairEnv(gym.Env):
         self._piece_cos = 1.0
         x = float(self.physics.axle_position()[0])
         self._distance = self.terrain.distance_along(x)
-        self._obs = self._observe()
-        info = self._info(self.physics.frame_angles(), tipped=False, error=None)
+        truth = self._truth_get(self._sensordata.tolist()) + self._push
+        self._sample = self.sensors.sample_values(self.data.time, truth)
+        self._obs, info = self._info_and_obs(self._sample)
         return self._obs, info
 
     def step(self, action):
@@ -254,8 +260,7 @@ class WheelchairEnv(gym.Env):
             a1 = 1.0 if a1 > 1.0 else (-1.0 if a1 < -1.0 else a1)
         d = self.data
         t = d.time
-        # .__call__: a Python-level call, cheaper than going through the type's call slot.
-        p0, p1 = self.push_model.__call__(t, self._obs).tolist()
+        p0, p1 = self.push_model.torques(t, self._obs)
         lim = self._push_limit
         if not (-lim <= p0 <= lim and -lim <= p1 <= lim):  # beyond the rim limit, or NaN
             p0 = lim if p0 > lim else (-lim if p0 < -lim else p0)
@@ -285,8 +290,9 @@ class WheelchairEnv(gym.Env):
                       or s[f0] > 0 or s[f1] > 0 or s[f2] > 0 or s[f3] > 0)
         else:
             tipped = False
-        self._obs = obs = self.sensors.measure_values(t1, self._truth_get(s) + push)
-        info = self._info_from(s, t1, pitch, _atan2(r7, r8), _atan2(r3, r0), tipped, error)
+        self._sample = m = self.sensors.sample_values(t1, self._truth_get(s) + push)
+        self._obs, info = obs, info = self._outputs(m, s, t1, pitch, _atan2(r7, r8),
+                                                    _atan2(r3, r0), tipped, error)
         reward = info["reward_progress"] + info["reward_rider_effort"] + info["reward_tip"]
         if self.render_mode == "human":
             self.render()
@@ -329,20 +335,33 @@ class WheelchairEnv(gym.Env):
     def _observe(self) -> dict[str, np.ndarray]:
         """Sensor readings from the truth: hinge angles, IMU, and the applied push torque."""
         truth = self._truth_get(self._sensordata.tolist()) + self._push
-        return self.sensors.measure_values(self.data.time, truth)
+        self._sample = self.sensors.sample_values(self.data.time, truth)
+        return self._info_and_obs(self._sample)[0]
 
     def _info(
         self, angles: tuple[float, float, float], *, tipped: bool, error: str | None
     ) -> dict[str, Any]:
+        """``info`` of the current state, with the readings of the last :meth:`_observe`."""
         pitch, roll, heading = angles
-        return self._info_from(self._sensordata.tolist(), self.data.time, pitch, roll, heading,
-                               tipped, error)
+        return self._outputs(self._sample, self._sensordata.tolist(), self.data.time, pitch,
+                             roll, heading, tipped, error)[1]
 
-    def _info_from(
-        self, s: list[float], t: float, pitch: float, roll: float, heading: float,
-        tipped: bool, error: str | None,
-    ) -> dict[str, Any]:
-        """``info`` from ``sensordata.tolist()``, the time, s, and the frame angles, rad."""
+    def _info_and_obs(self, sample: tuple[float, ...]) -> tuple[dict[str, np.ndarray],
+                                                                  dict[str, Any]]:
+        """Observation and ``info`` of the current state (no tip or error check)."""
+        return self._outputs(sample, self._sensordata.tolist(), self.data.time,
+                             *self.physics.frame_angles(), False, None)
+
+    def _outputs(
+        self, m: tuple[float, ...], s: list[float], t: float, pitch: float, roll: float,
+        heading: float, tipped: bool, error: str | None,
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Observation and ``info`` from the 10 readings ``m`` (encoder, gyro, accelerometer,
+        push rim), ``sensordata.tolist()``, the time, s, and the frame angles, rad.
+
+        Every array of both (the four readings, wheel speeds, push and motor torques) is a
+        view of one new 16-float buffer: one allocation per step instead of seven.
+        """
         rate = -s[self._gyro_y]
         phi = pitch - self._theta_tip
         w0, w1 = self._wheel_speed_ids
@@ -374,6 +393,12 @@ class WheelchairEnv(gym.Env):
         peak = self._peak
         a0, a1 = self._action
         c0, c1 = self._caster_ids
+        # readings, then ground-referenced wheel spin (speed relative to the frame minus its
+        # pitch rate), push torque, motor torque
+        buf = _frombuffer(_bytearray(_pack(*m, rel0 - rate, rel1 - rate, p0, p1, peak * a0,
+                                           peak * a1)))
+        obs = {"encoder": buf[0:2], "gyro": buf[2:5], "accelerometer": buf[5:8],
+               "pushrim_torque": buf[8:10]}
         info = {
             "time_s": t,
             "pitch_rad": pitch,
@@ -382,15 +407,14 @@ class WheelchairEnv(gym.Env):
             "region": region,
             "roll_rad": roll,
             "heading_rad": heading,
-            # ground-referenced wheel spin: speed relative to the frame minus its pitch rate
-            "wheel_speed_rad_s": np.array((rel0 - rate, rel1 - rate)),
+            "wheel_speed_rad_s": buf[10:12],
             "forward_speed_m_s": forward,
             "distance_m": distance,
             "lateral_deviation_m": y,
             "slope_rad": slope,
             "casters_on_ground": s[c0] > 0 and s[c1] > 0,  # as ChairPhysics.casters_on_ground
-            "push_torque_nm": np.array((p0, p1)),
-            "motor_torque_nm": np.array((peak * a0, peak * a1)),
+            "push_torque_nm": buf[12:14],
+            "motor_torque_nm": buf[14:16],
             "rider_power_w": rider_power,
             "tipped": tipped,
             "reward_progress": rc.progress_weight * progress,
@@ -399,7 +423,7 @@ class WheelchairEnv(gym.Env):
         }
         if error is not None:
             info["physics_error"] = error
-        return info
+        return obs, info
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()

@@ -21,8 +21,8 @@ import numpy as np
 
 from wheelchair_env.errors import ConfigError, check_choice, check_range
 
-_zeros = np.zeros
 _array = np.array
+_NO_TORQUE = (0.0, 0.0)  # (left, right), N·m
 _sin = math.sin
 _PI = math.pi
 
@@ -57,6 +57,15 @@ class PushModel(ABC):
             New (2,) float64 array ``(left, right)``, N·m, + forward.
         """
 
+    def torques(self, t: float, measured: Mapping[str, np.ndarray]) -> tuple[float, float]:
+        """Hand-rim torque at time ``t`` as two Python floats ``(left, right)``, N·m, + forward.
+
+        The env's per-step call (no array built). The default takes :meth:`__call__`'s
+        array; models that compute on floats override it, and their ``__call__`` wraps it.
+        """
+        left, right = self(t, measured).tolist()
+        return left, right
+
 
 @dataclass(frozen=True)
 class NoPush(PushModel):
@@ -64,6 +73,9 @@ class NoPush(PushModel):
 
     def __call__(self, t: float, measured: Mapping[str, np.ndarray]) -> np.ndarray:
         return np.zeros(2)
+
+    def torques(self, t: float, measured: Mapping[str, np.ndarray]) -> tuple[float, float]:
+        return _NO_TORQUE
 
 
 @dataclass(frozen=True)
@@ -181,21 +193,24 @@ class PushStrokes(PushModel):
         return self._push_time
 
     def __call__(self, t: float, measured: Mapping[str, np.ndarray]) -> np.ndarray:
+        return _array(self.torques(t, measured))
+
+    def torques(self, t: float, measured: Mapping[str, np.ndarray]) -> tuple[float, float]:
         # Called every control step: module-level aliases, precomputed constants.
         s = t - self._t0
         if s < 0.0 or t >= self.stop_s:
-            return _zeros(2)
+            return _NO_TORQUE
         k, r = divmod(s, self._period)
         push_time = self._push_time
         if r >= push_time or k >= self._n_max:
-            return _zeros(2)
+            return _NO_TORQUE
         x = r / push_time
         if self._half_sine:
             f = _sin(_PI * x)
         else:
             f = min(1.0, x / self.ramp_fraction, (1.0 - x) / self.ramp_fraction)
         tau = self.peak_torque_nm * f
-        return _array((tau * self.left_scale, tau * self.right_scale))
+        return tau * self.left_scale, tau * self.right_scale
 
 
 @dataclass(frozen=True)

@@ -461,12 +461,24 @@ class SensorSuite:
     def measure_values(self, t: float, v: Sequence[float]) -> dict[str, np.ndarray]:
         """Like :meth:`measure_vector`, from the truth as 10 Python floats (same layout).
 
-        ``v`` is not modified. This is the env's hot path: without faults the sample is
-        computed on Python floats with the noise of a pre-drawn block, and the readings are
-        views of one new array.
+        ``v`` is not modified. The readings are views of one new array; see
+        :meth:`sample_values` for the floats themselves.
+        """
+        y = _array(self.sample_values(t, v))
+        return {"encoder": y[_ENC], "gyro": y[_GYRO], "accelerometer": y[_ACC],
+                "pushrim_torque": y[_PUSH]}
+
+    def sample_values(self, t: float, v: Sequence[float]) -> tuple[float, ...]:
+        """One sample as 10 Python floats, from the truth as 10 Python floats (same layout).
+
+        The env's hot path: it packs these floats with its own into one buffer per step.
+        Without faults the sample is computed on floats with the noise of a pre-drawn block
+        (no numpy call); with faults it goes through :meth:`measure_vector`. ``v`` is not
+        modified; the two paths give the same numbers bit for bit.
         """
         if not self._plain or self._rng is None:
-            return self.measure_vector(t, np.array(v, dtype=np.float64))
+            return tuple(self.measure_vector(t, np.array(v, dtype=np.float64))
+                         ["encoder"].base.tolist())
         e0, e1, g0, g1, g2, c0, c1, c2, p0, p1 = v
         if self._n_base:
             k = self._k
@@ -491,19 +503,17 @@ class SensorSuite:
         se, sg, sa, sp = self._sq
         if (e0 * e0 + e1 * e1 < se and g0 * g0 + g1 * g1 + g2 * g2 < sg
                 and c0 * c0 + c1 * c1 + c2 * c2 < sa and p0 * p0 + p1 * p1 < sp):
-            y = _array((e0, e1, g0, g1, g2, c0, c1, c2, p0, p1))
-        else:  # rare: some reading may lie outside its full scale (or is not finite)
-            lo, hi = self._lo_list, self._hi_list
-            out = [e0, e1, g0, g1, g2, c0, c1, c2, p0, p1]
-            for i in range(_N_SLOTS):
-                x = out[i]
-                if x < lo[i]:
-                    out[i] = lo[i]
-                elif x > hi[i]:
-                    out[i] = hi[i]
-            y = _array(out)
-        return {"encoder": y[_ENC], "gyro": y[_GYRO], "accelerometer": y[_ACC],
-                "pushrim_torque": y[_PUSH]}
+            return (e0, e1, g0, g1, g2, c0, c1, c2, p0, p1)
+        # rare: some reading may lie outside its full scale (or is not finite)
+        lo, hi = self._lo_list, self._hi_list
+        out = [e0, e1, g0, g1, g2, c0, c1, c2, p0, p1]
+        for i in range(_N_SLOTS):
+            x = out[i]
+            if x < lo[i]:
+                out[i] = lo[i]
+            elif x > hi[i]:
+                out[i] = hi[i]
+        return tuple(out)
 
     def _draw_block(self) -> None:
         """Draw the noise of the next ``NOISE_BLOCK`` fault-free samples (see the module doc).
@@ -531,8 +541,8 @@ class SensorSuite:
         self._k = 0
 
     def _measure_plain(self, t: float, y: np.ndarray) -> dict[str, np.ndarray]:
-        """:meth:`measure_vector` without faults: :meth:`measure_values`, written into ``y``."""
-        y[:] = self.measure_values(t, y.tolist())["encoder"].base
+        """:meth:`measure_vector` without faults: :meth:`sample_values`, written into ``y``."""
+        y[:] = self.sample_values(t, y.tolist())
         return {"encoder": y[0:2], "gyro": y[2:5], "accelerometer": y[5:8],
                 "pushrim_torque": y[8:10]}
 
