@@ -36,6 +36,9 @@ _mj_step = mujoco.mj_step
 _frombuffer = np.frombuffer
 _bytearray = bytearray
 _pack = struct.Struct("16d").pack  # 10 readings + 6 info values, native float64
+# Where each array of the observation and info lies in that buffer.
+_ENCODER, _GYRO, _ACCEL, _PUSHRIM = slice(0, 2), slice(2, 5), slice(5, 8), slice(8, 10)
+_WHEEL_SPEED, _PUSH_TORQUE, _MOTOR_TORQUE = slice(10, 12), slice(12, 14), slice(14, 16)
 
 _WARNINGS = tuple(mujoco.mjtWarning(i).name for i in range(int(mujoco.mjtWarning.mjNWARNING)))
 
@@ -243,7 +246,7 @@ class WheelchairEnv(gym.Env):
         self._distance = self.terrain.distance_along(x)
         truth = self._truth_get(self._sensordata.tolist()) + self._push
         self._sample = self.sensors.sample_values(self.data.time, truth)
-        self._obs, info = self._info_and_obs(self._sample)
+        self._obs, info = self._obs_and_info(self._sample)
         return self._obs, info
 
     def step(self, action):
@@ -291,9 +294,9 @@ class WheelchairEnv(gym.Env):
         else:
             tipped = False
         self._sample = m = self.sensors.sample_values(t1, self._truth_get(s) + push)
-        self._obs, info = obs, info = self._outputs(m, s, t1, pitch, _atan2(r7, r8),
-                                                    _atan2(r3, r0), tipped, error)
-        reward = info["reward_progress"] + info["reward_rider_effort"] + info["reward_tip"]
+        obs, reward, info = self._outputs(m, s, t1, pitch, _atan2(r7, r8), _atan2(r3, r0),
+                                          tipped, error)
+        self._obs = obs
         if self.render_mode == "human":
             self.render()
         return obs, reward, tipped or error is not None, False, info
@@ -336,7 +339,7 @@ class WheelchairEnv(gym.Env):
         """Sensor readings from the truth: hinge angles, IMU, and the applied push torque."""
         truth = self._truth_get(self._sensordata.tolist()) + self._push
         self._sample = self.sensors.sample_values(self.data.time, truth)
-        return self._info_and_obs(self._sample)[0]
+        return self._obs_and_info(self._sample)[0]
 
     def _info(
         self, angles: tuple[float, float, float], *, tipped: bool, error: str | None
@@ -344,20 +347,22 @@ class WheelchairEnv(gym.Env):
         """``info`` of the current state, with the readings of the last :meth:`_observe`."""
         pitch, roll, heading = angles
         return self._outputs(self._sample, self._sensordata.tolist(), self.data.time, pitch,
-                             roll, heading, tipped, error)[1]
+                             roll, heading, tipped, error)[2]
 
-    def _info_and_obs(self, sample: tuple[float, ...]) -> tuple[dict[str, np.ndarray],
+    def _obs_and_info(self, sample: tuple[float, ...]) -> tuple[dict[str, np.ndarray],
                                                                   dict[str, Any]]:
         """Observation and ``info`` of the current state (no tip or error check)."""
-        return self._outputs(sample, self._sensordata.tolist(), self.data.time,
-                             *self.physics.frame_angles(), False, None)
+        obs, _, info = self._outputs(sample, self._sensordata.tolist(), self.data.time,
+                                     *self.physics.frame_angles(), False, None)
+        return obs, info
 
     def _outputs(
         self, m: tuple[float, ...], s: list[float], t: float, pitch: float, roll: float,
         heading: float, tipped: bool, error: str | None,
-    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        """Observation and ``info`` from the 10 readings ``m`` (encoder, gyro, accelerometer,
-        push rim), ``sensordata.tolist()``, the time, s, and the frame angles, rad.
+    ) -> tuple[dict[str, np.ndarray], float, dict[str, Any]]:
+        """Observation, reward and ``info`` from the 10 readings ``m`` (encoder, gyro,
+        accelerometer, push rim), ``sensordata.tolist()``, the time, s, and the frame angles,
+        rad.
 
         Every array of both (the four readings, wheel speeds, push and motor torques) is a
         view of one new 16-float buffer: one allocation per step instead of seven.
@@ -397,8 +402,8 @@ class WheelchairEnv(gym.Env):
         # pitch rate), push torque, motor torque
         buf = _frombuffer(_bytearray(_pack(*m, rel0 - rate, rel1 - rate, p0, p1, peak * a0,
                                            peak * a1)))
-        obs = {"encoder": buf[0:2], "gyro": buf[2:5], "accelerometer": buf[5:8],
-               "pushrim_torque": buf[8:10]}
+        obs = {"encoder": buf[_ENCODER], "gyro": buf[_GYRO], "accelerometer": buf[_ACCEL],
+               "pushrim_torque": buf[_PUSHRIM]}
         info = {
             "time_s": t,
             "pitch_rad": pitch,
@@ -407,23 +412,25 @@ class WheelchairEnv(gym.Env):
             "region": region,
             "roll_rad": roll,
             "heading_rad": heading,
-            "wheel_speed_rad_s": buf[10:12],
+            "wheel_speed_rad_s": buf[_WHEEL_SPEED],
             "forward_speed_m_s": forward,
             "distance_m": distance,
             "lateral_deviation_m": y,
             "slope_rad": slope,
             "casters_on_ground": s[c0] > 0 and s[c1] > 0,  # as ChairPhysics.casters_on_ground
-            "push_torque_nm": buf[12:14],
-            "motor_torque_nm": buf[14:16],
+            "push_torque_nm": buf[_PUSH_TORQUE],
+            "motor_torque_nm": buf[_MOTOR_TORQUE],
             "rider_power_w": rider_power,
-            "tipped": tipped,
-            "reward_progress": rc.progress_weight * progress,
-            "reward_rider_effort": -rc.effort_weight * rider_power * self.control_dt,
-            "reward_tip": -rc.tip_penalty if tipped else 0.0,
         }
+        # CPython 3.11 builds a dict display of more than 16 items from two dicts (a merge):
+        # item stores into the 16-item dict, which has room for 21, are cheaper.
+        info["tipped"] = tipped
+        info["reward_progress"] = r_progress = rc.progress_weight * progress
+        info["reward_rider_effort"] = r_effort = -rc.effort_weight * rider_power * self.control_dt
+        info["reward_tip"] = r_tip = -rc.tip_penalty if tipped else 0.0
         if error is not None:
             info["physics_error"] = error
-        return obs, info
+        return obs, r_progress + r_effort + r_tip, info
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
