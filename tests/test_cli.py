@@ -96,3 +96,22 @@ def test_report_writes_the_four_paper_figures(tmp_path):
     for name in ("phase_plane.png", "observer.png", "torques.png", "heading_cross_slope.png",
                  "report_metrics.md"):
         assert (out / name).stat().st_size > 0
+
+
+def test_sweep_on_a_dask_scheduler_address_writes_the_rows_of_the_process_pool(tmp_path):
+    """Asserts that `sweep --executor dask --address tcp://...` (a LocalCluster scheduler on
+    this machine, reached over TCP as a remote one would be) writes the rows of `--jobs 2`."""
+    distributed = pytest.importorskip("distributed")
+    argv = ["sweep", "tip-over", "--grid", "beta=0.5,3", "--seeds", "2",
+            "--set", "duration_s=0.2", "--no-progress"]
+    assert main([*argv, "--jobs", "2", "--out", str(tmp_path / "pool")]) == 0
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                  protocol="tcp", dashboard_address=None) as cluster:
+        address = cluster.scheduler_address
+        assert address.startswith("tcp://")
+        assert main([*argv, "--executor", "dask", "--address", address,
+                     "--out", str(tmp_path / "dask")]) == 0
+    pool = (tmp_path / "pool" / "results.csv").read_text().splitlines()
+    dask = (tmp_path / "dask" / "results.csv").read_text().splitlines()
+    assert len(pool) == 5  # header + 2 β values × 2 seeds
+    assert sorted(dask) == sorted(pool)
