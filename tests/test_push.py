@@ -9,7 +9,15 @@ import numpy as np
 import pytest
 
 from wheelchair_env.errors import ConfigError
-from wheelchair_env.push import CallablePush, NoPush, PushModel, PushStrokes, make_push
+from wheelchair_env.push import (
+    SPEED_PERCEPTION_TIME_S,
+    CallablePush,
+    CruisingRider,
+    NoPush,
+    PushModel,
+    PushStrokes,
+    make_push,
+)
 
 H = 1e-4  # sampling step of the torque profiles, s
 M: dict = {}  # scripted models ignore the readings
@@ -202,3 +210,83 @@ def test_push_strokes_pickle_round_trip_keeps_behaviour():
     assert q == p
     for t in (0.5, 0.8, 1.33, 2.0):
         np.testing.assert_array_equal(q(t, M), p(t, M))
+
+
+def _ride(rider: CruisingRider, speed_m_s: float, t_end: float, dt: float = 1e-3):
+    """Feed ``rider`` the encoder readings of a chair rolling at a constant speed; returns the
+    sample times and torques (n, 2)."""
+    rider.reset(None)
+    t = np.arange(round(t_end / dt)) * dt
+    tau = []
+    for ti in t:
+        angle = speed_m_s / rider.wheel_radius_m * ti
+        tau.append(rider.torques(float(ti), {"encoder": np.array([angle, angle])}))
+    return t, np.array(tau)
+
+
+def test_cruising_rider_perceives_speed_through_a_first_order_lag():
+    """Asserts that at a constant true speed v the perceived speed after time t is
+    v·(1 − (1 − Δt/T)^(n−1)), the discrete first-order lag of the docstring (the first
+    reading only sets the reference), to round-off."""
+    rider = CruisingRider(target_speed_m_s=1.0)
+    dt, n, v = 1e-3, 400, 0.8
+    _ride(rider, v, n * dt, dt)
+    expected = v * (1.0 - (1.0 - dt / SPEED_PERCEPTION_TIME_S) ** (n - 1))
+    assert rider.perceived_speed_m_s == pytest.approx(expected, rel=1e-9)
+
+
+def test_cruising_rider_takes_strokes_below_the_target_and_skips_them_above():
+    """Asserts that a rider going slower than its target pushes exactly like the strokes it
+    wraps, and one going faster (perceived so before the first stroke) never pushes."""
+    kw = {"target_speed_m_s": 1.0, "start_s": 2.0, "peak_torque_nm": 20.0}
+    strokes = PushStrokes(start_s=2.0, peak_torque_nm=20.0)
+    t, slow = _ride(CruisingRider(**kw), 0.5, 5.0)
+    assert np.array_equal(slow, np.array([strokes.torques(float(ti), M) for ti in t]))
+    assert slow.max() == pytest.approx(20.0, rel=1e-3)  # the strokes did happen
+    _, fast = _ride(CruisingRider(**kw), 1.5, 5.0)
+    assert not fast.any()
+
+
+def test_cruising_rider_decides_once_per_stroke():
+    """Asserts that the decision is taken at the stroke's start: a rider who crosses its
+    target mid-stroke finishes that stroke (no torque cut), then skips the next ones."""
+    rider = CruisingRider(target_speed_m_s=1.0, start_s=0.5)
+    rider.reset(None)
+    dt, r = 1e-3, rider.wheel_radius_m
+    angle, tau = 0.0, []
+    for i in range(2500):  # slow until 0.7 s (mid first stroke), then fast
+        t = i * dt
+        tau.append(rider.torques(t, {"encoder": np.array([angle, angle])})[0])
+        angle += (0.3 if t < 0.7 else 2.5) / r * dt
+    tau = np.array(tau)
+    first = tau[501:900]  # stroke 0: (0.5, 0.9) s, push_time 0.4 s; sin(0) = 0 at its start
+    assert (first > 0).all()
+    assert not tau[1500:2500].any()  # strokes 1 and 2 skipped
+
+
+def test_cruising_rider_ignores_missing_readings_and_pickles():
+    """Asserts that NaN encoder readings leave the perceived speed unchanged and that a
+    pickled rider behaves the same."""
+    rider = CruisingRider()
+    rider.reset(None)
+    rider.torques(0.0, {"encoder": np.array([0.0, 0.0])})
+    rider.torques(0.01, {"encoder": np.array([0.05, 0.05])})
+    before = rider.perceived_speed_m_s
+    rider.torques(0.02, {"encoder": np.array([np.nan, 0.1])})
+    assert rider.perceived_speed_m_s == before
+    copy = pickle.loads(pickle.dumps(rider))
+    obs = {"encoder": np.array([0.2, 0.2])}
+    assert copy.torques(0.6, obs) == rider.torques(0.6, obs)
+    assert np.array_equal(rider(0.7, obs), np.array(copy.torques(0.7, obs)))
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    ({"target_speed_m_s": 0.0}, "target_speed_m_s"),
+    ({"target_speed_m_s": 4.0}, "target_speed_m_s"),
+    ({"wheel_radius_m": 0.05}, "wheel_radius_m"),
+    ({"cadence_hz": -1.0}, "cadence_hz"),
+])
+def test_bad_cruising_rider_config_raises_config_error_naming_the_field(kwargs, field):
+    """Asserts that out-of-range cruising-rider settings are refused, naming the field."""
+    with pytest.raises(ConfigError, match=field):
+        CruisingRider(**kwargs)

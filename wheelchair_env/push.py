@@ -256,6 +256,84 @@ class CallablePush(PushModel):
         return out
 
 
+SPEED_PERCEPTION_TIME_S = 0.3
+"""Time constant of a rider's speed perception, s: a person judges speed over a few hundred
+milliseconds (visual flow), far longer than one control step."""
+
+#: Upper limit of a :class:`CruisingRider`'s target speed, m/s: above a running pace, beyond
+#: what anyone pushes a manual chair to in daily use.
+MAX_CRUISE_SPEED_M_S = 3.0
+
+
+class CruisingRider(PushModel):
+    """Periodic strokes that the rider skips while already going fast enough.
+
+    A scripted :class:`PushStrokes` rider never stops adding energy: with assistance and the
+    chair's low rolling drag it speeds up without bound. This rider, like a real one, takes the
+    stroke due at ``t_k`` only if the speed it perceives then is below ``target_speed_m_s``.
+    Perceived speed: the finite difference of the mean encoder reading, low-passed with
+    :data:`SPEED_PERCEPTION_TIME_S` (first order, gain ``min(1, Δt / T)`` per reading), times
+    ``wheel_radius_m``. A reading that is missing or not finite is skipped. The state (perceived
+    speed, current stroke and whether it is taken) is cleared by :meth:`reset`.
+
+    Args:
+        target_speed_m_s: cruising speed, m/s, (0, 3]. Default 1.0 m/s: comfortable manual
+            wheelchair speed on level ground is 0.9-1.3 m/s (Boninger et al. 2002).
+        wheel_radius_m: the wheel radius the rider's sense of speed uses, m, [0.1, 0.5].
+            Default 0.305 (the default 24-inch wheel); the rider's estimate, not the model's.
+        **strokes: :class:`PushStrokes` fields (cadence, peak torque, start, …).
+    """
+
+    def __init__(self, target_speed_m_s: float = 1.0, wheel_radius_m: float = 0.305,
+                 **strokes: Any) -> None:
+        check_range("target_speed_m_s", target_speed_m_s, 0.0, MAX_CRUISE_SPEED_M_S, "m/s",
+                    low_inclusive=False)
+        check_range("wheel_radius_m", wheel_radius_m, 0.1, 0.5, "m")
+        self.strokes = PushStrokes(**strokes)
+        self.target_speed_m_s = float(target_speed_m_s)
+        self.wheel_radius_m = float(wheel_radius_m)
+        self.reset(None)
+
+    def __repr__(self) -> str:
+        return (f"CruisingRider(target_speed_m_s={self.target_speed_m_s}, "
+                f"wheel_radius_m={self.wheel_radius_m}, strokes={self.strokes!r})")
+
+    @property
+    def perceived_speed_m_s(self) -> float:
+        """The rider's current speed estimate, m/s, + forward."""
+        return self._speed
+
+    def reset(self, rng: np.random.Generator | None) -> None:
+        """Forget the perceived speed and the stroke decisions (``rng`` is not used)."""
+        self._last: tuple[float, float] | None = None  # (t, mean encoder angle)
+        self._speed = 0.0
+        self._stroke = -1
+        self._take = False
+
+    def __call__(self, t: float, measured: Mapping[str, np.ndarray]) -> np.ndarray:
+        return _array(self.torques(t, measured))
+
+    def torques(self, t: float, measured: Mapping[str, np.ndarray]) -> tuple[float, float]:
+        enc = measured.get("encoder")
+        if enc is not None:
+            e0, e1 = enc.tolist()
+            theta = 0.5 * (e0 + e1)
+            if math.isfinite(theta):
+                last = self._last
+                if last is not None and t > last[0]:
+                    dt = t - last[0]
+                    v = (theta - last[1]) / dt * self.wheel_radius_m
+                    self._speed += min(1.0, dt / SPEED_PERCEPTION_TIME_S) * (v - self._speed)
+                self._last = (t, theta)
+        s = self.strokes
+        t0 = s.start_s + s.phase_s
+        k = int((t - t0) // s.period_s) if t >= t0 else -1
+        if k != self._stroke:
+            self._stroke = k
+            self._take = self._speed < self.target_speed_m_s
+        return s.torques(t, measured) if self._take else _NO_TORQUE
+
+
 PUSH_NAMES: tuple[str, ...] = ("none", "default", "strokes")
 
 
