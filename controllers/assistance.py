@@ -87,13 +87,25 @@ class LagParams:
             raise ConfigError("monotone_fade", self.monotone_fade, "True or False")
 
 
+def lag_coefficients(params: LagParams, dt: float) -> tuple[float, float, float, float, float]:
+    """(deadband N·m, a_rise, 1 − a_rise, a_fall, 1 − a_fall) of :class:`SwitchedLag` at period
+    dt (s): a = exp(−dt/τ), y[k] = a·y[k−1] + (1 − a)·x[k] (module docstring)."""
+    a_rise = math.exp(-dt / params.rise_time_constant_s)
+    a_fall = math.exp(-dt / params.fall_time_constant_s)
+    return params.switch_deadband_nm, a_rise, 1.0 - a_rise, a_fall, 1.0 - a_fall
+
+
 class SwitchedLag:
-    """One wheel's eq. 8 lag with the rise/fall switch (exact at the period)."""
+    """One wheel's eq. 8 lag with the rise/fall switch (exact at the period).
+
+    Attributes:
+        coefficients: :func:`lag_coefficients`.
+        y: the lagged push, N·m.
+        rising: whether the last step used the rise time constant.
+    """
 
     def __init__(self, params: LagParams, dt: float) -> None:
-        self._a_rise = math.exp(-dt / params.rise_time_constant_s)
-        self._a_fall = math.exp(-dt / params.fall_time_constant_s)
-        self._deadband = params.switch_deadband_nm
+        self.coefficients = lag_coefficients(params, dt)
         self.y = 0.0
         self.rising = False
 
@@ -104,12 +116,11 @@ class SwitchedLag:
         in x's direction (growing in magnitude, or crossing zero toward an opposite push);
         a push inside the deadband (sensor noise about zero) only lets the lag fade.
         """
-        db = self._deadband
-        rising = (x > db or x < -db) and x * (x - self.y) > 0.0
-        self.rising = rising
-        a = self._a_rise if rising else self._a_fall
-        self.y = a * self.y + (1.0 - a) * x
-        return self.y
+        db, a_rise, b_rise, a_fall, b_fall = self.coefficients
+        y = self.y
+        rising = self.rising = (x > db or x < -db) and x * (x - y) > 0.0
+        y = self.y = a_rise * y + b_rise * x if rising else a_fall * y + b_fall * x
+        return y
 
 
 @dataclass(frozen=True)
@@ -245,6 +256,13 @@ class PowerAssist:
         lag: :class:`LagParams`.
         speed_limit: :class:`AssistSpeedLimit`, or None (default) for eq. 8 alone (the
             factory's named units all have one).
+
+    Attributes (of the last :meth:`torque`):
+        alpha: α of the ratio law, dimensionless.
+        safety: s = α/α_max ∈ [0, 1]: 1 when the law leaves the ratio at its maximum (a
+            constant ratio always), → 0 as the chair heads for the balance point (eq. 9);
+            α_max = the law's ``max_ratio`` read at :meth:`reset` (1 when it is 0).
+        speed_factor: g(v) of the speed limit (1 without one).
     """
 
     def __init__(self, law: RatioLaw, lag: LagParams | None = None,
@@ -252,26 +270,24 @@ class PowerAssist:
         self.law = law
         self.lag_params = lag if lag is not None else LagParams()
         self.speed_limit = speed_limit
-        self._lags = (SwitchedLag(self.lag_params, 1.0), SwitchedLag(self.lag_params, 1.0))
+        self._lag = lag_coefficients(self.lag_params, 1.0)
         self._monotone = self.lag_params.monotone_fade
-        self.alpha = 0.0
-        self.speed_factor = 1.0
-        self._out = (0.0, 0.0)
+        self._top = law.max_ratio
+        self._reset_state()
 
-    @property
-    def safety(self) -> float:
-        """s = α/α_max ∈ [0, 1] of the last step: 1 when the law leaves the ratio at its maximum
-        (a constant ratio always), → 0 as the chair heads for the balance point (eq. 9)."""
-        top = self.law.max_ratio
-        return self.alpha / top if top > 0.0 else 1.0
+    def _reset_state(self) -> None:
+        self._yl = self._yr = 0.0  # the lags' outputs, N·m
+        self._tl = self._tr = 0.0  # the last assist torques, N·m
+        self.alpha = 0.0
+        self.safety = 0.0 if self._top > 0.0 else 1.0
+        self.speed_factor = 1.0
 
     def reset(self, chair, dt: float) -> None:
         """Rebuild the lags at period dt (s) and reset the law for ``chair``."""
-        self._lags = (SwitchedLag(self.lag_params, dt), SwitchedLag(self.lag_params, dt))
+        self._lag = lag_coefficients(self.lag_params, dt)
         self.law.reset(chair)
-        self.alpha = 0.0
-        self.speed_factor = 1.0
-        self._out = (0.0, 0.0)
+        self._top = self.law.max_ratio
+        self._reset_state()
 
     def torque(self, push: tuple[float, float], estimate, speed_m_s: float = math.nan
                ) -> tuple[float, float]:
@@ -283,10 +299,17 @@ class PowerAssist:
             speed_m_s: the unit's forward speed, m/s, + forward (used only with a speed limit;
                 NaN, the default, then gives no assistance along either direction).
         """
-        lag_l, lag_r = self._lags
-        yl = lag_l.step(push[0])
-        yr = lag_r.step(push[1])
+        xl, xr = push
+        # each wheel's lag: SwitchedLag.step written out for both (the same operations)
+        db, a_rise, b_rise, a_fall, b_fall = self._lag
+        yl, yr = self._yl, self._yr
+        rise_l = (xl > db or xl < -db) and xl * (xl - yl) > 0.0
+        rise_r = (xr > db or xr < -db) and xr * (xr - yr) > 0.0
+        yl = self._yl = a_rise * yl + b_rise * xl if rise_l else a_fall * yl + b_fall * xl
+        yr = self._yr = a_rise * yr + b_rise * xr if rise_r else a_fall * yr + b_fall * xr
         a = self.alpha = self.law.ratio(estimate)
+        top = self._top
+        self.safety = a / top if top > 0.0 else 1.0
         tl, tr = a * yl, a * yr
         lim = self.speed_limit
         if lim is not None:
@@ -298,10 +321,13 @@ class PowerAssist:
                 if not tr * v < 0.0:
                     tr *= g
         if self._monotone:
-            pl, pr = self._out
-            if not lag_l.rising and abs(tl) > abs(pl):
-                tl = math.copysign(pl, tl)
-            if not lag_r.rising and abs(tr) > abs(pr):
-                tr = math.copysign(pr, tr)
-        self._out = (tl, tr)
+            if not rise_l:
+                pl = self._tl
+                if abs(tl) > abs(pl):
+                    tl = math.copysign(pl, tl)
+            if not rise_r:
+                pr = self._tr
+                if abs(tr) > abs(pr):
+                    tr = math.copysign(pr, tr)
+        self._tl, self._tr = tl, tr
         return tl, tr

@@ -155,10 +155,10 @@ class PaperController(Controller):
         comps = []
         sl = sr = 0.0
         for c in self.compensators:
-            cl, cr = c.torque(est, push, assist)
-            comps.append((cl, cr))
-            sl += cl
-            sr += cr
+            t = c.torque(est, push, assist)
+            comps.append(t)
+            sl += t[0]
+            sr += t[1]
         gl = gr = 1.0  # anti-tip gate
         if self.gate_compensators and (sl > 0.0 or sr > 0.0):
             s = pa.safety
@@ -187,7 +187,7 @@ class PaperController(Controller):
                 if hook is not None:
                     hook(hl * cl, hr * cr)
         self._prev = out = (cl_, cr_)
-        self._last = (push_missing, assist, comps, gl * hl, gr * hr, saturated)
+        self._last = (push_missing, assist, comps, gl, hl, gr, hr, saturated)
         return out
 
     @property
@@ -195,7 +195,9 @@ class PaperController(Controller):
         """Snapshot built on demand (cheap ``act()``, logging pays only when it reads)."""
         if not self._last:
             return ControllerRecord()
-        push_missing, assist, torques, gl, gr, saturated = self._last
+        push_missing, assist, torques, gl, hl, gr, hr, saturated = self._last
+        gl *= hl  # the factor on each wheel's compensation, as applied
+        gr *= hr
         comps = {c.name: (gl * t[0], gr * t[1])
                  for c, t in zip(self.compensators, torques, strict=True)}
         extra = {}

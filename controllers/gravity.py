@@ -55,7 +55,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import cont2discrete, tf2ss
 
-from controllers.linear_model import discretize
+from controllers.linear_model import discretize_wheel
 from wheelchair_env.errors import ConfigError, check_choice, check_range
 
 _INF = math.inf
@@ -184,9 +184,9 @@ class GravityCompensator:
         self.params = params if params is not None else GravityParams()
         self.nominal = (math.nan, math.nan)
         self._filter: AttenuationFilter | None = None
-        # Pn discretised, as plain floats (hot path): xn = F xn + G r, xn = (ωn, θn)
-        self._F = (1.0, 0.0, 0.0, 1.0)
-        self._G = (0.0, 0.0)
+        # Pn discretised, as plain floats (hot path): (a, c, gω, gθ) of
+        # linear_model.discretize_wheel, state (ωn, θn)
+        self._pn = (1.0, 0.0, 0.0, 0.0)
         self._wn, self._thn = 0.0, 0.0
         self._e_prev = 0.0
         self._r_prev = 0.0
@@ -219,10 +219,7 @@ class GravityCompensator:
                               f"below 0.8·J = {0.8 * J:.3g} kg·m² with realisation 'direct' "
                               "(use realisation='disturbance' for more)")
         self._filter = AttenuationFilter(J, B, p, dt)
-        F, G = discretize(np.array([[-B / J, 0.0], [1.0, 0.0]]), np.array([[1.0 / J], [0.0]]),
-                          dt)
-        self._F = tuple(F.ravel().tolist())
-        self._G = tuple(G[:, 0].tolist())
+        self._pn = discretize_wheel(J, B, dt)
         self._wn, self._thn = 0.0, 0.0
         self._e_prev = 0.0
         self._r_prev = 0.0
@@ -242,35 +239,6 @@ class GravityCompensator:
     def total(self, d_hat: float) -> float:
         """Disturbance form: advance F with d̂f (N·m), return −F·d̂f, N·m (+ forward)."""
         return self._filter.step(d_hat)
-
-    def direct(self, omega_hat: float, theta_hat: float, r_prev: float) -> float:
-        """Direct form: total torque C(Pn r − ω̂f), N·m (+ forward).
-
-        Args:
-            omega_hat: ω̂f, rad/s.
-            theta_hat: θ̂f, rad.
-            r_prev: reference torque (push + assist, both wheels) applied over the period that
-                just ended, N·m.
-        """
-        if not self._started:
-            self._wn, self._thn = omega_hat, theta_hat
-            self._started = True
-        else:
-            # xn = F xn + G r  (Pn driven by the reference)
-            f00, f01, f10, f11 = self._F
-            g0, g1 = self._G
-            wn, thn = self._wn, self._thn
-            self._wn = f00 * wn + f01 * thn + g0 * r_prev
-            self._thn = f10 * wn + f11 * thn + g1 * r_prev
-        e = self._wn - omega_hat
-        e_prev = self._e_before = self._e_prev
-        de = (e - e_prev) / self._dt
-        self._e_prev = e
-        self._w_hat = omega_hat
-        kd = self._kd
-        k_term = self._k_term = kd * (self._thn - theta_hat) if kd > 0.0 else 0.0
-        u = self._bd * e + self._jd * de + k_term
-        return u if u - u == 0.0 else 0.0  # NaN/inf estimate: no compensation
 
     def _back_calculate(self, u_applied: float) -> None:
         """Reset ωn so that the direct law gives ``u_applied`` (N·m) at the last step."""
@@ -302,16 +270,40 @@ class GravityCompensator:
         if not self._direct:
             u = self.total(estimate.d_f)
             u = lim if u > lim else (-lim if u < -lim else u)
+            self._u = u
+            return 0.5 * u, 0.5 * u
+        # direct form: u = C (Pn r − ω̂f) = Bd e + Jd ė + Kd ∫e, e = ωn − ω̂f
+        omega_hat, theta_hat = estimate.omega_f, estimate.theta_f
+        # r over the period that just ended: that push + last step's assist as the motors gave it
+        r = push[0] + push[1] + self._r_prev
+        peak = self._peak
+        al, ar = assist
+        al = peak if al > peak else (-peak if al < -peak else al)
+        ar = peak if ar > peak else (-peak if ar < -peak else ar)
+        self._r_prev = al + ar
+        if not self._started:
+            self._wn, self._thn = omega_hat, theta_hat
+            self._started = True
         else:
-            r = push[0] + push[1] + self._r_prev
-            peak = self._peak
-            al, ar = assist
-            al = peak if al > peak else (-peak if al < -peak else al)
-            ar = peak if ar > peak else (-peak if ar < -peak else ar)
-            self._r_prev = al + ar  # the reference as the motors can give it
-            u = self.direct(estimate.omega_f, estimate.theta_f, r)
-            if u > lim or u < -lim:
+            # xn = F xn + G r  (Pn driven by the reference; linear_model.discretize_wheel)
+            a, c, g_w, g_th = self._pn
+            wn = self._wn
+            self._wn = a * wn + g_w * r
+            self._thn = self._thn + c * wn + g_th * r
+        e = self._wn - omega_hat
+        e_prev = self._e_before = self._e_prev
+        de = (e - e_prev) / self._dt  # backward difference at the period
+        self._e_prev = e
+        self._w_hat = omega_hat
+        kd = self._kd
+        k_term = self._k_term = kd * (self._thn - theta_hat) if kd > 0.0 else 0.0
+        u = self._bd * e + self._jd * de + k_term
+        if not -lim < u < lim:  # at or beyond the clamp, or NaN/inf (one test on the usual path)
+            if u - u != 0.0:  # NaN/inf estimate: no compensation
+                u = 0.0
+            elif u > lim or u < -lim:
                 u = lim if u > lim else -lim
                 self._back_calculate(u)
         self._u = u
-        return 0.5 * u, 0.5 * u
+        half = 0.5 * u  # split equally between the wheels
+        return half, half

@@ -30,9 +30,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
-from controllers.linear_model import discretize
+from controllers.linear_model import discretize_wheel
 from wheelchair_env.errors import check_range
 
 
@@ -90,9 +88,9 @@ class LateralCompensator:
 
     def __init__(self, params: LateralParams | None = None) -> None:
         self.params = params if params is not None else LateralParams()
-        # PnΔ discretised, as plain floats (hot path): x = F x + G r, x = (ωnΔ, θnΔ)
-        self._F = (1.0, 0.0, 0.0, 1.0)
-        self._G = (0.0, 0.0)
+        # PnΔ discretised, as plain floats (hot path): (a, c, gω, gθ) of
+        # linear_model.discretize_wheel, state (ωnΔ, θnΔ)
+        self._pn = (1.0, 0.0, 0.0, 0.0)
         self._wn, self._thn = 0.0, 0.0
         self._r_prev = 0.0
         self._deadband = self.params.reference_deadband_nm
@@ -104,10 +102,7 @@ class LateralCompensator:
         """Discretise PnΔ (ωnΔ, θnΔ) at period dt (s): Jf/2 and Bf/2 + nominal_damping_nms."""
         j = chair.wheel_axis_inertia_kgm2 / 2.0
         b = chair.wheel_axis_damping_nms / 2.0 + self.params.nominal_damping_nms
-        A = np.array([[-b / j, 0.0], [1.0, 0.0]])
-        F, G = discretize(A, np.array([[1.0 / j], [0.0]]), dt)
-        self._F = tuple(F.ravel().tolist())
-        self._G = tuple(G[:, 0].tolist())
+        self._pn = discretize_wheel(j, b, dt)
         self._wn, self._thn = 0.0, 0.0
         self._r_prev = 0.0
         self._started = False
@@ -123,20 +118,20 @@ class LateralCompensator:
         """
         w_hat, th_hat = estimate.omega_diff, estimate.theta_diff
         if not self._started:  # align the nominal model with the chair's first reading
-            self._wn, self._thn = 0.0, th_hat
+            wn, thn = 0.0, th_hat
             self._started = True
         else:
             # the reference over the period that just ended: that push + last step's assist
             r = 0.5 * (push[0] - push[1]) + self._r_prev
             db = self._deadband
             r = r - db if r > db else (r + db if r < -db else 0.0)
-            f00, f01, f10, f11 = self._F
-            g0, g1 = self._G
-            wn, thn = self._wn, self._thn
-            self._wn = f00 * wn + f01 * thn + g0 * r
-            self._thn = f10 * wn + f11 * thn + g1 * r
+            a, c, g_w, g_th = self._pn
+            wn = self._wn
+            thn = self._thn + c * wn + g_th * r
+            wn = a * wn + g_w * r
+        self._wn, self._thn = wn, thn
         self._r_prev = 0.5 * (assist[0] - assist[1])
-        u = self._kd * (self._thn - th_hat) + self._bd * (self._wn - w_hat)
+        u = self._kd * (thn - th_hat) + self._bd * (wn - w_hat)
         if u != u:  # NaN estimate: no lateral torque
             return 0.0, 0.0
         return u, -u

@@ -150,3 +150,30 @@ def discretize_noise(A: np.ndarray, Qc: np.ndarray, dt: float) -> np.ndarray:
     F = E[n:, n:].T
     Qd = F @ E[:n, n:]
     return 0.5 * (Qd + Qd.T)
+
+
+def discretize_wheel(inertia_kgm2: float, damping_nms: float, dt: float
+                     ) -> tuple[float, float, float, float]:
+    """Exact ZOH discretisation of a wheel axis 1/(J s + B) with its angle, as plain floats.
+
+    Continuous: J ω̇ = −B ω + τ, θ̇ = ω. Discrete (:func:`discretize`):
+    ω[k] = a ω[k−1] + gω τ[k−1] and θ[k] = θ[k−1] + c ω[k−1] + gθ τ[k−1]; the angle does not
+    feed back (F₀₁ = 0) and integrates (F₁₁ = 1), both exactly, so the two products are left
+    out of the recursion (checked here).
+
+    Args:
+        inertia_kgm2: J, kg·m² (> 0).
+        damping_nms: B, N·m·s/rad (≥ 0).
+        dt: period, s.
+
+    Returns:
+        (a, c, gω, gθ): F₀₀ (dimensionless), F₁₀ (s), G₀ (rad/s per N·m), G₁ (rad per N·m).
+
+    Raises:
+        ValueError: if the discretisation does not have F₀₁ = 0 and F₁₁ = 1 exactly.
+    """
+    F, G = discretize(np.array([[-damping_nms / inertia_kgm2, 0.0], [1.0, 0.0]]),
+                      np.array([[1.0 / inertia_kgm2], [0.0]]), dt)
+    if F[0, 1] != 0.0 or F[1, 1] != 1.0:
+        raise ValueError(f"wheel discretisation: F = {F.tolist()}, expected F01 = 0, F11 = 1")
+    return float(F[0, 0]), float(F[1, 0]), float(G[0, 0]), float(G[1, 0])

@@ -204,8 +204,9 @@ class KalmanObserver:
         self._enc_pitch = 0.0
         self._mean_coef: tuple[float, ...] | None = None
         self._mean_gains: dict[int, tuple[float, ...]] = {}
+        self._mean_gain: tuple[float, ...] = ()
         self._diff_coef: tuple[float, ...] | None = None
-        self._diff_gains: dict[int, tuple[float, ...]] = {}
+        self._diff_gain: tuple[float, ...] = ()
         self._valid = _ALL_VALID
         self._set_state([0.0] * 6, [0.0] * 3)
 
@@ -221,8 +222,10 @@ class KalmanObserver:
         if p.mode == "steady_state":
             self.mean_filter = SteadyStateKalman(*mean)
             self.diff_filter = SteadyStateKalman(*diff)
-            self._mean_coef, self._mean_gains = _written_out(self.mean_filter, _MEAN_PATTERN)
-            self._diff_coef, self._diff_gains = _written_out(self.diff_filter, _DIFF_PATTERN)
+            self._mean_coef, self._mean_gains = _written_out(self.mean_filter, *_MEAN_PATTERN)
+            self._mean_gain = self._mean_gains[_ALL_VALID]
+            self._diff_coef, diff_gains = _written_out(self.diff_filter, *_DIFF_PATTERN)
+            self._diff_gain = diff_gains[1]
         else:
             p0 = np.diag(np.square(p.initial_std))
             s = p.initial_std
@@ -258,18 +261,21 @@ class KalmanObserver:
         Steady-state mode, mean axis (state indices of :mod:`controllers.linear_model`; the
         zeros of F, G, H, D that the sums leave out are checked when the filter is built,
         :data:`_MEAN_PATTERN`): the prior x⁻ = F x + G u is, block by block (pitch axis
-        ωp, θp, dp and wheel axis ωf, θf, df are uncoupled in eq. 2),
+        ωp, θp, dp and wheel axis ωf, θf, df are uncoupled in eq. 2; angles integrate and the
+        disturbances are random walks, so F₂₂ = F₃₃ = F₄₄ = F₅₅ = 1 exactly),
 
-            ωp⁻ = F₀₀ ωp + F₀₄ dp                θp⁻ = F₂₀ ωp + F₂₂ θp + F₂₄ dp
-            ωf⁻ = F₁₁ ωf + F₁₅ df + G₁ u         θf⁻ = F₃₁ ωf + F₃₃ θf + F₃₅ df + G₃ u
-            dp⁻ = F₄₄ dp                         df⁻ = F₅₅ df
+            ωp⁻ = F₀₀ ωp + F₀₄ dp                θp⁻ = F₂₀ ωp + θp + F₂₄ dp
+            ωf⁻ = F₁₁ ωf + F₁₅ df + G₁ u         θf⁻ = F₃₁ ωf + θf + F₃₅ df + G₃ u
+            dp⁻ = dp                             df⁻ = df
 
         the innovation ν = z − H x⁻ − D u (eq. 5: gyro ωp; encoder θf + s·θp; a_x from ωf, θp,
-        df and u), and x = x⁻ + K ν with the steady-state gain of the valid channels (a missing
-        channel has ν = 0 and a zero gain column). Differential axis (ωΔ, θΔ, dΔ): the same with
-        ωΔ⁻ = F₀₀ ωΔ + F₀₂ dΔ + G₀ u, θΔ⁻ = F₁₀ ωΔ + F₁₁ θΔ + F₁₂ dΔ + G₁ u, dΔ⁻ = F₂₂ dΔ and
-        ν = θΔ,meas − H₁ θΔ⁻ (D = 0). Same algebra as :meth:`SteadyStateKalman.step`, to
-        round-off.
+        df and u; H₀₀ = H₁₃ = 1), and x = x⁻ + K ν with the steady-state gain of the valid
+        channels (a missing channel has ν = 0 and a zero gain column). Differential axis
+        (ωΔ, θΔ, dΔ): the same with ωΔ⁻ = F₀₀ ωΔ + F₀₂ dΔ + G₀ u,
+        θΔ⁻ = F₁₀ ωΔ + θΔ + F₁₂ dΔ + G₁ u, dΔ⁻ = dΔ and ν = θΔ,meas − θΔ⁻ (H = (0, 1, 0),
+        D = 0). The unit entries are checked to be exactly 1 when the filter is built, so
+        leaving their products out changes no bit. Same algebra as
+        :meth:`SteadyStateKalman.step`, to round-off (summation order).
 
         Args:
             gyro_pitch_rate: ωp from the gyro, rad/s (NaN = missing).
@@ -293,25 +299,21 @@ class KalmanObserver:
             self._valid = self.mean_filter.valid_mask
             return
         u = torque_total
-        (f00, f04, f11, f15, f20, f22, f24, f31, f33, f35, f44, f55, g1, g3,
-         h00, h12, h13, h21, h22, h25, d2) = coef
-        wp, wf, tp, df = self.omega_p, self.omega_f, self.theta_p, self.d_f
-        dp = self.d_p
-        # prior x⁻ = F x + G u
-        tp = f20 * wp + f22 * tp + f24 * dp
-        tf = f31 * wf + f33 * self.theta_f + f35 * df + g3 * u
+        f00, f04, f11, f15, f20, f24, f31, f35, g1, g3, h12, h21, h22, h25, d2 = coef
+        wp, wf, tp, dp, df = self.omega_p, self.omega_f, self.theta_p, self.d_p, self.d_f
+        # prior x⁻ = F x + G u (dp⁻ = dp, df⁻ = df)
+        tp = f20 * wp + tp + f24 * dp
+        tf = f31 * wf + self.theta_f + f35 * df + g3 * u
         wp = f00 * wp + f04 * dp
         wf = f11 * wf + f15 * df + g1 * u
-        dp = f44 * dp
-        df = f55 * df
         # innovation ν = z − H x⁻ − D u
-        n0 = gyro_pitch_rate - h00 * wp
-        n1 = enc_mean - (h12 * tp + h13 * tf)
+        n0 = gyro_pitch_rate - wp
+        n1 = enc_mean - (h12 * tp + tf)
         n2 = accel_forward - (h21 * wf + h22 * tp + h25 * df + d2 * u)
         s = gyro_pitch_rate + enc_mean + accel_forward
         if s - s == 0.0:  # every channel finite (NaN, inf − inf compare unequal)
             self._valid = _ALL_VALID
-            gains = self._mean_gains[_ALL_VALID]
+            gains = self._mean_gain
         else:
             mask = (_finite(gyro_pitch_rate) << GYRO | _finite(enc_mean) << ENC
                     | _finite(accel_forward) << ACC)
@@ -330,14 +332,13 @@ class KalmanObserver:
         self.d_f = df + k50 * n0 + k51 * n1 + k52 * n2
         # differential axis
         u = torque_diff
-        c00, c02, c10, c11, c12, c22, e0, e1, hd = self._diff_coef
+        c00, c02, c10, c12, e0, e1 = self._diff_coef
         w, d = self.omega_diff, self.d_diff
-        th = c10 * w + c11 * self.theta_diff + c12 * d + e1 * u
+        th = c10 * w + self.theta_diff + c12 * d + e1 * u  # dΔ⁻ = dΔ
         w = c00 * w + c02 * d + e0 * u
-        d = c22 * d
-        n = enc_diff - hd * th
+        n = enc_diff - th
         if enc_diff - enc_diff == 0.0:  # encoders finite
-            kw, kt, kd = self._diff_gains[1]
+            kw, kt, kd = self._diff_gain
             self.omega_diff = w + kw * n
             self.theta_diff = th + kt * n
             self.d_diff = d + kd * n
@@ -382,37 +383,43 @@ class KalmanObserver:
 #: Every mean-axis channel valid (bits GYRO, ENC, ACC).
 _ALL_VALID = (1 << GYRO) | (1 << ENC) | (1 << ACC)
 
-#: Entries of (F, G, H, D) that :meth:`KalmanObserver.step_values` writes out, in the order of
-#: its coefficient tuple; every other entry must be exactly 0 (checked by :func:`_written_out`).
+#: Entries of (F, G, H, D) that :meth:`KalmanObserver.step_values` writes out: first those it
+#: multiplies, in the order of its coefficient tuple, then those it takes as exactly 1 (left out
+#: of the products); every other entry must be exactly 0 (all checked by :func:`_written_out`).
 #: Mean axis: eq. 2 and 5 (the pitch and wheel axes meet only in the encoder and a_x rows).
 _MEAN_PATTERN = (
     (("F", OMEGA_P, OMEGA_P), ("F", OMEGA_P, D_P), ("F", OMEGA_F, OMEGA_F), ("F", OMEGA_F, D_F),
-     ("F", THETA_P, OMEGA_P), ("F", THETA_P, THETA_P), ("F", THETA_P, D_P),
-     ("F", THETA_F, OMEGA_F), ("F", THETA_F, THETA_F), ("F", THETA_F, D_F),
-     ("F", D_P, D_P), ("F", D_F, D_F), ("G", OMEGA_F, 0), ("G", THETA_F, 0),
-     ("H", GYRO, OMEGA_P), ("H", ENC, THETA_P), ("H", ENC, THETA_F),
-     ("H", ACC, OMEGA_F), ("H", ACC, THETA_P), ("H", ACC, D_F), ("D", ACC, 0)))
+     ("F", THETA_P, OMEGA_P), ("F", THETA_P, D_P), ("F", THETA_F, OMEGA_F), ("F", THETA_F, D_F),
+     ("G", OMEGA_F, 0), ("G", THETA_F, 0), ("H", ENC, THETA_P), ("H", ACC, OMEGA_F),
+     ("H", ACC, THETA_P), ("H", ACC, D_F), ("D", ACC, 0)),
+    (("F", THETA_P, THETA_P), ("F", THETA_F, THETA_F), ("F", D_P, D_P), ("F", D_F, D_F),
+     ("H", GYRO, OMEGA_P), ("H", ENC, THETA_F)))
 #: Differential axis (ωΔ, θΔ, dΔ) of :func:`build_differential_model`, y = θΔ.
 _DIFF_PATTERN = (
-    (("F", 0, 0), ("F", 0, 2), ("F", 1, 0), ("F", 1, 1), ("F", 1, 2), ("F", 2, 2),
-     ("G", 0, 0), ("G", 1, 0), ("H", 0, 1)))
+    (("F", 0, 0), ("F", 0, 2), ("F", 1, 0), ("F", 1, 2), ("G", 0, 0), ("G", 1, 0)),
+    (("F", 1, 1), ("F", 2, 2), ("H", 0, 1)))
 
 
-def _written_out(kf: SteadyStateKalman, pattern) -> tuple[tuple[float, ...],
-                                                         dict[int, tuple[float, ...]]]:
-    """Coefficients of ``pattern`` from the filter's (F, G, H, D), and its gains per valid-channel
+def _written_out(kf: SteadyStateKalman, products, ones) -> tuple[tuple[float, ...],
+                                                                dict[int, tuple[float, ...]]]:
+    """Coefficients ``products`` from the filter's (F, G, H, D), and its gains per valid-channel
     mask as row-major tuples, for the written-out recursion of :meth:`KalmanObserver.step_values`.
 
     Raises:
-        ValueError: when an entry outside ``pattern`` is not exactly 0 (the model changed and
-            the written-out sums would leave it out).
+        ValueError: when an entry of ``ones`` is not exactly 1, or an entry outside both lists
+            is not exactly 0 (the model changed and the written-out sums would be wrong).
     """
     mats = {"F": np.array(kf.F), "G": kf.G.reshape(kf.n, 1), "H": np.array(kf.H),
             "D": kf.D.reshape(kf.nz, 1)}
     rest = {k: m.copy() for k, m in mats.items()}
     coef = []
-    for name, i, j in pattern:
+    for name, i, j in products:
         coef.append(float(mats[name][i, j]))
+        rest[name][i, j] = 0.0
+    for name, i, j in ones:
+        if mats[name][i, j] != 1.0:
+            raise ValueError(f"observer model: {name}[{i}, {j}] = {mats[name][i, j]!r}, "
+                             "written out as exactly 1")
         rest[name][i, j] = 0.0
     for name, m in rest.items():
         if np.any(m != 0.0):
