@@ -12,6 +12,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import wheelchair_env
+from wheelchair_env.chair_config import RiderConfig
 from wheelchair_env.env import WheelchairEnv
 from wheelchair_env.errors import ConfigError
 from wheelchair_env.faults import gyro_noise_burst
@@ -290,3 +291,37 @@ def test_unpickled_env_drives_and_watches_its_own_data():
     assert "physics_error" not in env.step(np.zeros(2))[4]
     _, _, terminated, _, info = clone.step(np.zeros(2))
     assert terminated and "BADQACC" in info["physics_error"]
+
+
+def test_set_rider_then_reset_runs_as_an_env_built_with_that_rider():
+    """Asserts that set_rider (in place, no recompile) gives the summary, the model arrays and
+    then, after reset, the observations of an env compiled with that rider, bit for bit."""
+    rider = RiderConfig(mass_kg=95.0, com_forward_m=0.10, com_height_m=0.50)
+    env = WheelchairEnv(terrain="ramp")
+    env.set_rider(rider)
+    fresh = WheelchairEnv(terrain="ramp", rider=rider)
+    assert env.chair == fresh.chair and env.chair_config == fresh.chair_config
+    for name in ("body_mass", "body_pos", "body_inertia", "body_subtreemass", "dof_M0"):
+        np.testing.assert_array_equal(getattr(env.model, name), getattr(fresh.model, name))
+    runs = []
+    for e in (env, fresh):
+        obs, _ = e.reset(seed=3)
+        seq = [obs["accelerometer"].copy()]
+        for _ in range(300):
+            obs, *_ = e.step(np.array([0.2, 0.2]))
+            seq.append(np.concatenate(list(obs.values())))
+        runs.append(seq[1:])
+    np.testing.assert_array_equal(runs[0], runs[1])
+
+
+def test_set_rider_refuses_a_rider_the_terrain_cannot_hold_and_changes_nothing():
+    """Asserts that a rider whose chair would tip parked on the env's ramp is refused with a
+    ConfigError naming the slope, and that the env keeps its old rider and summary."""
+    env = WheelchairEnv(terrain="ramp", terrain_params={"angle_deg": 8.0})
+    before = (env.chair, env.chair_config, env.model.body_mass.copy())
+    with pytest.raises(ConfigError, match="terrain slope"):
+        env.set_rider({"com_forward_m": 0.0, "com_height_m": 0.7})  # braked stability ≈ 1°
+    assert (env.chair, env.chair_config) == before[:2]
+    np.testing.assert_array_equal(env.model.body_mass, before[2])
+    with pytest.raises(ConfigError, match="rider"):
+        env.set_rider("heavy")

@@ -14,6 +14,7 @@ import numpy as np
 from gymnasium import spaces
 
 from wheelchair_env.chair_config import ChairConfig, RiderConfig, make_chair_config
+from wheelchair_env.chair_summary import ChairSummary
 from wheelchair_env.errors import ConfigError, check_range
 from wheelchair_env.physics import MAX_PHYSICS_TIMESTEP_S, ChairPhysics
 from wheelchair_env.push import PushModel, make_push
@@ -325,6 +326,40 @@ class WheelchairEnv(gym.Env):
             self._viewer = None
 
     # --- parts ----------------------------------------------------------------------------
+
+    def set_rider(self, rider: RiderConfig | Mapping[str, float]) -> None:
+        """Change the rider (mass, CoM, inertia) of this env in place, without a recompile.
+
+        The model, ``chair_config`` and the chair summary ``chair`` (θtip, k, masses…) are
+        updated as a rebuild with that rider would give them. Call :meth:`reset` next: the
+        chair is placed and settled there.
+
+        Args:
+            rider: a :class:`RiderConfig`, or a mapping of its fields (missing ones default).
+
+        Raises:
+            ConfigError: the chair cannot stand with this rider, or it would tip backwards
+                parked on this env's steepest terrain; the env is then left as it was.
+        """
+        if isinstance(rider, Mapping):
+            rider = RiderConfig(**dict(rider))
+        if not isinstance(rider, RiderConfig):
+            raise ConfigError("rider", rider, "a RiderConfig or a mapping of its fields")
+        old = self.physics.config.rider
+        self._use_summary(self.physics.set_rider(rider))
+        try:
+            self._check_terrain_supported()
+        except ConfigError:
+            self._use_summary(self.physics.set_rider(old))
+            raise
+
+    def _use_summary(self, summary: ChairSummary) -> None:
+        """Adopt the chair summary (and config) of the physics after a rider change."""
+        self.chair = summary
+        self.chair_config = self.physics.config
+        self._peak = summary.peak_motor_torque_nm
+        self._theta_tip = summary.theta_tip_rad
+        self._k = summary.k_rad_s
 
     def set_parking_brake(self, on: bool) -> None:
         """Engage or release both parking brakes (wheels held relative to the frame)."""

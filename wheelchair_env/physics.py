@@ -11,8 +11,8 @@ import math
 import mujoco
 import numpy as np
 
-from wheelchair_env import names
-from wheelchair_env.chair_config import ChairConfig
+from wheelchair_env import names, rider_update
+from wheelchair_env.chair_config import ChairConfig, RiderConfig
 from wheelchair_env.chair_model import build_chair_spec, check_standing
 from wheelchair_env.chair_summary import ChairSummary
 from wheelchair_env.errors import check_range
@@ -103,6 +103,18 @@ class ChairPhysics:
         d.qpos[q:q + 3] = axle
         d.qpos[q + 3:q + 7] = _quat_from_matrix(rot)
         mujoco.mj_forward(m, d)
+
+    def set_rider(self, rider: RiderConfig) -> ChairSummary:
+        """Give the compiled chair a new rider in place (≈ 0.1 ms; a compile is ≈ 25 ms).
+
+        Exactly as a rebuild with that rider would be (see :mod:`wheelchair_env.rider_update`);
+        updates :attr:`config` and :attr:`summary` and returns the new summary. The state in
+        :attr:`data` is not re-settled: place and settle the chair afterwards.
+
+        Raises:
+            ConfigError: the chair cannot stand with this rider; nothing is changed.
+        """
+        return rider_update.set_rider(self, rider)
 
     def set_parking_brake(self, on: bool) -> None:
         """Engage (hold each wheel at its current angle relative to the frame) or release."""

@@ -5,11 +5,10 @@
 reward, a success flag, and the task's own termination. Physics, sensors and the observation are
 the env's. The six registered tasks (``wheelchair_env.tasks.envs``) differ only in their spec.
 
-Coupling to the base class: until ``WheelchairEnv`` offers a public ``set_rider(rider)`` and
-start options in ``reset`` (``rider``, ``initial_speed_m_s``, ``initial_heading_rad``), this
-class refreshes the env's cached θtip and k after a rider swap (``_theta_tip``, ``_k``,
-``_check_terrain_supported``) and re-reads the sensors after the release (``_observe``,
-``_info``). Those are the only private members it touches.
+The drawn rider is put in with the env's public :meth:`WheelchairEnv.set_rider` (in place, no
+recompile). Coupling to the base class: until ``WheelchairEnv.reset`` takes start options
+(``initial_speed_m_s``, ``initial_heading_rad``), this class re-reads the sensors after the
+rolling release (``_observe``, ``_info``); those are the only private members it touches.
 """
 
 from __future__ import annotations
@@ -31,7 +30,6 @@ from wheelchair_env.sensors import SensorConfig
 from wheelchair_env.tasks.episode_stats import EpisodeStats
 from wheelchair_env.tasks.randomization import EpisodeDraw, Randomization
 from wheelchair_env.tasks.rewards import StepView
-from wheelchair_env.tasks.rider_update import set_rider
 from wheelchair_env.tasks.specs import CONTROL_HZ, TaskSpec, get_task
 
 RESET_OPTIONS: tuple[str, ...] = ("rider", "push_phase_s", "initial_speed_m_s",
@@ -111,7 +109,7 @@ class WheelchairTaskEnv(WheelchairEnv):
         if not isinstance(draw.rider, RiderConfig):
             raise ConfigError("options.rider", draw.rider, "a RiderConfig")
         if draw.rider != self.physics.config.rider:
-            self._set_rider(draw.rider)
+            self.set_rider(draw.rider)
         if isinstance(push, PushStrokes):
             self.push_model = replace(push, phase_s=phase)
         self.start = draw
@@ -160,15 +158,6 @@ class WheelchairTaskEnv(WheelchairEnv):
         return obs, reward, bool(terminated or finished), truncated, info
 
     # --- parts ----------------------------------------------------------------------------
-
-    def _set_rider(self, rider: RiderConfig) -> None:
-        """Swap the rider in the compiled model and refresh what the env caches of the chair."""
-        summary = set_rider(self.physics, rider)
-        self.chair = summary
-        self.chair_config = self.physics.config
-        self._theta_tip = summary.theta_tip_rad
-        self._k = summary.k_rad_s
-        self._check_terrain_supported()
 
     def _release(self, speed_m_s: float, heading_rad: float) -> None:
         """Turn the settled chair by ``heading_rad`` about the surface normal at the axle (+

@@ -12,6 +12,7 @@ bit, and costs ≈ 0.1 ms instead of ≈ 25 ms for a compile.
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
 import mujoco
 
@@ -20,8 +21,10 @@ from wheelchair_env.chair_config import RiderConfig
 from wheelchair_env.chair_model import check_standing
 from wheelchair_env.chair_summary import ChairSummary
 from wheelchair_env.errors import ConfigError
-from wheelchair_env.physics import ChairPhysics
 from wheelchair_env.summarize import summarize
+
+if TYPE_CHECKING:  # physics.py calls this module
+    from wheelchair_env.physics import ChairPhysics
 
 
 def set_rider(physics: ChairPhysics, rider: RiderConfig) -> ChairSummary:
