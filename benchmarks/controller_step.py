@@ -2,8 +2,12 @@
 
 Prints, per control period at 1 kHz: bare ``mujoco.mj_step`` (n_substeps calls), one ``act()``
 of each controller, and the closed loop (``env.step`` + paper controller as a policy), each also
-as a ratio to bare physics. Targets (issue 3): act() of ``paper`` ≤ 10 µs, closed loop ≤ 2× bare
-physics.
+as a ratio to bare physics. Targets (issue 3): act() of ``paper`` ≤ 5 µs, closed loop (env + full
+controller) ≤ 2× bare physics.
+
+The env is timed twice: through ``gym.make``'s wrappers (what a Gymnasium user calls) and
+unwrapped (``env.unwrapped.step``: the env and the controller alone, the ratio issue 3 asks
+for); the difference of the two lines is the wrappers' overhead per step.
 
 Timing: the minimum over ``--repeats`` batches of ``--calls`` calls each (other processes on a
 shared machine only ever add time, so the minimum is the best estimate of the cost itself).
@@ -48,7 +52,7 @@ def main() -> None:
     model, data = u.model, u.data
     nsub = u.n_substeps
     bare = _per_call(lambda: mujoco.mj_step(model, data, nstep=nsub), n, rep)
-    print(f"bare mj_step × {nsub} per 1 ms period: {bare * 1e6:8.1f} µs  (1.00×)")
+    print(f"{f'bare mj_step × {nsub} per 1 ms period':36s}: {bare * 1e6:8.1f} µs  (1.00×)")
 
     for name, params in (("none", {}), ("conventional", {}), ("paper", {}),
                          ("paper", {"mode": "time_varying"})):
@@ -56,22 +60,27 @@ def main() -> None:
         ctrl.act(obs)
         t = _per_call(lambda c=ctrl: c.act(obs), *(slow if params else (n, rep)))
         label = name + (" (filterpy)" if params else "")
-        print(f"act() {label:22s}: {t * 1e6:8.1f} µs  ({t / bare:5.2f}×)")
+        print(f"act() {label:30s}: {t * 1e6:8.1f} µs  ({t / bare:5.2f}×)")
 
-    for label, params in (("env.step alone", None), ("env + paper", {}),
-                          ("env + paper (filterpy)", {"mode": "time_varying"})):
+    for label, params, stepper in (
+            ("env.step alone (gym.make wrappers)", None, env),
+            ("env.step alone (unwrapped)", None, u),
+            ("env + paper (gym.make wrappers)", {}, env),
+            ("env + paper (unwrapped: issue 3)", {}, u),
+            ("env + paper (filterpy, wrappers)", {"mode": "time_varying"}, env)):
         obs, _ = env.reset(seed=0)
+        step = stepper.step
         if params is None:
-            def loop():
-                env.step((0.0, 0.0))
+            def loop(step=step):
+                step((0.0, 0.0))
         else:
             policy = as_policy(make_controller("paper", **params), u.chair, u.control_dt)
             state = {"obs": obs}
 
-            def loop(policy=policy, state=state):
-                state["obs"], *_ = env.step(policy(state["obs"]))
+            def loop(policy=policy, state=state, step=step):
+                state["obs"], *_ = step(policy(state["obs"]))
         t = _per_call(loop, *(slow if params else (n, rep)))
-        print(f"{label:28s}: {t * 1e6:8.1f} µs  ({t / bare:5.2f}×)")
+        print(f"{label:36s}: {t * 1e6:8.1f} µs  ({t / bare:5.2f}×)")
     env.close()
 
 

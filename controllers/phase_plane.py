@@ -45,7 +45,7 @@ def alpha_law(phi: float, omega_p: float, alpha_max: float, beta: float) -> floa
         alpha_max: largest assistance ratio, dimensionless (≥ 0).
         beta: β, s (β·ωp/φ is dimensionless); larger β = earlier cut.
     """
-    if not (phi < 0.0 and math.isfinite(omega_p)):  # NaN estimates → no assistance (safe)
+    if not (phi < 0.0 and omega_p - omega_p == 0.0):  # NaN/inf estimates → no assistance
         return 0.0
     if omega_p <= 0.0:
         return alpha_max
