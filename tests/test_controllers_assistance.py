@@ -172,6 +172,23 @@ def test_rim_noise_during_the_fade_does_not_select_the_rise_time_constant():
     assert lag.y == pytest.approx(y0 * math.exp(-1.0), rel=0.03)
 
 
+def test_power_assist_lags_are_two_switched_lags_bit_for_bit():
+    """Asserts PowerAssist's written-out lags give exactly what SwitchedLag gives per wheel.
+
+    α = 1 (a constant ratio: 1·y = y exactly), no speed limit, no monotone fade; pushes that
+    cross the switch deadband, reverse and fade, different on the two wheels.
+    """
+    params = LagParams(monotone_fade=False)
+    pa = PowerAssist(ConstantRatio(1.0), params)
+    pa.reset(CHAIR, DT)
+    lags = SwitchedLag(params, DT), SwitchedLag(params, DT)
+    rng = np.random.default_rng(3)
+    pushes = np.repeat(rng.normal(scale=8.0, size=(60, 2)), 50, axis=0)
+    pushes += rng.normal(scale=0.3, size=pushes.shape)
+    for xl, xr in pushes.tolist():
+        assert pa.torque((xl, xr), None) == (lags[0].step(xl), lags[1].step(xr))
+
+
 class _ScriptedRatio:
     """A ratio law that returns the α values it is given, in order (α_max = 3)."""
 

@@ -15,6 +15,7 @@ from controllers.linear_model import (
     D_F,
     ENC,
     OMEGA_F,
+    OMEGA_P,
     THETA_F,
     THETA_P,
     AxisParameters,
@@ -186,11 +187,11 @@ def _reference_step(F, G, H, D, K, x, u, z):
 
 
 @pytest.mark.parametrize("form", ["relative", "paper"])
-def test_fast_step_equals_the_textbook_predict_update_recursion(form):
-    """Asserts the fused one-product step equals predict + update with the DARE gain (1e-12).
+def test_steady_state_step_equals_the_textbook_predict_update_recursion(form):
+    """Asserts the generic steady-state step equals predict + update with the DARE gain (1e-12).
 
     Random torques and measurements over 2000 steps, with a NaN gyro every 97th step (the
-    fast path then falls back to the masked update, which must also match the reference).
+    masked update, with the gain of the valid subset, must also match the reference).
     """
     F, G, H, D, Q, R = build_discrete_model(AXIS, KalmanTuning(), form, DT)
     ss = SteadyStateKalman(F, G, H, D, Q, R)
@@ -214,8 +215,8 @@ def test_fast_step_equals_the_textbook_predict_update_recursion(form):
         np.testing.assert_allclose(got, x, rtol=1e-12, atol=1e-12 * (1 + np.abs(x).max()))
 
 
-def test_fast_differential_step_equals_the_textbook_recursion():
-    """Asserts the 3-state Python-float path equals predict + update with its DARE gain."""
+def test_steady_state_differential_step_equals_the_textbook_recursion():
+    """Asserts the 3-state generic step equals predict + update with its DARE gain."""
     F, G, H, D, Q, R = build_differential_model(AXIS, KalmanTuning(), DT)
     ss = SteadyStateKalman(F, G, H, D, Q, R)
     rng = np.random.default_rng(8)
@@ -225,6 +226,53 @@ def test_fast_differential_step_equals_the_textbook_recursion():
         x = _reference_step(F, G, H, D, ss.gain, x, u, z)
         got = ss.step_values(u, (float(z[0]),))
         np.testing.assert_allclose(got, x, rtol=1e-12, atol=1e-12 * (1 + np.abs(x).max()))
+
+
+@pytest.mark.parametrize("form", ["relative", "paper"])
+def test_written_out_observer_equals_the_generic_steady_state_filters(form):
+    """Asserts KalmanObserver's float recursions equal SteadyStateKalman.step on both models.
+
+    3000 random steps with missing channels (gyro every 97th, encoders every 89th (NaN or inf),
+    a_x every 83rd step, and every channel at step 1000). Tolerance 1e-12 relative to the
+    largest state: the same algebra (prior, innovation, gain of the valid subset) summed in
+    another order, a few ulps per step that the stable filter does not accumulate.
+    """
+    obs = KalmanObserver(ObserverParams(encoder_form=form))
+    obs.reset(CHAIR, DT)
+    mean = SteadyStateKalman(*build_discrete_model(AXIS, KalmanTuning(), form, DT))
+    diff = SteadyStateKalman(*build_differential_model(AXIS, KalmanTuning(), DT))
+    rng = np.random.default_rng(11)
+    obs.step_values(0.01, 0.3, 0.2, 0.5, 0.0, 0.0)  # the first sample initialises
+    mean.initialise(obs.state)
+    diff.initialise([obs.omega_diff, obs.theta_diff, obs.d_diff])
+    for k in range(1, 3000):
+        w, a, el, er = (rng.normal(size=4) * (0.5, 2.0, 3.0, 3.0)).tolist()  # Python floats
+        if k % 97 == 0 or k == 1000:
+            w = math.nan
+        if k % 89 == 0 or k == 1000:
+            el = math.inf if k % 2 else math.nan
+        if k % 83 == 0 or k == 1000:
+            a = math.nan
+        u, ud = (rng.normal(size=2) * (20.0, 5.0)).tolist()
+        obs.step_values(w, el, er, a, u, ud)
+        mean.step(u, np.array([w, 0.5 * (el + er), a]))
+        diff.step(ud, np.array([0.5 * (el - er)]))
+        x, xd = mean.x, diff.x
+        np.testing.assert_allclose(obs.state, x, rtol=0, atol=1e-12 * (1 + np.abs(x).max()))
+        got = [obs.omega_diff, obs.theta_diff, obs.d_diff]
+        np.testing.assert_allclose(got, xd, rtol=0, atol=1e-12 * (1 + np.abs(xd).max()))
+        assert obs.missing == tuple(not mean.valid_mask >> i & 1 for i in range(3))
+
+
+def test_written_out_observer_refuses_a_model_outside_its_pattern():
+    """Asserts that a mean model with a coupling the float recursion leaves out raises."""
+    from controllers.observer import _MEAN_PATTERN, _written_out
+
+    F, G, H, D, Q, R = build_discrete_model(AXIS, KalmanTuning(), "relative", DT)
+    F = F.copy()
+    F[OMEGA_P, THETA_P] = 1e-3  # not in eq. 2: the pitch rate does not depend on the pitch
+    with pytest.raises(ValueError, match="outside"):
+        _written_out(SteadyStateKalman(F, G, H, D, Q, R), *_MEAN_PATTERN)
 
 
 class _ReferencePaperController:
