@@ -325,3 +325,19 @@ def test_set_rider_refuses_a_rider_the_terrain_cannot_hold_and_changes_nothing()
     np.testing.assert_array_equal(env.model.body_mass, before[2])
     with pytest.raises(ConfigError, match="rider"):
         env.set_rider("heavy")
+
+
+def test_a_float32_action_steps_exactly_as_the_same_float64_action():
+    """Asserts that float32 actions (the action space's dtype, taken without a copy) give the
+    same run, bit for bit, as their float64 values, and are still shape-checked."""
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1.2, 1.2, size=(200, 2)).astype(np.float32)
+    runs = []
+    for dtype in (np.float32, np.float64):
+        env = WheelchairEnv(terrain="ramp")
+        env.reset(seed=5)
+        runs.append([np.concatenate([*env.step(a.astype(dtype))[0].values()])
+                     for a in actions])
+    np.testing.assert_array_equal(runs[0], runs[1])
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(3, dtype=np.float32))

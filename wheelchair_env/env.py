@@ -28,7 +28,7 @@ TIP_MARGIN_RAD = 0.35
 where neither rider nor motor can bring the CoM back in front of the axle; the handles or head
 touching the ground also count."""
 
-_F64 = np.dtype(np.float64)
+_FLOAT_DTYPES = (np.dtype(np.float64), np.dtype(np.float32))
 _atan2 = math.atan2
 _hypot = math.hypot
 _cos = math.cos
@@ -251,8 +251,9 @@ class WheelchairEnv(gym.Env):
         return self._obs, info
 
     def step(self, action):
-        # A float64 array passes as is (np.asarray would return it unchanged).
-        a = (action if type(action) is np.ndarray and action.dtype is _F64
+        # A float64 or float32 array (the action space's dtype) passes as is: tolist() widens
+        # float32 to the same Python floats a float64 copy would give.
+        a = (action if type(action) is np.ndarray and action.dtype in _FLOAT_DTYPES
              else np.asarray(action, dtype=np.float64))
         if a.shape != (2,):
             raise ValueError(f"action must have shape (2,), got {a.shape}")
