@@ -6,6 +6,12 @@ is below 2 (1.75-1.9× measured on this project's 2-core VM). ``benchmarks/sweep
 ``benchmarks/tasks.py`` print it next to their own ratio, measured in the same run, so the two
 can be compared under the same load.
 
+Bare ``mj_step`` has a tiny working set; a run of this testbed also has the interpreter, numpy
+and the controller in the caches. :func:`same_work_ratio` is the reference for that: the
+benchmark's own work split in two halves, run one after the other in this process and then by
+two independent forked processes at once (no pool, no inter-process traffic, no shared
+results): the ratio no scheduler of that work can beat on this machine.
+
 Also CPU-time accounting helpers: wall ratios are meaningless while other jobs share the
 machine; CPU seconds are steadier (sharing a core with them still inflates CPU seconds).
 """
@@ -15,7 +21,9 @@ from __future__ import annotations
 import multiprocessing
 import resource
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 
@@ -77,6 +85,58 @@ def _parallel(model: mujoco.MjModel, data: mujoco.MjData, steps: int) -> float:
     for p in procs:
         p.join()
     return max(e for _, e in spans) - min(s for s, _ in spans)
+
+
+def _work_child(work: Callable[[Sequence[Any]], object], items: Sequence[Any], barrier,
+                out) -> None:
+    from scenarios.blas_threads import blas_thread_limit
+
+    with blas_thread_limit(1):  # as in the pool's workers
+        barrier.wait()
+        start = time.perf_counter()
+        work(items)
+        out.put((start, time.perf_counter()))
+
+
+def same_work_ratio(work: Callable[[Sequence[Any]], object],
+                    items: Sequence[Any]) -> tuple[float, float, float]:
+    """(one process runs ``items``, s; two independent processes run half each at once, s;
+    ratio).
+
+    ``work(items)`` runs a list of work items (runs, episodes) in the calling process. The
+    halves are the even and odd items. ``work`` first runs the first item once (imports,
+    first compile), so both timings start warm; the children are forked after that and wait
+    on a barrier; the parallel time runs from the first start to the last end.
+    """
+    from scenarios.blas_threads import blas_thread_limit
+
+    halves = (items[0::2], items[1::2])
+    with blas_thread_limit(1):  # as on the in-process --jobs 1 path
+        work(items[:1])
+        start = time.perf_counter()
+        for half in halves:
+            work(half)
+        serial = time.perf_counter() - start
+    ctx = multiprocessing.get_context("fork")
+    barrier, out = ctx.Barrier(2), ctx.Queue()
+    procs = [ctx.Process(target=_work_child, args=(work, half, barrier, out))
+             for half in halves]
+    for p in procs:
+        p.start()
+    spans = [out.get() for _ in procs]
+    for p in procs:
+        p.join()
+    parallel = max(e for _, e in spans) - min(s for s, _ in spans)
+    return serial, parallel, serial / parallel
+
+
+def same_work_line(work: Callable[[Sequence[Any]], object], items: Sequence[Any],
+                   what: str) -> str:
+    """One line with :func:`same_work_ratio` of ``items``, measured now."""
+    serial, parallel, ratio = same_work_ratio(work, items)
+    return (f"same-work reference, {len(items)} {what} in two independent processes: one "
+            f"process {serial:.2f} s, two at once {parallel:.2f} s, ratio {ratio:.2f}× (the "
+            "most any scheduler gets from this machine for this work)")
 
 
 @dataclass

@@ -31,13 +31,17 @@ import numpy as np
 
 from scenarios.bench_command import bench
 from scenarios.eval_policies import make_policy
+from scenarios.evaluation import run_units
 from scenarios.pool import WARM_MODULES, start_method, warm_up
 from wheelchair_env.tasks import TASK_IDS, register_tasks
 
 try:  # python -m benchmarks.tasks (repository root on sys.path)
-    from benchmarks.parallel_reference import CpuClock, hardware_line
+    from benchmarks.parallel_reference import CpuClock, hardware_line, same_work_line
 except ImportError:  # python benchmarks/tasks.py (this folder on sys.path)
-    from parallel_reference import CpuClock, hardware_line
+    from parallel_reference import CpuClock, hardware_line, same_work_line
+
+REFERENCE_EPISODES = 12
+"""Episodes of the bench workload in the same-work reference (every task, both halves)."""
 
 
 def steps_per_second(env_id: str, steps: int, policy: str | None) -> float:
@@ -95,6 +99,10 @@ def bench_speedup(policies: list[str], episodes: int, steps: int | None) -> None
           f"({workers / c1:.3f}× of --jobs 1), parent {parent:.2f} s; if the workers shared the "
           f"work evenly and never waited: speed-up {2 * c1 / workers:.2f}× at most")
     print(hardware_line())
+    # The same episodes as bench (task-major, then policy, then seed), a spread-out subset.
+    units = [(p, t, i, steps, {}) for t in TASK_IDS for p in policies for i in range(episodes)]
+    subset = units[::max(1, len(units) // REFERENCE_EPISODES)][:REFERENCE_EPISODES]
+    print(same_work_line(lambda us: run_units(us, jobs=1), subset, "bench episodes"))
 
 
 def main() -> None:
