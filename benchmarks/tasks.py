@@ -3,27 +3,29 @@
 Part 1 steps each task through ``gymnasium.make`` (TimeLimit/OrderEnforcing/PassiveEnvChecker
 wrappers included, as users run it) with motors off, and the ``paper`` controller's cost on top.
 Part 2 times ``scenarios.bench_command.bench`` (all six tasks × the given policies × episodes,
-full-length by default: 6 × 2 × 3 = 36 episodes, ≈ 33 s on one idle core) with ``--jobs 1``
+full-length by default: 6 × 2 × 2 = 24 episodes, ≈ 25 s on one idle core) with ``--jobs 1``
 and with ``--jobs 2`` on the same workload, checks that the results are identical and prints
-both wall times, their ratio, the CPU seconds of each (parent for ``--jobs 1``, workers for
-``--jobs 2``) and, measured in the same run before and after, the ratio of two processes of
-bare ``mj_step`` (the most the hardware gives, ``benchmarks/parallel_reference.py``). Whole
-episodes run in worker processes, so the target on 2 free cores is a speed-up ≥ 1.8× (issue
-5). The modules an episode needs are imported before either timing starts.
+both wall times, their ratio and the CPU seconds of each (parent for ``--jobs 1``, workers for
+``--jobs 2``); then, in the same round, the same-work reference (12 of those episodes done by
+two independent processes, no pool: what the machine gives this work). Rounds alternate the
+measurements (this VM's two-process throughput swings within minutes, see
+``benchmarks/sweep.py``); the median of the rounds is the result, next to the bare ``mj_step``
+two-process ratio. Whole episodes run in worker processes, so the target on 2 free cores is a
+speed-up ≥ 1.8× (issue 5). The modules an episode needs are imported before any timing starts.
 
 Part 3 times ``AsyncVectorEnv`` per step against the single env: its inter-process traffic
 costs more than one 1 kHz step, so vectorisation is for API compatibility and processes running
 whole episodes are for speed.
 
 Run from the repository root: ``python benchmarks/tasks.py [--steps N] [--episodes N]
-[--bench-steps N] [--skip-steps]`` (or ``python -m benchmarks.tasks``); ≈ 1-1.5 min in all on 2
-idle cores. Wall times are only meaningful on an otherwise idle machine; CPU seconds are
-steadier under load, though other jobs sharing the cores inflate them too (up to ≈ 1.3× seen).
+[--bench-steps N] [--rounds N] [--skip-steps]`` (or ``python -m benchmarks.tasks``); ≈ 3-4 min
+in all on 2 idle cores. Wall times are only meaningful on an otherwise idle machine.
 """
 
 from __future__ import annotations
 
 import argparse
+import statistics
 import time
 
 import gymnasium as gym
@@ -36,12 +38,12 @@ from scenarios.pool import WARM_MODULES, start_method, warm_up
 from wheelchair_env.tasks import TASK_IDS, register_tasks
 
 try:  # python -m benchmarks.tasks (repository root on sys.path)
-    from benchmarks.parallel_reference import CpuClock, hardware_line, same_work_line
+    from benchmarks.parallel_reference import CpuClock, hardware_line, same_work_ratio
 except ImportError:  # python benchmarks/tasks.py (this folder on sys.path)
-    from parallel_reference import CpuClock, hardware_line, same_work_line
+    from parallel_reference import CpuClock, hardware_line, same_work_ratio
 
 REFERENCE_EPISODES = 12
-"""Episodes of the bench workload in the same-work reference (every task, both halves)."""
+"""Episodes of the bench workload in the same-work reference (spread over every task)."""
 
 
 def steps_per_second(env_id: str, steps: int, policy: str | None) -> float:
@@ -76,43 +78,51 @@ def async_step_cost(env_id: str, steps: int) -> tuple[float, float]:
     return single, per_step
 
 
-def bench_speedup(policies: list[str], episodes: int, steps: int | None) -> None:
-    """Part 2: ``bench`` with ``--jobs 1`` and ``--jobs 2`` on the same workload (printed)."""
+def bench_speedup(policies: list[str], episodes: int, steps: int | None, rounds: int) -> None:
+    """Part 2: ``bench`` with ``--jobs 1`` and ``--jobs 2`` on the same workload, in alternating
+    rounds with the same-work reference (see ``benchmarks/sweep.py`` for why rounds)."""
     warm_up(WARM_MODULES)
-    print(hardware_line())
-    print(f"start method for --jobs 2: {start_method()}")
-    walls, cpus, results = {}, {}, {}
-    for jobs in (1, 2):
-        clock = CpuClock().start()
-        results[jobs] = bench(TASK_IDS, policies, episodes, 0, jobs, steps)
-        walls[jobs], own, children = clock.read()
-        cpus[jobs] = (own, children)
-    if repr(results[1]) != repr(results[2]):  # repr: exact floats, and NaN equals NaN
-        raise SystemExit("bench results differ between --jobs 1 and --jobs 2")
     n = len(TASK_IDS) * len(policies) * episodes
     length = "full-length" if steps is None else f"≤ {steps} steps"
-    print(f"bench, {n} episodes ({length}): --jobs 1 {walls[1]:.1f} s, "
-          f"--jobs 2 {walls[2]:.1f} s, speed-up {walls[1] / walls[2]:.2f}×")
-    c1 = cpus[1][0]
-    parent, workers = cpus[2]
-    print(f"CPU: --jobs 1 {c1:.2f} s; --jobs 2 workers {workers:.2f} s "
-          f"({workers / c1:.3f}× of --jobs 1), parent {parent:.2f} s; if the workers shared the "
-          f"work evenly and never waited: speed-up {2 * c1 / workers:.2f}× at most")
-    print(hardware_line())
-    # The same episodes as bench (task-major, then policy, then seed), a spread-out subset.
+    print(f"start method for --jobs 2: {start_method()}; bench of {n} episodes ({length}) "
+          "per round")
+    # The same episodes as bench (task-major, then policy, then seed).
     units = [(p, t, i, steps, {}) for t in TASK_IDS for p in policies for i in range(episodes)]
-    subset = units[::max(1, len(units) // REFERENCE_EPISODES)][:REFERENCE_EPISODES]
-    print(same_work_line(lambda us: run_units(us, jobs=1), subset, "bench episodes"))
+    ratios, references = [], []
+    for r in range(rounds):
+        walls, cpus, results = {}, {}, {}
+        for jobs in (1, 2):
+            clock = CpuClock().start()
+            results[jobs] = bench(TASK_IDS, policies, episodes, 0, jobs, steps)
+            walls[jobs], own, children = clock.read()
+            cpus[jobs] = (own, children)
+        if repr(results[1]) != repr(results[2]):  # repr: exact floats, and NaN equals NaN
+            raise SystemExit("bench results differ between --jobs 1 and --jobs 2")
+        c1 = cpus[1][0]
+        parent, workers = cpus[2]
+        subset = units[::max(1, len(units) // REFERENCE_EPISODES)][:REFERENCE_EPISODES]
+        _, _, reference = same_work_ratio(lambda us: run_units(us, jobs=1), subset)
+        ratios.append(walls[1] / walls[2])
+        references.append(reference)
+        print(f"round {r + 1}: --jobs 1 {walls[1]:.1f} s, --jobs 2 {walls[2]:.1f} s, speed-up "
+              f"{walls[1] / walls[2]:.2f}× | CPU: --jobs 1 {c1:.2f} s, workers {workers:.2f} s "
+              f"({workers / c1:.3f}×), parent {parent:.2f} s | same-work reference "
+              f"({len(subset)} episodes) {reference:.2f}×")
+    print(f"median of {rounds} rounds: bench speed-up {statistics.median(ratios):.2f}× (target "
+          f"≥ 1.8×), same-work reference {statistics.median(references):.2f}×")
+    print(hardware_line())
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--steps", type=int, default=5000, help="steps per task (part 1)")
-    parser.add_argument("--episodes", type=int, default=3,
+    parser.add_argument("--episodes", type=int, default=2,
                         help="bench episodes per task and policy (part 2)")
     parser.add_argument("--bench-steps", type=int, default=None,
                         help="max steps per bench episode (part 2; default: full length)")
     parser.add_argument("--policies", nargs="+", default=["none", "paper"])
+    parser.add_argument("--rounds", type=int, default=3,
+                        help="alternating rounds of part 2 (median kept)")
     parser.add_argument("--skip-steps", action="store_true",
                         help="run part 2 only (the speed-up)")
     args = parser.parse_args()
@@ -127,7 +137,7 @@ def main() -> None:
             print(f"| {env_id} | {bare:,.0f} | {paper:,.0f} |")
         print()
 
-    bench_speedup(args.policies, args.episodes, args.bench_steps)
+    bench_speedup(args.policies, args.episodes, args.bench_steps, args.rounds)
 
     if not args.skip_steps:
         single, vec = async_step_cost(TASK_IDS[1], 2000)
