@@ -9,7 +9,7 @@ import types
 
 import pytest
 
-from scenarios.pool import process_pool, start_method
+from scenarios.pool import NATIVE_THREAD_MODULES, process_pool, start_method
 
 
 def _loaded(name: str) -> bool:
@@ -21,6 +21,8 @@ def _loaded(name: str) -> bool:
                     reason="no fork on this platform")
 def test_fork_only_while_this_process_runs_one_thread(monkeypatch):
     """Asserts that fork is chosen single-threaded and forkserver once another thread runs."""
+    for name in NATIVE_THREAD_MODULES:  # imported by earlier tests (e.g. the rerun recorder)
+        monkeypatch.delitem(sys.modules, name, raising=False)
     monkeypatch.setattr(threading, "active_count", lambda: 1)
     assert start_method() == "fork"
     monkeypatch.setattr(threading, "active_count", lambda: 2)  # e.g. a tqdm monitor thread
