@@ -10,6 +10,7 @@ import pytest
 
 import wheelchair_env  # noqa: F401  (registers the env)
 from controllers import as_policy, make_controller
+from controllers.gravity import GravityParams
 from wheelchair_env.env import WheelchairEnv
 from wheelchair_env.faults import gyro_noise_burst
 from wheelchair_env.push import PushStrokes
@@ -145,21 +146,34 @@ def _run_fast(seconds, terrain="flat", push="none", **params):
 
 
 def test_steady_motor_torque_on_the_ramp_grows_with_bd():
-    """Asserts the no-push torque on the 1:12 ramp is Bd/(B+Bd)·|d| (10 %) for Bd 20, 40, 80.
+    """Asserts the no-push torque on the 1:12 ramp is Bd/(B+Bd)·|d| (10 %) for Bd 10, 20, 40,
+    80, and the creep speed d/(B+Bd) (10 %).
 
-    So it grows with Bd (the gravity the motors take over). 3 s: the slowest case, Bd = 20, has
-    (J+Jd)/(B+Bd) = 0.7 s, settled after 4τ; 10 % for the rolling losses the summary's Bf does
-    not hold. Measured: 23.7, 24.4, 24.7 N·m against 22.8, 24.3, 24.6. (Bd = 10 is not used:
-    it creeps back at 0.7 m/s and its torque, 21.0 N·m at 3 s, fell to 19.4 at 4 s against
-    22.8 predicted — open, see the report of issue 3.)
+    So it grows with Bd (the gravity the motors take over; checked where the predicted steps,
+    4 % and 2 %, exceed the noise of the mean: 10 < 20 < 40). Each run lasts 6 closed-loop time
+    constants (J+Jd)/(B+Bd) (1.3 s for Bd = 10, 0.7 s for Bd = 20), at least 3 s, and the
+    mean is taken over the last of them (residue of the step response < 1 %); 10 % for the
+    rolling losses the summary's Bf does not hold. Measured: 22.5, 23.7, 24.4, 24.4 N·m against
+    22.8, 23.8, 24.3, 24.6; −2.30, −1.21, −0.63, −0.32 rad/s against −2.28, −1.19, −0.61,
+    −0.31. (An earlier version stopped Bd = 10 after 3 s, 2.2 time constants, and read its
+    unsettled 21 N·m as a shortfall.)
     """
     torques = []
-    for bd in (20.0, 40.0, 80.0):
-        rows, chair = _run_fast(3.0, terrain="ramp", lateral=False, damping_nms=bd)
+    for bd in (10.0, 20.0, 40.0, 80.0):
+        params = GravityParams(damping_nms=bd)
+        probe = WheelchairEnv(terrain="ramp", push="none", control_hz=500.0).chair
+        tau = (probe.wheel_axis_inertia_kgm2 + params.inertia_kgm2) / (
+            probe.wheel_axis_damping_nms + bd)
+        n_last = round(tau * 500.0)
+        rows, chair = _run_fast(max(6.0 * tau, 3.0), terrain="ramp", lateral=False,
+                                damping_nms=bd)
         d = chair.total_mass_kg * chair.gravity_m_s2 * chair.wheel_radius_m * math.sin(
             math.atan(1.0 / 12.0))
-        torque = np.mean([np.sum(r["motor_torque_nm"]) for r in rows[-250:]])
-        assert torque == pytest.approx(bd / (chair.wheel_axis_damping_nms + bd) * d, rel=0.10)
+        b = chair.wheel_axis_damping_nms
+        torque = np.mean([np.sum(r["motor_torque_nm"]) for r in rows[-n_last:]])
+        speed = np.mean([np.mean(r["wheel_speed_rad_s"]) for r in rows[-n_last:]])
+        assert torque == pytest.approx(bd / (b + bd) * d, rel=0.10)
+        assert speed == pytest.approx(-d / (b + bd), rel=0.10)
         torques.append(torque)
     assert torques[0] < torques[1] < torques[2]
 
