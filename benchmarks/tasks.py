@@ -3,11 +3,11 @@
 Part 1 steps each task through ``gymnasium.make`` (TimeLimit/OrderEnforcing/PassiveEnvChecker
 wrappers included, as users run it) with motors off, and the ``paper`` controller's cost on top.
 Part 2 times ``scenarios.bench_command.bench`` (all six tasks × the given policies × episodes,
-full-length by default: 6 × 2 × 2 = 24 episodes, ≈ 25 s on one idle core) with ``--jobs 1``
+full-length by default: 6 × 2 × 1 = 12 episodes, ≈ 12 s on one idle core) with ``--jobs 1``
 and with ``--jobs 2`` on the same workload, checks that the results are identical and prints
 both wall times, their ratio and the CPU seconds of each (parent for ``--jobs 1``, workers for
-``--jobs 2``); then, in the same round, the same-work reference (12 of those episodes done by
-two independent processes, no pool: what the machine gives this work). Rounds alternate the
+``--jobs 2``); then, in the same round, the same-work reference (the same episodes, half each
+in two independent processes, no pool: what the machine gives this work). Rounds alternate the
 measurements (this VM's two-process throughput swings within minutes, see
 ``benchmarks/sweep.py``); the median of the rounds is the result, next to the bare ``mj_step``
 two-process ratio. Whole episodes run in worker processes, so the target on 2 free cores is a
@@ -18,7 +18,7 @@ costs more than one 1 kHz step, so vectorisation is for API compatibility and pr
 whole episodes are for speed.
 
 Run from the repository root: ``python benchmarks/tasks.py [--steps N] [--episodes N]
-[--bench-steps N] [--rounds N] [--skip-steps]`` (or ``python -m benchmarks.tasks``); ≈ 3-4 min
+[--bench-steps N] [--rounds N] [--skip-steps]`` (or ``python -m benchmarks.tasks``); ≈ 3 min
 in all on 2 idle cores. Wall times are only meaningful on an otherwise idle machine.
 """
 
@@ -41,9 +41,6 @@ try:  # python -m benchmarks.tasks (repository root on sys.path)
     from benchmarks.parallel_reference import CpuClock, hardware_line, same_work_ratio
 except ImportError:  # python benchmarks/tasks.py (this folder on sys.path)
     from parallel_reference import CpuClock, hardware_line, same_work_ratio
-
-REFERENCE_EPISODES = 12
-"""Episodes of the bench workload in the same-work reference (spread over every task)."""
 
 
 def steps_per_second(env_id: str, steps: int, policy: str | None) -> float:
@@ -100,14 +97,13 @@ def bench_speedup(policies: list[str], episodes: int, steps: int | None, rounds:
             raise SystemExit("bench results differ between --jobs 1 and --jobs 2")
         c1 = cpus[1][0]
         parent, workers = cpus[2]
-        subset = units[::max(1, len(units) // REFERENCE_EPISODES)][:REFERENCE_EPISODES]
-        _, _, reference = same_work_ratio(lambda us: run_units(us, jobs=1), subset)
+        _, _, reference = same_work_ratio(lambda us: run_units(us, jobs=1), units)
         ratios.append(walls[1] / walls[2])
         references.append(reference)
         print(f"round {r + 1}: --jobs 1 {walls[1]:.1f} s, --jobs 2 {walls[2]:.1f} s, speed-up "
               f"{walls[1] / walls[2]:.2f}× | CPU: --jobs 1 {c1:.2f} s, workers {workers:.2f} s "
               f"({workers / c1:.3f}×), parent {parent:.2f} s | same-work reference "
-              f"({len(subset)} episodes) {reference:.2f}×")
+              f"{reference:.2f}×")
     print(f"median of {rounds} rounds: bench speed-up {statistics.median(ratios):.2f}× (target "
           f"≥ 1.8×), same-work reference {statistics.median(references):.2f}×")
     print(hardware_line())
@@ -116,7 +112,7 @@ def bench_speedup(policies: list[str], episodes: int, steps: int | None, rounds:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--steps", type=int, default=5000, help="steps per task (part 1)")
-    parser.add_argument("--episodes", type=int, default=2,
+    parser.add_argument("--episodes", type=int, default=1,
                         help="bench episodes per task and policy (part 2)")
     parser.add_argument("--bench-steps", type=int, default=None,
                         help="max steps per bench episode (part 2; default: full length)")
