@@ -394,3 +394,19 @@ def test_pickled_suite_continues_mid_block_and_reset_discards_the_block():
     assert np.array_equal(run(s, NOISE_BLOCK)["gyro"], run(clone, NOISE_BLOCK)["gyro"])
     s.reset(np.random.default_rng(9))
     assert np.array_equal(run(s, 10)["gyro"], first)
+
+
+@pytest.mark.parametrize("faults", [(), (gyro_noise_burst(start_s=0.0),),
+                                    (Dropout(channel="accelerometer", start_s=0.002),)])
+def test_sample_values_equals_measure_with_and_without_faults(faults):
+    """Asserts that sample_values (the floats the env packs) are the readings of measure, bit
+    for bit (NaN where a channel dropped out), on the plain path and on the faulty one."""
+    cfg = dataclasses.replace(SensorConfig(), faults=faults)
+    a, b = suite(cfg, 6), suite(cfg, 6)
+    for k in range(5):
+        v = [0.5 + k, -0.7, 0.1, -0.2, 0.3, 1.0, -2.0, G, 30.0, -5.0]
+        x = np.array(a.sample_values(k * DT, v))
+        y = b.measure(k * DT, truth(v[0:2], v[2:5], v[5:8], v[8:10]))
+        np.testing.assert_array_equal(x, np.concatenate([y[n] for n in CHANNEL_SIZES]))
+    if faults and isinstance(faults[0], Dropout):
+        assert np.isnan(x[5:8]).all()

@@ -29,9 +29,10 @@ The generator is thus up to ``NOISE_BLOCK`` samples ahead: anything else drawing
 an episode (e.g. a push function handed the generator at reset) gets later numbers than with
 per-sample draws; runs stay deterministic per seed. With faults, each sample draws its own
 numbers (bursts add draws). Measured cost per sample (callgrind, CPython 3.11, numpy 2.4,
-default config): :meth:`SensorSuite.measure_values` (the env's hot path, Python floats) ≈ 21k
-instructions, of which ≈ 12k create the array, its four views and the dict, and ≈ 3.6k are the
-block draw spread over its samples; the faulty path takes about a dozen numpy calls on 2- to
+default config): :meth:`SensorSuite.sample_values` (the env's hot path: Python floats in and
+out, the env packs them with its own values into one buffer) ≈ 11k instructions, the block
+draw spread over its samples included; :meth:`SensorSuite.measure_values` adds ≈ 10k for the
+array, its four views and the dict; the faulty path takes about a dozen numpy calls on 2- to
 10-element arrays, each ≈ 0.5-1 µs.
 """
 
@@ -316,7 +317,7 @@ class SensorSuite:
                 self._dropout.append((f, _slot(f)))
             else:
                 raise ConfigError("faults", f, "BiasStep, NoiseBurst, Stuck or Dropout")
-        # Without faults, one sample is computed on Python floats (`measure_values`): a dozen
+        # Without faults, one sample is computed on Python floats (`sample_values`): a dozen
         # numpy calls on 10-element arrays cost more than the physics step they follow. The
         # arithmetic is the same, in the same order, so the two paths agree bit for bit.
         self._plain = not (self._additive or self._stuck or self._dropout)
@@ -411,7 +412,7 @@ class SensorSuite:
 
         The layout is encoder (2), gyro (3), accelerometer (3), push-rim torque (2). ``y`` is
         modified in place and becomes the buffer of the returned readings: pass a fresh array.
-        No dataclass, no concatenation (the env itself uses :meth:`measure_values`).
+        No dataclass, no concatenation (the env itself uses :meth:`sample_values`).
         """
         rng = self._rng
         if rng is None:
