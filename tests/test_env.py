@@ -341,3 +341,32 @@ def test_a_float32_action_steps_exactly_as_the_same_float64_action():
     np.testing.assert_array_equal(runs[0], runs[1])
     with pytest.raises(ValueError, match="shape"):
         env.step(np.zeros(3, dtype=np.float32))
+
+
+def test_reset_options_start_the_chair_rolling_at_the_given_speed_and_heading():
+    """Asserts that reset(options=...) gives info speed and heading equal to the options (the
+    chair is released rolling, so on flat ground they read back to round-off, 1e-9), that the
+    chair keeps rolling, and that no options mean a start at rest."""
+    env = WheelchairEnv(terrain="flat", push="none", sensors="ideal")
+    _, info = env.reset(seed=0, options={"initial_speed_m_s": 0.8, "initial_heading_rad": 0.1})
+    assert info["forward_speed_m_s"] == pytest.approx(0.8, abs=1e-9)
+    assert info["heading_rad"] == pytest.approx(0.1, abs=1e-6)  # settled yaw creep ≈ 1e-7
+    assert np.mean(info["wheel_speed_rad_s"]) == pytest.approx(0.8 / env.chair.wheel_radius_m,
+                                                               rel=1e-6)
+    for _ in range(200):
+        _, _, _, _, info = env.step(np.zeros(2))
+    assert info["forward_speed_m_s"] > 0.7  # 0.2 s of rolling drag loses a few per cent
+    _, info = env.reset(seed=0)
+    assert abs(info["forward_speed_m_s"]) < 1e-3
+
+
+@pytest.mark.parametrize("options, field", [
+    ({"initial_speed_m_s": 5.0}, "options.initial_speed_m_s"),
+    ({"initial_heading_rad": 2.0}, "options.initial_heading_rad"),
+    ({"rider": None}, "options.rider"),
+])
+def test_bad_reset_options_raise_config_error_naming_the_key(options, field):
+    """Asserts that an unknown or out-of-range reset option is refused, naming it."""
+    env = WheelchairEnv()
+    with pytest.raises(ConfigError, match=field):
+        env.reset(seed=0, options=options)

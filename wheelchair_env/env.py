@@ -44,6 +44,28 @@ _WHEEL_SPEED, _PUSH_TORQUE, _MOTOR_TORQUE = slice(10, 12), slice(12, 14), slice(
 _WARNINGS = tuple(mujoco.mjtWarning(i).name for i in range(int(mujoco.mjtWarning.mjNWARNING)))
 
 
+RESET_OPTIONS: tuple[str, ...] = ("initial_speed_m_s", "initial_heading_rad")
+"""Keys of ``WheelchairEnv.reset(options=...)``: a rolling start."""
+
+MAX_INITIAL_SPEED_M_S = 3.0
+"""Largest rolling-start speed, m/s: above a running pace, beyond any manual chair in use."""
+
+
+def _start_options(options: Mapping[str, Any] | None) -> tuple[float, float]:
+    """(speed, m/s; heading, rad) of a rolling start from ``reset``'s options, validated."""
+    opts = dict(options or {})
+    unknown = sorted(set(opts) - set(RESET_OPTIONS))
+    if unknown:
+        raise ConfigError(f"options.{unknown[0]}", opts[unknown[0]],
+                          "keys " + ", ".join(RESET_OPTIONS))
+    speed = float(opts.get("initial_speed_m_s", 0.0))
+    heading = float(opts.get("initial_heading_rad", 0.0))
+    check_range("options.initial_speed_m_s", speed, -MAX_INITIAL_SPEED_M_S,
+                MAX_INITIAL_SPEED_M_S, "m/s")
+    check_range("options.initial_heading_rad", heading, -math.pi / 2, math.pi / 2, "rad")
+    return speed, heading
+
+
 class WheelchairEnv(gym.Env):
     """A power-assisted manual wheelchair with rider, driven by its hub motors.
 
@@ -86,6 +108,8 @@ class WheelchairEnv(gym.Env):
     ## Starting State
     The chair stands at rest on the terrain at path coordinate 0 (on the slope for ``ramp``),
     settled for 0.3 s with its parking brakes on, which are then released; the clock reads 0.
+    ``reset(options={"initial_speed_m_s": v, "initial_heading_rad": h})`` starts it rolling
+    instead (turned by h about the surface normal, + left; speed v, + forward).
 
     ## Episode End
     ``terminated`` when the chair has tipped (θp > θtip + 0.35 rad, or the push handles,
@@ -234,9 +258,21 @@ class WheelchairEnv(gym.Env):
     # --- Gymnasium API ------------------------------------------------------------------
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Place the chair at the start, settle it braked, release it; see "Starting State".
+
+        Args:
+            seed: seeds ``np_random`` (sensor noise, and any randomness of the push model).
+            options: a rolling start, ``{"initial_speed_m_s": v, "initial_heading_rad": h}``
+                (either may be left out, default 0): the settled chair is turned by ``h``
+                about the surface normal (+ left, |h| ≤ π/2) and set rolling at ``v`` m/s
+                (+ forward, |v| ≤ 3 m/s), wheels rolling without slip.
+        """
         super().reset(seed=seed)
+        speed, heading = _start_options(options)
         self.physics.place_at_start(0.0)
         self.physics.settle()
+        if speed != 0.0 or heading != 0.0:
+            self.physics.set_rolling(speed, heading)
         self.sensors.reset(self.np_random)
         self.push_model.reset(self.np_random)
         self._push = (0.0, 0.0)
@@ -370,20 +406,6 @@ class WheelchairEnv(gym.Env):
         numbers = self._warning_numbers
         found = [_WARNINGS[i] for i in range(len(numbers)) if numbers[i] > 0]
         return ", ".join(found) if found else "simulation reset by MuJoCo (bad state)"
-
-    def _observe(self) -> dict[str, np.ndarray]:
-        """Sensor readings from the truth: hinge angles, IMU, and the applied push torque."""
-        truth = self._truth_get(self._sensordata.tolist()) + self._push
-        self._sample = self.sensors.sample_values(self.data.time, truth)
-        return self._obs_and_info(self._sample)[0]
-
-    def _info(
-        self, angles: tuple[float, float, float], *, tipped: bool, error: str | None
-    ) -> dict[str, Any]:
-        """``info`` of the current state, with the readings of the last :meth:`_observe`."""
-        pitch, roll, heading = angles
-        return self._outputs(self._sample, self._sensordata.tolist(), self.data.time, pitch,
-                             roll, heading, tipped, error)[2]
 
     def _obs_and_info(self, sample: tuple[float, ...]) -> tuple[dict[str, np.ndarray],
                                                                   dict[str, Any]]:

@@ -132,6 +132,29 @@ class ChairPhysics:
         d.time = 0.0
         mujoco.mj_forward(self.model, d)
 
+    def set_rolling(self, speed_m_s: float, heading_rad: float) -> None:
+        """Turn the chair by ``heading_rad`` about the surface normal at the axle (+ left) and
+        set it rolling at ``speed_m_s`` along its heading (+ forward), every wheel rolling
+        without slip; the rest of the state (pose, clock) is kept. Call after :meth:`settle`.
+        """
+        m, d = self.model, self.data
+        q, v = self.root_qpos, self.root_dof
+        _, rot = self.terrain.surface_frame(float(self.axle_position()[0]))
+        turn = np.zeros(4)
+        mujoco.mju_axisAngle2Quat(turn, rot[:, 2], heading_rad)
+        quat = np.zeros(4)
+        mujoco.mju_mulQuat(quat, turn, d.qpos[q + 3:q + 7].copy())
+        d.qpos[q + 3:q + 7] = quat
+        c, s = math.cos(heading_rad), math.sin(heading_rad)
+        forward = c * rot[:, 0] + s * rot[:, 1]
+        d.qvel[:] = 0.0
+        d.qvel[v:v + 3] = speed_m_s * forward  # free joint: linear velocity in world axes
+        d.qvel[self.wheel_dof] = speed_m_s / self.summary.wheel_radius_m
+        for joint, geom in zip(names.CASTER_WHEEL_JOINTS, names.CASTER_WHEEL_GEOMS,
+                               strict=True):
+            d.qvel[m.joint(joint).dofadr[0]] = speed_m_s / float(m.geom(geom).size[0])
+        mujoco.mj_forward(m, d)
+
     # --- truth -----------------------------------------------------------------------------
 
     def frame_angles(self) -> tuple[float, float, float]:

@@ -5,23 +5,18 @@
 reward, a success flag, and the task's own termination. Physics, sensors and the observation are
 the env's. The six registered tasks (``wheelchair_env.tasks.envs``) differ only in their spec.
 
-The drawn rider is put in with the env's public :meth:`WheelchairEnv.set_rider` (in place, no
-recompile). Coupling to the base class: until ``WheelchairEnv.reset`` takes start options
-(``initial_speed_m_s``, ``initial_heading_rad``), this class re-reads the sensors after the
-rolling release (``_observe``, ``_info``); those are the only private members it touches.
+Only public parts of the base env are used: the drawn rider is put in with
+:meth:`WheelchairEnv.set_rider` (in place, no recompile), and the drawn speed and heading are
+the base env's rolling-start options of ``reset``.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import replace
 from typing import Any
 
 import gymnasium as gym
-import mujoco
-import numpy as np
 
-from wheelchair_env import names
 from wheelchair_env.chair_config import ChairConfig, RiderConfig
 from wheelchair_env.env import WheelchairEnv
 from wheelchair_env.errors import ConfigError, check_range
@@ -114,12 +109,9 @@ class WheelchairTaskEnv(WheelchairEnv):
             self.push_model = replace(push, phase_s=phase)
         self.start = draw
 
-        obs, info = super().reset(seed=None)
-        if draw.initial_speed_m_s != 0.0 or draw.initial_heading_rad != 0.0:
-            self._release(draw.initial_speed_m_s, draw.initial_heading_rad)
-            self.sensors.reset(self.np_random)
-            obs = self._observe()
-            info = self._info(self.physics.frame_angles(), tipped=False, error=None)
+        obs, info = super().reset(seed=None, options={
+            "initial_speed_m_s": draw.initial_speed_m_s,
+            "initial_heading_rad": draw.initial_heading_rad})
         self.episode_stats.start(info)
         for key in _BASE_REWARD_KEYS:
             del info[key]
@@ -156,26 +148,3 @@ class WheelchairTaskEnv(WheelchairEnv):
         finished = finish is not None and stats.distance_m >= finish
         info["is_success"] = self.task.success(stats)
         return obs, reward, bool(terminated or finished), truncated, info
-
-    # --- parts ----------------------------------------------------------------------------
-
-    def _release(self, speed_m_s: float, heading_rad: float) -> None:
-        """Turn the settled chair by ``heading_rad`` about the surface normal at the axle (+
-        left) and set it rolling at ``speed_m_s`` (+ forward), wheels rolling without slip."""
-        ph, m, d = self.physics, self.model, self.data
-        q, v = ph.root_qpos, ph.root_dof
-        _, rot = self.terrain.surface_frame(float(ph.axle_position()[0]))
-        turn = np.zeros(4)
-        mujoco.mju_axisAngle2Quat(turn, rot[:, 2], heading_rad)
-        quat = np.zeros(4)
-        mujoco.mju_mulQuat(quat, turn, d.qpos[q + 3:q + 7].copy())
-        d.qpos[q + 3:q + 7] = quat
-        c, s = math.cos(heading_rad), math.sin(heading_rad)
-        forward = c * rot[:, 0] + s * rot[:, 1]
-        d.qvel[:] = 0.0
-        d.qvel[v:v + 3] = speed_m_s * forward  # free joint: linear velocity in world axes
-        d.qvel[ph.wheel_dof] = speed_m_s / self.chair.wheel_radius_m
-        for joint, geom in zip(names.CASTER_WHEEL_JOINTS, names.CASTER_WHEEL_GEOMS,
-                               strict=True):
-            d.qvel[m.joint(joint).dofadr[0]] = speed_m_s / float(m.geom(geom).size[0])
-        mujoco.mj_forward(m, d)
