@@ -207,7 +207,6 @@ class WheelchairEnv(gym.Env):
         self._piece: Piece | None = None  # terrain piece under the axle at the last step
         self._piece_cos = 1.0  # cos(its slope)
         self._obs: dict[str, np.ndarray] = {}
-        self._sample: tuple[float, ...] = ()  # the 10 readings of the last observation
         self._push: tuple[float, float] = (0.0, 0.0)  # rider's hand-rim torque, N·m
         self._action: tuple[float, float] = (0.0, 0.0)  # applied motor command, fraction
         self._distance = 0.0
@@ -282,8 +281,7 @@ class WheelchairEnv(gym.Env):
         x = float(self.physics.axle_position()[0])
         self._distance = self.terrain.distance_along(x)
         truth = self._truth_get(self._sensordata.tolist()) + self._push
-        self._sample = self.sensors.sample_values(self.data.time, truth)
-        self._obs, info = self._obs_and_info(self._sample)
+        self._obs, info = self._obs_and_info(self.sensors.sample_values(self.data.time, truth))
         return self._obs, info
 
     def step(self, action):
@@ -331,7 +329,7 @@ class WheelchairEnv(gym.Env):
                       or s[f0] > 0 or s[f1] > 0 or s[f2] > 0 or s[f3] > 0)
         else:
             tipped = False
-        self._sample = m = self.sensors.sample_values(t1, self._truth_get(s) + push)
+        m = self.sensors.sample_values(t1, self._truth_get(s) + push)
         obs, reward, info = self._outputs(m, s, t1, pitch, _atan2(r7, r8), _atan2(r3, r0),
                                           tipped, error)
         self._obs = obs
