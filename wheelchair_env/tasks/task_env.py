@@ -18,6 +18,7 @@ from typing import Any
 import gymnasium as gym
 
 from wheelchair_env.chair_config import ChairConfig, RiderConfig
+from wheelchair_env.env import RESET_OPTIONS as ROLLING_START_OPTIONS
 from wheelchair_env.env import WheelchairEnv
 from wheelchair_env.errors import ConfigError, check_range
 from wheelchair_env.push import PushStrokes
@@ -27,9 +28,9 @@ from wheelchair_env.tasks.randomization import EpisodeDraw, Randomization
 from wheelchair_env.tasks.rewards import StepView
 from wheelchair_env.tasks.specs import CONTROL_HZ, TaskSpec, get_task
 
-RESET_OPTIONS: tuple[str, ...] = ("rider", "push_phase_s", "initial_speed_m_s",
-                                  "initial_heading_rad")
-"""Keys of ``reset(options=...)`` that override one drawn part of the start."""
+RESET_OPTIONS: tuple[str, ...] = ("rider", "push_phase_s", *ROLLING_START_OPTIONS)
+"""Keys of ``reset(options=...)`` that override one drawn part of the start (the rolling-start
+keys are the base env's)."""
 
 _BASE_REWARD_KEYS = ("reward_progress", "reward_rider_effort", "reward_tip")
 
