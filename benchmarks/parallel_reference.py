@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import multiprocessing
 import resource
+import statistics
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -130,13 +131,39 @@ def same_work_ratio(work: Callable[[Sequence[Any]], object],
     return serial, parallel, serial / parallel
 
 
-def same_work_line(work: Callable[[Sequence[Any]], object], items: Sequence[Any],
-                   what: str) -> str:
-    """One line with :func:`same_work_ratio` of ``items``, measured now."""
-    serial, parallel, ratio = same_work_ratio(work, items)
-    return (f"same-work reference, {len(items)} {what} in two independent processes: one "
-            f"process {serial:.2f} s, two at once {parallel:.2f} s, ratio {ratio:.2f}× (the "
-            "most any scheduler gets from this machine for this work)")
+def alternating_rounds(what: str, run: Callable[[int], object], jobs: int, rounds: int,
+                       reference: Callable[[], float]) -> None:
+    """Time ``run(1)`` against ``run(jobs)``, then ``reference()`` (a same-work ratio), in each
+    of ``rounds`` rounds; print each round and the medians.
+
+    ``run(j)`` does the benchmark's whole workload with ``j`` jobs and returns something the
+    two runs must agree on exactly (rows, or the repr of the results); a difference stops the
+    benchmark. Rounds alternate the three measurements because this VM's two-process
+    throughput swings within minutes: each round compares like with like, and the median
+    keeps one bad phase from deciding.
+    """
+    ratios, references = [], []
+    for r in range(rounds):
+        walls, cpus, results = {}, {}, {}
+        for j in (1, jobs):
+            clock = CpuClock().start()
+            results[j] = run(j)
+            walls[j], own, children = clock.read()
+            cpus[j] = (own, children)
+        if results[1] != results[jobs]:
+            raise SystemExit(f"{what} results differ between --jobs 1 and --jobs {jobs}")
+        t1, tn = walls[1], walls[jobs]
+        c1 = cpus[1][0]
+        parent, workers = cpus[jobs]
+        ratio = reference()
+        ratios.append(t1 / tn)
+        references.append(ratio)
+        print(f"round {r + 1}: --jobs 1 {t1:.2f} s, --jobs {jobs} {tn:.2f} s, speed-up "
+              f"{t1 / tn:.2f}× | CPU: --jobs 1 {c1:.2f} s, workers {workers:.2f} s "
+              f"({workers / c1:.3f}×), parent {parent:.2f} s | same-work reference "
+              f"{ratio:.2f}×")
+    print(f"median of {rounds} rounds: {what} speed-up {statistics.median(ratios):.2f}× "
+          f"(target ≥ 1.8×), same-work reference {statistics.median(references):.2f}×")
 
 
 @dataclass

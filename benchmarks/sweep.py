@@ -23,7 +23,6 @@ a ``sweep`` command has them by its first run either way.
 from __future__ import annotations
 
 import argparse
-import statistics
 import tempfile
 from pathlib import Path
 
@@ -32,9 +31,9 @@ from scenarios.pool import start_method, warm_up
 from scenarios.sweep import SWEEP_WORKER_MODULES, plan_sweep, run_point, run_sweep
 
 try:  # python -m benchmarks.sweep (repository root on sys.path)
-    from benchmarks.parallel_reference import CpuClock, hardware_line, same_work_ratio
+    from benchmarks.parallel_reference import alternating_rounds, hardware_line, same_work_ratio
 except ImportError:  # python benchmarks/sweep.py (this folder on sys.path)
-    from parallel_reference import CpuClock, hardware_line, same_work_ratio
+    from parallel_reference import alternating_rounds, hardware_line, same_work_ratio
 
 
 def main() -> None:
@@ -60,30 +59,13 @@ def main() -> None:
     warm_up(SWEEP_WORKER_MODULES)
     print(f"start method for --jobs {a.jobs}: {start_method()}; {len(plan)} runs of "
           f"{a.duration:g} s per round")
-    ratios, references = [], []
-    for r in range(a.rounds):
-        walls, cpus, rows = {}, {}, {}
-        for jobs in (1, a.jobs):
-            with tempfile.TemporaryDirectory() as d:
-                clock = CpuClock().start()
-                rows[jobs] = run_sweep(scenario, grid, Path(d), seeds=a.seeds, fixed=fixed,
-                                       jobs=jobs)
-                walls[jobs], own, children = clock.read()
-                cpus[jobs] = (own, children)
-        if rows[1] != rows[a.jobs]:
-            raise SystemExit("results differ between --jobs values")
-        t1, tn = walls[1], walls[a.jobs]
-        c1 = cpus[1][0]
-        parent, workers = cpus[a.jobs]
-        _, _, reference = same_work_ratio(work, plan[: max(2, len(plan) // 2)])
-        ratios.append(t1 / tn)
-        references.append(reference)
-        print(f"round {r + 1}: --jobs 1 {t1:.2f} s, --jobs {a.jobs} {tn:.2f} s, speed-up "
-              f"{t1 / tn:.2f}× | CPU: --jobs 1 {c1:.2f} s, workers {workers:.2f} s "
-              f"({workers / c1:.3f}×), parent {parent:.2f} s | same-work reference "
-              f"{reference:.2f}×")
-    print(f"median of {a.rounds} rounds: sweep speed-up {statistics.median(ratios):.2f}× "
-          f"(target ≥ 1.8×), same-work reference {statistics.median(references):.2f}×")
+
+    def run(jobs):
+        with tempfile.TemporaryDirectory() as d:
+            return run_sweep(scenario, grid, Path(d), seeds=a.seeds, fixed=fixed, jobs=jobs)
+
+    half = plan[: max(2, len(plan) // 2)]
+    alternating_rounds("sweep", run, a.jobs, a.rounds, lambda: same_work_ratio(work, half)[2])
     print(hardware_line())
 
 

@@ -25,7 +25,6 @@ in all on 2 idle cores. Wall times are only meaningful on an otherwise idle mach
 from __future__ import annotations
 
 import argparse
-import statistics
 import time
 
 import gymnasium as gym
@@ -38,9 +37,9 @@ from scenarios.pool import WARM_MODULES, start_method, warm_up
 from wheelchair_env.tasks import TASK_IDS, register_tasks
 
 try:  # python -m benchmarks.tasks (repository root on sys.path)
-    from benchmarks.parallel_reference import CpuClock, hardware_line, same_work_ratio
+    from benchmarks.parallel_reference import alternating_rounds, hardware_line, same_work_ratio
 except ImportError:  # python benchmarks/tasks.py (this folder on sys.path)
-    from parallel_reference import CpuClock, hardware_line, same_work_ratio
+    from parallel_reference import alternating_rounds, hardware_line, same_work_ratio
 
 
 def steps_per_second(env_id: str, steps: int, policy: str | None) -> float:
@@ -85,27 +84,12 @@ def bench_speedup(policies: list[str], episodes: int, steps: int | None, rounds:
           "per round")
     # The same episodes as bench (task-major, then policy, then seed).
     units = [(p, t, i, steps, {}) for t in TASK_IDS for p in policies for i in range(episodes)]
-    ratios, references = [], []
-    for r in range(rounds):
-        walls, cpus, results = {}, {}, {}
-        for jobs in (1, 2):
-            clock = CpuClock().start()
-            results[jobs] = bench(TASK_IDS, policies, episodes, 0, jobs, steps)
-            walls[jobs], own, children = clock.read()
-            cpus[jobs] = (own, children)
-        if repr(results[1]) != repr(results[2]):  # repr: exact floats, and NaN equals NaN
-            raise SystemExit("bench results differ between --jobs 1 and --jobs 2")
-        c1 = cpus[1][0]
-        parent, workers = cpus[2]
-        _, _, reference = same_work_ratio(lambda us: run_units(us, jobs=1), units)
-        ratios.append(walls[1] / walls[2])
-        references.append(reference)
-        print(f"round {r + 1}: --jobs 1 {walls[1]:.1f} s, --jobs 2 {walls[2]:.1f} s, speed-up "
-              f"{walls[1] / walls[2]:.2f}× | CPU: --jobs 1 {c1:.2f} s, workers {workers:.2f} s "
-              f"({workers / c1:.3f}×), parent {parent:.2f} s | same-work reference "
-              f"{reference:.2f}×")
-    print(f"median of {rounds} rounds: bench speed-up {statistics.median(ratios):.2f}× (target "
-          f"≥ 1.8×), same-work reference {statistics.median(references):.2f}×")
+
+    def run(jobs):  # repr: exact floats, and NaN equals NaN
+        return repr(bench(TASK_IDS, policies, episodes, 0, jobs, steps))
+
+    alternating_rounds("bench", run, 2, rounds,
+                       lambda: same_work_ratio(lambda us: run_units(us, jobs=1), units)[2])
     print(hardware_line())
 
 
