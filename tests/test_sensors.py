@@ -367,8 +367,8 @@ def test_block_drawn_noise_equals_one_sample_at_a_time_across_block_boundaries(c
 
 
 def test_measure_values_equals_measure_and_saturates():
-    """Asserts that measure_values (the env's float path) matches measure bit for bit, inside
-    and beyond the full scales, and leaves its input unchanged."""
+    """Asserts that measure_values (Python floats in, arrays out) matches measure bit for bit,
+    inside and beyond the full scales, and leaves its input unchanged."""
     cfg = SensorConfig()
     a, b = suite(cfg, 4), suite(cfg, 4)
     for scale in (1.0, 1e3):
