@@ -28,7 +28,7 @@ _LAG = ("rise_time_constant_s", "fall_time_constant_s", "switch_deadband_nm", "m
 _SPEED = ("speed_limit", "full_assist_below_m_s", "no_assist_above_m_s")
 _GRAVITY = {"damping_nms": "Bd", "inertia_kgm2": "Jd", "stiffness_nm_rad": "Kd",
             "nominal_inertia_kgm2": None, "nominal_damping_nms": None, "realisation": None,
-            "anti_windup": None}
+            "anti_windup": None, "derivative_filter_s": None}
 
 
 def _split(params: Mapping, allowed: set[str], name: str) -> None:

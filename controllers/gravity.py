@@ -32,8 +32,9 @@ rider stopped). Two standard measures, both on the direct form:
   limit and the motor room left by the assistance; not the anti-tip gate, see there), the
   nominal state ωn is reset
   so that the law gives exactly the delivered torque, Bd e + Jd (e − e₋₁)/dt + Kd ∫e = u_applied,
-  e = ωn − ω̂f. So Pn never runs away from the measured speed by more than the motors can make
-  up; with nothing delivered e relaxes to 0 with Jd/Bd = 0.125 s.
+  e = ωn − ω̂f (with the derivative filter, its output D = τ/(τ+dt)·D₋₁ + Jd/(τ+dt)·(e − e₋₁)
+  in place of the difference). So Pn never runs away from the measured speed by more than the
+  motors can make up; with nothing delivered e relaxes to 0 with Jd/Bd = 0.125 s.
 
 The reference r fed to Pn is the rider's push plus the assistance as the motor can give it
 (clipped to ± peak per wheel), not as commanded. When nothing is cut the back-calculation is
@@ -80,6 +81,16 @@ class GravityParams:
         anti_windup: clamp the compensation to ± peak motor torque per wheel and back-calculate
             the nominal model from the delivered torque (module docstring). Default True;
             False gives the unbounded law (kept to show the wind-up).
+        derivative_filter_s: τ, s, of the direct form's derivative term, Jd·s/(τ s + 1)
+            (a first-order roll-off, as any practical D term has). Default 0: the paper's Jd·s,
+            so the disturbance response is exactly eq. 11. Its price: the observer's speed noise
+            reaches the motor through Jd/dt (5000 N·m·s/rad at the defaults, 1 kHz); on a 1:12
+            ramp with no push the compensation torque has a standard deviation of 3.4 N·m
+            around its 24 N·m (measured, default sensors). τ = 0.01 s (a 16 Hz corner, 36 × the
+            disturbance response's own (B+Bd)/(2π(J+Jd)) ≈ 0.45 Hz) brings that to 0.7 N·m
+            with the same mean torque and creep speed; the response is then
+            1/(J s + B + Bd + Jd s/(τ s + 1)) (:func:`disturbance_response`), the same at DC and
+            ≈ 4° of phase from eq. 11 at 3 Hz. Direct form only.
     """
 
     damping_nms: float = 40.0
@@ -89,6 +100,7 @@ class GravityParams:
     nominal_damping_nms: float | None = None
     realisation: str = "direct"
     anti_windup: bool = True
+    derivative_filter_s: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.anti_windup, bool):
@@ -100,6 +112,11 @@ class GravityParams:
             check_range("nominal_inertia_kgm2", self.nominal_inertia_kgm2, 0.0, _INF, "kg·m²",
                         low_inclusive=False)
         check_choice("realisation", self.realisation, ("direct", "disturbance"))
+        check_range("derivative_filter_s", self.derivative_filter_s, 0.0, 1.0, "s")
+        if self.derivative_filter_s > 0.0 and self.realisation != "direct":
+            raise ConfigError("derivative_filter_s", self.derivative_filter_s,
+                              "0 with realisation 'disturbance' (it filters the direct form's "
+                              "Jd·s only)")
         if self.nominal_damping_nms is not None:
             check_range("nominal_damping_nms", self.nominal_damping_nms, 0.0, _INF, "N·m·s/rad")
 
@@ -118,11 +135,20 @@ def attenuation_filter(J: float, B: float, p: GravityParams) -> tuple[np.ndarray
 
 
 def disturbance_response(J: float, B: float, p: GravityParams) -> tuple[np.ndarray, np.ndarray]:
-    """Target closed loop d → ωf: 1/((J+Jd)s + B+Bd), or s/((J+Jd)s² + (B+Bd)s + Kd)."""
-    jd, bd, kd = p.inertia_kgm2, p.damping_nms, p.stiffness_nm_rad
-    if kd > 0.0:
-        return np.array([1.0, 0.0]), np.array([J + jd, B + bd, kd])
-    return np.array([1.0]), np.array([J + jd, B + bd])
+    """Target closed loop d → ωf, 1/(Pn⁻¹ + C), descending powers of s.
+
+    1/((J+Jd)s + B+Bd) (eq. 11), or s/((J+Jd)s² + (B+Bd)s + Kd) with Kd; with a derivative
+    filter τ (C = Jd s/(τ s + 1) + Bd + Kd/s) both are multiplied through by (τ s + 1).
+    """
+    jd, bd, kd, tau = p.inertia_kgm2, p.damping_nms, p.stiffness_nm_rad, p.derivative_filter_s
+    lag = np.array([tau, 1.0])  # τ s + 1
+    # (J s + B + Bd)(τ s + 1) + Jd s: with τ = 0 this is (J + Jd) s + B + Bd
+    den = np.polyadd(np.polymul([J, B + bd], lag), [jd, 0.0])
+    num = lag
+    if kd > 0.0:  # everything times s, plus Kd (τ s + 1)
+        num = np.polymul(lag, [1.0, 0.0])
+        den = np.polyadd(np.polymul(den, [1.0, 0.0]), kd * lag)
+    return np.trim_zeros(num, "f"), np.trim_zeros(den, "f")
 
 
 class AttenuationFilter:
@@ -165,7 +191,8 @@ class GravityCompensator:
 
     * ``"direct"`` (default): u = C (Pn r − ω̂f) = Bd e + Jd ė + Kd ∫e, e = ωn − ω̂f, with ωn
       (and θn) the nominal model Pn driven by the reference r (the push applied over the last
-      period + the last assistance), ė by a backward difference at the period, ∫e = θn − θ̂f.
+      period + the last assistance), ė by a backward difference at the period (rolled off
+      as Jd s/(τ s + 1) when ``derivative_filter_s`` = τ > 0), ∫e = θn − θ̂f.
     * ``"disturbance"``: u = −F(z) d̂f from the observer's disturbance estimate.
 
     Both give eq. 11 when the chair behaves like Pn. They differ in the real chair: the
@@ -190,7 +217,6 @@ class GravityCompensator:
         self._wn, self._thn = 0.0, 0.0
         self._e_prev = 0.0
         self._r_prev = 0.0
-        self._dt = 1.0
         # C(s) = Jd s + Bd + Kd/s (the frozen params, bound for the hot path)
         self._bd = self.params.damping_nms
         self._jd = self.params.inertia_kgm2
@@ -203,6 +229,8 @@ class GravityCompensator:
         self._w_hat = 0.0  # ω̂f and the Kd term of the last step (for the back-calculation)
         self._k_term = 0.0
         self._e_before = 0.0  # e of the step before the last
+        self._d_pole, self._d_span, self._d_gain = 0.0, 1.0, 0.0  # the Jd·s term (reset)
+        self._d_term = self._d_before = 0.0  # its output at the last and the step before, N·m
 
     def reset(self, chair, dt: float) -> None:
         """Discretise Pn (and F) at period dt (s); nominal J, B default to the chair's Jf, Bf."""
@@ -223,8 +251,14 @@ class GravityCompensator:
         self._wn, self._thn = 0.0, 0.0
         self._e_prev = 0.0
         self._r_prev = 0.0
-        self._dt = dt
         self._bd, self._jd, self._kd = p.damping_nms, p.inertia_kgm2, p.stiffness_nm_rad
+        # Jd·s/(τ s + 1) by a backward difference: D = τ/(τ+dt)·D₋₁ + Jd/(τ+dt)·(e − e₋₁);
+        # τ = 0 is the plain backward difference Jd (e − e₋₁)/dt, to the bit
+        tau = p.derivative_filter_s
+        self._d_pole = tau / (tau + dt)
+        self._d_span = tau + dt
+        self._d_gain = p.inertia_kgm2 / (tau + dt)
+        self._d_term = self._d_before = 0.0
         self._started = False
         if p.anti_windup:
             self._peak = chair.peak_motor_torque_nm
@@ -242,12 +276,15 @@ class GravityCompensator:
 
     def _back_calculate(self, u_applied: float) -> None:
         """Reset ωn so that the direct law gives ``u_applied`` (N·m) at the last step."""
-        p = self.params
-        gain = p.damping_nms + p.inertia_kgm2 / self._dt
+        g = self._d_gain
+        gain = self._bd + g
         if gain <= 0.0 or not math.isfinite(self._w_hat):
             return
-        e = (u_applied - self._k_term + p.inertia_kgm2 / self._dt * self._e_before) / gain
+        # u = Bd e + D + K with D = pole·D₋₁ + g (e − e₋₁): solved for e
+        d_rest = self._d_pole * self._d_before - g * self._e_before
+        e = (u_applied - self._k_term - d_rest) / gain
         self._e_prev = e
+        self._d_term = d_rest + g * e
         self._wn = self._w_hat + e
 
     def applied(self, left: float, right: float) -> None:
@@ -292,15 +329,18 @@ class GravityCompensator:
             self._thn = self._thn + c * wn + g_th * r
         e = self._wn - omega_hat
         e_prev = self._e_before = self._e_prev
-        de = (e - e_prev) / self._dt  # backward difference at the period
+        self._d_before = d_prev = self._d_term
+        d_term = self._d_term = self._d_pole * d_prev + self._jd * ((e - e_prev) / self._d_span)
         self._e_prev = e
         self._w_hat = omega_hat
         kd = self._kd
         k_term = self._k_term = kd * (self._thn - theta_hat) if kd > 0.0 else 0.0
-        u = self._bd * e + self._jd * de + k_term
+        u = self._bd * e + d_term + k_term
         if not -lim < u < lim:  # at or beyond the clamp, or NaN/inf (one test on the usual path)
-            if u - u != 0.0:  # NaN/inf estimate: no compensation
+            if u - u != 0.0:  # NaN/inf estimate: no compensation, and none carried on
                 u = 0.0
+                if self._d_term - self._d_term != 0.0:
+                    self._d_term = 0.0
             elif u > lim or u < -lim:
                 u = lim if u > lim else -lim
                 self._back_calculate(u)

@@ -135,10 +135,14 @@ PARAMS: tuple[Param, ...] = (
           _ctrl("inertia_kgm2"), 0.0, 100.0),
     Param("kd", "Kd, optional holding stiffness, N·m/rad (0 = off, as in the paper)", "float",
           _ctrl("stiffness_nm_rad"), 0.0, 1000.0),
+    Param("derivative_filter", "τ of the gravity compensator's Jd·s/(τs + 1), s "
+          "(0 = the paper's unfiltered Jd·s)", "float", _ctrl("derivative_filter_s"), 0.0, 1.0),
     Param("gravity", "gravity compensation (SPEC §5)", "onoff", _ctrl("gravity")),
     Param("lateral", "lateral (cross-slope) compensation (SPEC §6)", "onoff", _ctrl("lateral")),
-    Param("lateral_gain", "Kl, lateral compensation gain, dimensionless", "float",
-          _ctrl("lateral_gain"), 0.0, 1.0),
+    Param("lateral_stiffness", "KdΔ, lateral compensator stiffness on the wheel-angle "
+          "half-difference, N·m/rad", "float", _ctrl("lateral_stiffness_nm_rad"), 0.0, 1e4),
+    Param("lateral_damping", "BdΔ, lateral compensator damping on the wheel-speed "
+          "half-difference, N·m·s/rad", "float", _ctrl("lateral_damping_nms"), 0.0, 1e4),
     Param("law", "assistance-ratio law of controller paper", "choice", _ctrl("law"),
           choices=("phase_plane", "constant")),
     Param("encoder_form", "observer's encoder model (relative = physical, paper = eq. 5)",

@@ -178,6 +178,30 @@ def test_steady_motor_torque_on_the_ramp_grows_with_bd():
     assert torques[0] < torques[1] < torques[2]
 
 
+def test_derivative_filter_cuts_the_compensation_noise_but_not_its_mean_or_the_creep():
+    """Asserts that on the 1:12 ramp with no push, Jd·s/(τs + 1) with τ = 10 ms cuts the
+    standard deviation of the compensation torque at least 3× (measured 3.4 → 0.7 N·m) while
+    its mean and the creep speed stay within 1 % of the unfiltered law's (a derivative filter
+    leaves DC alone; 1 %: the two runs see different noise).
+
+    Both at 1 kHz (the noise path is Jd/dt); statistics over 2-6 s, after the take-up
+    ((J+Jd)/(B+Bd) ≈ 0.36 s).
+    """
+    stats = []
+    for tau in (0.0, 0.01):
+        rows, tipped, _ = _run("paper", 6.0, terrain="ramp", lateral=False,
+                               derivative_filter_s=tau)
+        assert not tipped
+        late = rows[2000:]
+        torque = np.array([sum(r[1].torque_gravity) for r in late])
+        speed = np.mean([np.mean(r[0]["wheel_speed_rad_s"]) for r in late])
+        stats.append((torque.mean(), torque.std(), speed))
+    (m0, s0, v0), (m1, s1, v1) = stats
+    assert s1 < s0 / 3.0
+    assert m1 == pytest.approx(m0, rel=0.01)
+    assert v1 == pytest.approx(v0, rel=0.01)
+
+
 def test_gravity_compensator_leaves_the_push_response_on_level_ground_unchanged():
     """Asserts the wheel speed under default strokes differs by < 5 % of its peak with and
     without the compensator (Pn = P, eq. 10).

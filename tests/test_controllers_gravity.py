@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from numpy.polynomial import polynomial as pnm
@@ -109,6 +111,41 @@ def test_disturbance_frequency_response_equals_the_target(freq_hz, realisation):
     assert np.degrees(abs(np.angle(meas / h[0]))) < 3.0
 
 
+@pytest.mark.parametrize("tau", [0.005, 0.02])
+def test_filtered_derivative_gives_its_own_transfer_function(tau):
+    """Asserts that with Jd·s/(τs + 1) the step response follows 1/(Js + B + Bd + Jd s/(τs+1))
+    within 2 % (as above), creeps at d/(B+Bd) (1 %: DC is untouched), and at 3 Hz matches that
+    transfer function's gain and phase (3 %, 3°) while eq. 11's phase is further off.
+
+    At τ = 0.02 s the two targets are 7° apart at 3 Hz, so the phase check tells them apart.
+    """
+    p = GravityParams(derivative_filter_s=tau)
+    t, w, _, _ = _closed_loop(p, 3.0, lambda t: -20.0)
+    _, y = signal.step(signal.lti(*disturbance_response(J, B, p)), T=t)
+    assert np.max(np.abs(w + 20.0 * y)) < 0.02 * 20.0 * abs(y[-1])
+    assert w[-1] == pytest.approx(-20.0 / (B + p.damping_nms), rel=0.01)
+    w0 = 2 * np.pi * 3.0
+    t, w, _, _ = _closed_loop(p, 3.0, lambda t: 10.0 * np.sin(w0 * t))
+    sel = t >= t[-1] - 1.0
+    basis = np.column_stack([np.sin(w0 * (t[sel] - DT / 2)), np.cos(w0 * (t[sel] - DT / 2))])
+    coef, *_ = np.linalg.lstsq(basis, w[sel] - w[sel].mean(), rcond=None)
+    meas = complex(coef[0], coef[1]) / 10.0
+    _, h = signal.freqs(*disturbance_response(J, B, p), worN=[w0])
+    _, h11 = signal.freqs(*disturbance_response(J, B, GravityParams()), worN=[w0])
+    assert abs(meas) == pytest.approx(abs(h[0]), rel=0.03)
+    assert np.degrees(abs(np.angle(meas / h[0]))) < 3.0
+    if tau >= 0.02:
+        assert np.degrees(abs(np.angle(meas / h11[0]))) > 4.0
+
+
+def test_derivative_filter_is_refused_for_the_disturbance_form():
+    """Asserts τ > 0 with realisation 'disturbance' is an error naming the field."""
+    with pytest.raises(ConfigError, match="derivative_filter_s"):
+        GravityParams(derivative_filter_s=0.01, realisation="disturbance")
+    with pytest.raises(ConfigError, match="derivative_filter_s"):
+        GravityParams(derivative_filter_s=-0.01)
+
+
 @pytest.mark.parametrize("realisation", ["direct", "disturbance"])
 def test_reference_response_is_unchanged_when_the_nominal_model_equals_the_plant(realisation):
     """Asserts that with Pn = P and no disturbance a push gives the same ωf with and without."""
@@ -167,17 +204,18 @@ class _Blocked:
     d_f = 0.0
 
 
-def test_blocked_chair_compensation_stays_within_the_motor_limit_and_tracks_what_is_delivered():
+@pytest.mark.parametrize("tau", [0.0, 0.01])
+def test_blocked_chair_compensation_stays_within_the_motor_limit_and_tracks_what_is_delivered(tau):
     """Asserts that with the chair held still under a 2 × 30 N·m push (assist 2 × 90 N·m) the
     compensation stays within ± peak per wheel, and that when nothing is delivered
     (``applied(0, 0)``) the nominal model stays within what the motors can make up,
     |ωn − ω̂f| ≤ 2·peak/Bd; without the anti-windup it runs away (u > 10 × peak after 1 s).
 
-    Closed form of the back-calculation: after it, Bd e + Jd (e − e₋₁)/dt = u_applied (1e-9).
     """
     peak = CHAIR.peak_motor_torque_nm
     for anti_windup in (True, False):
-        comp = GravityCompensator(GravityParams(anti_windup=anti_windup))
+        comp = GravityCompensator(GravityParams(anti_windup=anti_windup,
+                                                derivative_filter_s=tau))
         comp.reset(CHAIR, DT)
         us, es = [], []
         for _ in range(1000):
@@ -188,9 +226,55 @@ def test_blocked_chair_compensation_stays_within_the_motor_limit_and_tracks_what
         if anti_windup:
             assert max(abs(u) for u in us) <= peak + 1e-9
             assert max(abs(e) for e in es) <= 2.0 * peak / comp.params.damping_nms + 1e-9
-            e = comp._e_prev
-            p = comp.params
-            law = p.damping_nms * e + p.inertia_kgm2 * (e - comp._e_before) / DT
-            assert law == pytest.approx(0.0, abs=1e-9)
+            assert comp._wn == 0.0 and comp._e_prev == 0.0  # nothing delivered: ωn = ω̂f
         else:
             assert us[-1] > 10.0 * peak
+
+
+class _Rolling:
+    """An observer reading a chair rolling back slowly (ω̂f = −0.3 rad/s)."""
+
+    omega_f = -0.3
+    theta_f = 0.0
+    d_f = 0.0
+
+
+@pytest.mark.parametrize("tau", [0.0, 0.01])
+def test_back_calculation_makes_the_law_give_what_was_delivered(tau):
+    """Asserts the closed form of the back-calculation at every step of a run in which the
+    motors deliver 60 % of the compensation: after it Bd e + D = u_applied (1e-9 N·m), with
+    D = τ/(τ+dt)·D₋₁ + Jd/(τ+dt)·(e − e₋₁) (τ = 0: Jd (e − e₋₁)/dt), e = ωn − ω̂f."""
+    comp = GravityCompensator(GravityParams(derivative_filter_s=tau))
+    comp.reset(CHAIR, DT)
+    p = comp.params
+    residues, delivered = [], []
+    for k in range(300):
+        d_prev = comp._d_term
+        ul, ur = comp.torque(_Rolling(), (10.0, 10.0) if k % 100 < 50 else (0.0, 0.0),
+                             (5.0, 5.0))
+        comp.applied(0.6 * ul, 0.6 * ur)
+        e = comp._e_prev
+        d_term = (tau * d_prev + p.inertia_kgm2 * (e - comp._e_before)) / (tau + DT)
+        residues.append(p.damping_nms * e + d_term - 0.6 * (ul + ur))
+        delivered.append(0.6 * (ul + ur))
+    assert max(abs(x) for x in residues) < 1e-9
+    assert max(abs(x) for x in delivered) > 1.0  # the law was not trivially 0 = 0
+
+
+class _Estimate:
+    """An observer whose readings the test sets."""
+
+    def __init__(self, omega_f: float) -> None:
+        self.omega_f, self.theta_f, self.d_f = omega_f, 0.0, 0.0
+
+
+@pytest.mark.parametrize("tau", [0.0, 0.01])
+def test_a_nan_speed_estimate_gives_no_torque_and_is_not_carried_on(tau):
+    """Asserts the direct form returns 0 for a NaN ω̂f and a finite torque two steps later
+    (the derivative filter's state must not keep the NaN)."""
+    comp = GravityCompensator(GravityParams(derivative_filter_s=tau))
+    comp.reset(CHAIR, DT)
+    for w in (-0.2, -0.2, math.nan, -0.2, -0.2, -0.2):
+        u = comp.torque(_Estimate(w))
+    assert np.isfinite(u).all() and abs(u[0]) > 0.0
+    assert comp.torque(_Estimate(math.nan)) == (0.0, 0.0)

@@ -9,7 +9,7 @@ import pytest
 
 from scenarios.library import builtin_names, load
 from scenarios.metrics import METRIC_NAMES, compute_metrics
-from scenarios.params import apply_params
+from scenarios.params import PARAMS, apply_params
 from scenarios.runner import run_scenario
 from scenarios.scenario import load_scenario_file, scenario_from_dict
 from wheelchair_env.errors import ConfigError
@@ -76,6 +76,30 @@ def test_set_values_out_of_range_or_for_the_wrong_controller_are_rejected():
         apply_params(s, [("slope_deg", "3")])
     s2, values = apply_params(s, [("alpha_max", "2"), ("controller", "conventional")])
     assert s2.controller_params == {"alpha": 2.0} and values["controller"] == "conventional"
+
+
+#: A valid value for every documented --set name (a name added without one fails the test).
+_SET_VALUES = {
+    "beta": "3", "alpha_max": "2", "bd": "30", "jd": "4", "kd": "20", "derivative_filter": "0.01",
+    "gravity": "off", "lateral": "on", "lateral_stiffness": "500", "lateral_damping": "40",
+    "law": "constant", "encoder_form": "paper", "rise_time_constant_s": "0.1",
+    "fall_time_constant_s": "0.5", "slope_deg": "4", "cross_slope_deg": "3",
+    "step_height_m": "-0.03", "friction": "0.8", "rider_mass_kg": "90",
+    "peak_motor_torque_nm": "30", "anti_tip": "on", "push_peak_nm": "25", "push_start_s": "0.01",
+    "sensors": "ideal", "controller": "paper", "duration_s": "0.05", "seed": "3",
+}
+
+
+@pytest.mark.parametrize("name", [p.name for p in PARAMS])
+def test_every_set_name_reaches_a_run(name):
+    """Asserts that each documented --set name, with a valid value, changes the scenario and
+    the run is built and stepped with it (a name mapped to a field nothing accepts fails here:
+    ``lateral_gain`` once did, after the lateral compensator lost its gain)."""
+    assert set(_SET_VALUES) == {p.name for p in PARAMS}
+    base = apply_params(load("course"), [("duration_s", "0.05")])[0]
+    s, values = apply_params(base, [(name, _SET_VALUES[name])])
+    assert s != base or name in ("controller", "duration_s")  # the value landed somewhere
+    assert run_scenario(s, values).metrics["simulated_s"] == pytest.approx(0.05)
 
 
 def test_more_bd_means_less_rollback_on_hold_on_hill():
