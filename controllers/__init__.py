@@ -6,8 +6,8 @@ summary. Entry points: :func:`make_controller`, :func:`as_policy`, :class:`Paper
 
 from controllers.base import Controller, ControllerRecord
 from controllers.composed import PaperController
-from controllers.factory import CONTROLLERS, make_controller
+from controllers.factory import CONTROLLERS, PARAMETERS, make_controller
 from controllers.policy import as_policy
 
-__all__ = ["CONTROLLERS", "Controller", "ControllerRecord", "PaperController", "as_policy",
-           "make_controller"]
+__all__ = ["CONTROLLERS", "PARAMETERS", "Controller", "ControllerRecord", "PaperController",
+           "as_policy", "make_controller"]

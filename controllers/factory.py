@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
+from dataclasses import fields
 
 from controllers.assistance import (
     AssistSpeedLimit,
@@ -22,16 +23,28 @@ from controllers.observer import KalmanObserver, KalmanTuning, ObserverParams
 from controllers.speed import EncoderSpeed, EncoderSpeedParams
 from wheelchair_env.errors import ConfigError, check_choice
 
-_LATERAL = ("lateral_stiffness_nm_rad", "lateral_damping_nms", "lateral_reference_deadband_nm",
-            "lateral_nominal_damping_nms")
-_LAG = ("rise_time_constant_s", "fall_time_constant_s", "switch_deadband_nm", "monotone_fade")
-_SPEED = ("speed_limit", "full_assist_below_m_s", "no_assist_above_m_s")
-_GRAVITY = {"damping_nms": "Bd", "inertia_kgm2": "Jd", "stiffness_nm_rad": "Kd",
-            "nominal_inertia_kgm2": None, "nominal_damping_nms": None, "realisation": None,
-            "anti_windup": None, "derivative_filter_s": None}
+
+def _field_names(cls) -> tuple[str, ...]:
+    return tuple(f.name for f in fields(cls))
 
 
-def _split(params: Mapping, allowed: set[str], name: str) -> None:
+# The dataclass fields each part takes, so a new field is accepted (and listed) by itself.
+_LATERAL = tuple("lateral_" + n for n in _field_names(LateralParams))
+_LAG = _field_names(LagParams)
+_SPEED = ("speed_limit", *_field_names(AssistSpeedLimit))
+_GRAVITY = _field_names(GravityParams)
+
+#: The parameters each named controller accepts (``make_controller(name, **params)``).
+PARAMETERS: Mapping[str, frozenset[str]] = {
+    "none": frozenset(),
+    "conventional": frozenset({"alpha", *_LAG, *_SPEED, "encoder_speed_cutoff_hz"}),
+    "paper": frozenset({"alpha_max", "beta", *_LAG, *_SPEED, *_GRAVITY, *_LATERAL, "gravity",
+                        "lateral", "encoder_form", "mode", "tuning", "law",
+                        "gate_compensators"}),
+}
+
+
+def _split(params: Mapping, allowed: frozenset[str], name: str) -> None:
     unknown = sorted(set(params) - allowed)
     if unknown:
         raise ConfigError(f"{name}.{unknown[0]}", params[unknown[0]],
@@ -49,11 +62,11 @@ def _speed_limit(params: Mapping) -> AssistSpeedLimit | None:
         raise ConfigError("speed_limit", on, "True or False")
     if not on:
         return None
-    return AssistSpeedLimit(**_pick(params, ("full_assist_below_m_s", "no_assist_above_m_s")))
+    return AssistSpeedLimit(**_pick(params, _field_names(AssistSpeedLimit)))
 
 
 def _none(**params) -> PaperController:
-    _split(params, set(), "none")
+    _split(params, PARAMETERS["none"], "none")
     return PaperController(None, PowerAssist(ConstantRatio(0.0)))
 
 
@@ -64,7 +77,7 @@ def _conventional(**params) -> PaperController:
     (bool, default True), full_assist_below_m_s, no_assist_above_m_s; encoder_speed_cutoff_hz
     (the filter of the encoder speed the limit reads, :class:`EncoderSpeedParams`).
     """
-    _split(params, {"alpha", *_LAG, *_SPEED, "encoder_speed_cutoff_hz"}, "conventional")
+    _split(params, PARAMETERS["conventional"], "conventional")
     law = ConstantRatio(**_pick(params, ("alpha",)))
     cutoff = {"cutoff_hz": params["encoder_speed_cutoff_hz"]} \
         if "encoder_speed_cutoff_hz" in params else {}
@@ -86,9 +99,7 @@ def _paper(**params) -> PaperController:
     gate_compensators (bool, default True: forward compensation scaled by α/α_max, see
     :mod:`controllers.composed`).
     """
-    allowed = {"alpha_max", "beta", *_LAG, *_SPEED, *_GRAVITY, *_LATERAL, "gravity", "lateral",
-               "encoder_form", "mode", "tuning", "law", "gate_compensators"}
-    _split(params, allowed, "paper")
+    _split(params, PARAMETERS["paper"], "paper")
     law_name = params.get("law", "phase_plane")
     check_choice("paper.law", law_name, ("phase_plane", "constant"))
     ratio = PhasePlaneRatioParams(**_pick(params, ("alpha_max", "beta")))
