@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import pickle
 import warnings
 
@@ -370,3 +371,57 @@ def test_bad_reset_options_raise_config_error_naming_the_key(options, field):
     env = WheelchairEnv()
     with pytest.raises(ConfigError, match=field):
         env.reset(seed=0, options=options)
+
+
+def test_observation_and_info_describe_the_state_after_the_step():
+    """Asserts that after each step the ideal encoder, gyro and frame angles equal those of a
+    fresh ``mj_forward`` of the env's current qpos/qvel (to the bit), on a rolling start: the
+    reading is not the state one physics step back, and the first step already moves."""
+    env = WheelchairEnv(terrain="ramp", sensors="ideal", push="none")
+    obs0, _ = env.reset(seed=0, options={"initial_speed_m_s": 1.0})
+    probe = mujoco.MjData(env.model)
+    gyro, enc = env.physics.gyro, env.physics.encoder
+    for k in range(50):
+        obs, _, _, _, info = env.step(np.array([0.3, -0.2]))
+        probe.qpos[:], probe.qvel[:] = env.data.qpos, env.data.qvel
+        mujoco.mj_forward(env.model, probe)
+        np.testing.assert_array_equal(obs["encoder"], probe.sensordata[enc])
+        np.testing.assert_array_equal(obs["gyro"], probe.sensordata[gyro])
+        r = probe.xmat[env.physics.frame_id]
+        assert info["pitch_rad"] == np.arctan2(r[6], np.hypot(r[0], r[3]))
+        if k == 0:
+            assert np.all(obs["encoder"] > obs0["encoder"] + 1e-3)  # 1 m/s for 1 ms: 3 mrad
+
+
+def test_the_split_step_follows_bare_mj_step_bit_for_bit():
+    """Asserts the env's trajectory (qpos, qvel) over 2 s of random actions equals bare
+    ``mj_step`` from the same state with the same controls, exactly."""
+    env = WheelchairEnv(terrain="course")
+    env.reset(seed=3)
+    bare = mujoco.MjData(env.model)
+    mujoco.mj_copyData(bare, env.model, env.data)
+    rng = np.random.default_rng(0)
+    for _ in range(2000):
+        env.step(rng.uniform(-1.0, 1.0, 2))
+        bare.ctrl[:] = env.data.ctrl
+        mujoco.mj_step(env.model, bare)
+    np.testing.assert_array_equal(env.data.qpos, bare.qpos)
+    np.testing.assert_array_equal(env.data.qvel, bare.qvel)
+
+
+def test_the_clock_is_steps_times_the_control_period_and_faults_start_on_time():
+    """Asserts time_s is exactly k/control_hz after k steps (MuJoCo's summed clock reads
+    9.999999999999897 after 10 000 steps of 1 ms) and that a gyro burst from 10 s is in the
+    observation stamped 10 s, not one step later."""
+    burst = (gyro_noise_burst(start_s=10.0, std_rad_s=1.0),)
+    env = WheelchairEnv(push="none", sensors=dataclasses.replace(SensorConfig.ideal(),
+                                                                 faults=burst))
+    env.reset(seed=0)
+    a = np.zeros(2)
+    for k in range(1, 10001):
+        obs, _, _, _, info = env.step(a)
+        if k in (1, 3, 9999):
+            assert info["time_s"] == k / 1000.0
+            assert abs(obs["gyro"]).max() < 1e-3  # before the burst: the ideal gyro at rest
+    assert info["time_s"] == 10.0 and env.data.time == 10.0
+    assert abs(obs["gyro"]).max() > 1e-2  # the burst (σ = 1 rad/s) is on at 10 s

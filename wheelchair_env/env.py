@@ -34,6 +34,8 @@ _hypot = math.hypot
 _cos = math.cos
 _sin = math.sin
 _mj_step = mujoco.mj_step
+_mj_step1 = mujoco.mj_step1
+_mj_step2 = mujoco.mj_step2
 _frombuffer = np.frombuffer
 _bytearray = bytearray
 _pack = struct.Struct("16d").pack  # 10 readings + 6 info values, native float64
@@ -161,6 +163,7 @@ class WheelchairEnv(gym.Env):
         self.control_hz = float(control_hz)
         self.control_dt = 1.0 / self.control_hz
         self.n_substeps = math.ceil(self.control_dt / MAX_PHYSICS_TIMESTEP_S - 1e-9)
+        self._steps = 0  # control steps since reset: the clock is steps × control_dt, exactly
         self.terrain = make_terrain(terrain, **dict(terrain_params or {}))
         self.chair_config = make_chair_config(chair, dict(rider) if isinstance(rider, Mapping)
                                               else rider)
@@ -278,6 +281,7 @@ class WheelchairEnv(gym.Env):
         self._action = (0.0, 0.0)
         self._piece = None
         self._piece_cos = 1.0
+        self._steps = 0
         x = float(self.physics.axle_position()[0])
         self._distance = self.terrain.distance_along(x)
         truth = self._truth_get(self._sensordata.tolist()) + self._push
@@ -311,14 +315,26 @@ class WheelchairEnv(gym.Env):
         ctrl[1] = a1
         ctrl[2] = p0
         ctrl[3] = p1
-        _mj_step(self.model, d, self.n_substeps)
-        t1 = d.time
+        # mj_step split so that what is read below is the state *after* the step: mj_step2
+        # finishes the step begun by the last mj_step1 (acceleration with this ctrl, then the
+        # integration), mj_step1 computes positions, velocities and their sensors at the new
+        # state. The trajectory is mj_step's, bit for bit; the acceleration-stage reading (the
+        # accelerometer) is the one the integrator used over the period that just ended.
+        m = self.model
+        _mj_step2(m, d)
+        if self.n_substeps > 1:
+            _mj_step(m, d, self.n_substeps - 1)
+        _mj_step1(m, d)
+        self._steps = k = self._steps + 1
+        t1 = k * self.control_dt  # d.time would carry the rounding of k additions
 
         error = None
         ww = self._warning_words
         if ((ww != self._no_warning_words if ww is not None else self._warnings_fired())
-                or t1 < 0.5 * (t + self.control_dt)):
+                or d.time < 0.5 * (t + self.control_dt)):
             error = self._warning_name()
+        else:
+            d.time = t1
         # Frame angles as in ChairPhysics.frame_angles, from the live view of the frame's xmat.
         r0, _, _, r3, _, _, r6, r7, r8 = self._frame_xmat.tolist()
         pitch = _atan2(r6, _hypot(r0, r3))

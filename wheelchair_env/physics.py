@@ -15,7 +15,7 @@ from wheelchair_env import names, rider_update
 from wheelchair_env.chair_config import ChairConfig, RiderConfig
 from wheelchair_env.chair_model import build_chair_spec, check_standing
 from wheelchair_env.chair_summary import ChairSummary
-from wheelchair_env.errors import check_range
+from wheelchair_env.errors import ConfigError, check_range
 from wheelchair_env.summarize import summarize
 from wheelchair_env.terrain import Terrain, add_terrain
 
@@ -117,10 +117,17 @@ class ChairPhysics:
         return rider_update.set_rider(self, rider)
 
     def set_parking_brake(self, on: bool) -> None:
-        """Engage (hold each wheel at its current angle relative to the frame) or release."""
+        """Engage (hold each wheel at its current angle relative to the frame) or release.
+
+        Takes effect at the next step: the constraints are rebuilt here (``mj_forward``), as
+        the env's split step expects the state it starts from to be forwarded.
+        """
+        if not isinstance(on, bool | np.bool_):
+            raise ConfigError("on", on, "True or False")
         for eq, adr in zip(self.brake_ids, self.wheel_qpos, strict=True):
             self.model.eq_data[eq, 0] = self.data.qpos[adr]
             self.data.eq_active[eq] = 1 if on else 0
+        mujoco.mj_forward(self.model, self.data)
 
     def settle(self, seconds: float = SETTLE_TIME_S) -> None:
         """Step with brakes on and no torque for ``seconds``, then release and zero the clock."""
