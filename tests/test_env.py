@@ -316,14 +316,27 @@ def test_set_rider_then_reset_runs_as_an_env_built_with_that_rider():
 
 
 def test_set_rider_refuses_a_rider_the_terrain_cannot_hold_and_changes_nothing():
-    """Asserts that a rider whose chair would tip parked on the env's ramp is refused with a
-    ConfigError naming the slope, and that the env keeps its old rider and summary."""
+    """Asserts that a rider whose chair would tip parked on the env's ramp, or could not stand
+    at all, is refused with a ConfigError, and that the env keeps its old rider, summary and
+    state: mid-episode, the run goes on exactly as a twin's that never tried."""
     env = WheelchairEnv(terrain="ramp", terrain_params={"angle_deg": 8.0})
-    before = (env.chair, env.chair_config, env.model.body_mass.copy())
+    twin = WheelchairEnv(terrain="ramp", terrain_params={"angle_deg": 8.0})
+    for e in (env, twin):
+        e.reset(seed=0, options={"initial_speed_m_s": 1.0})
+        for _ in range(100):
+            e.step(np.array([0.2, 0.2]))
+    before = (env.chair, env.chair_config, env.model.body_mass.copy(), env.data.qpos.copy())
     with pytest.raises(ConfigError, match="terrain slope"):
         env.set_rider({"com_forward_m": 0.0, "com_height_m": 0.7})  # braked stability ≈ 1°
+    with pytest.raises(ConfigError, match="rider"):
+        env.set_rider({"com_forward_m": -0.2})  # CoM behind the axle: cannot stand at all
     assert (env.chair, env.chair_config) == before[:2]
     np.testing.assert_array_equal(env.model.body_mass, before[2])
+    np.testing.assert_array_equal(env.data.qpos, before[3])  # the state too
+    for _ in range(100):  # and the run goes on as if nothing was tried
+        o1, *_ = env.step(np.array([0.2, 0.2]))
+        o2, *_ = twin.step(np.array([0.2, 0.2]))
+    np.testing.assert_array_equal(o1["encoder"], o2["encoder"])
     with pytest.raises(ConfigError, match="rider"):
         env.set_rider("heavy")
 
@@ -365,6 +378,9 @@ def test_reset_options_start_the_chair_rolling_at_the_given_speed_and_heading():
     ({"initial_speed_m_s": 5.0}, "options.initial_speed_m_s"),
     ({"initial_heading_rad": 2.0}, "options.initial_heading_rad"),
     ({"rider": None}, "options.rider"),
+    ({"initial_speed_m_s": "fast"}, "options.initial_speed_m_s"),
+    ({"initial_speed_m_s": True}, "options.initial_speed_m_s"),
+    ({"initial_heading_rad": None}, "options.initial_heading_rad"),
 ])
 def test_bad_reset_options_raise_config_error_naming_the_key(options, field):
     """Asserts that an unknown or out-of-range reset option is refused, naming it."""
@@ -425,3 +441,12 @@ def test_the_clock_is_steps_times_the_control_period_and_faults_start_on_time():
             assert abs(obs["gyro"]).max() < 1e-3  # before the burst: the ideal gyro at rest
     assert info["time_s"] == 10.0 and env.data.time == 10.0
     assert abs(obs["gyro"]).max() > 1e-2  # the burst (σ = 1 rad/s) is on at 10 s
+
+
+def test_bad_set_rider_and_parking_brake_arguments_raise_config_error_naming_them():
+    """Asserts an unknown rider field and a non-bool brake setting are refused by name."""
+    env = WheelchairEnv()
+    with pytest.raises(ConfigError, match="rider.mass"):
+        env.set_rider({"mass": 80.0})
+    with pytest.raises(ConfigError, match="on"):
+        env.set_parking_brake("no")

@@ -7,7 +7,8 @@ variant is applied to the model by :mod:`wheelchair_env.chair_model` with ``mujo
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
 
 from wheelchair_env.errors import ConfigError, check_range
 
@@ -99,8 +100,26 @@ class ChairConfig:
         # combined check is done on the compiled model (chair_model.build_chair_spec).
 
 
+def rider_config(rider: RiderConfig | Mapping[str, float]) -> RiderConfig:
+    """A :class:`RiderConfig` from itself or a mapping of its fields (missing ones default).
+
+    Raises:
+        ConfigError: an unknown field (named, with the allowed ones), or not a rider at all.
+    """
+    if isinstance(rider, Mapping):
+        allowed = set(RiderConfig.__dataclass_fields__)
+        unknown = sorted(set(rider) - allowed)
+        if unknown:
+            raise ConfigError(f"rider.{unknown[0]}", rider[unknown[0]],
+                              "fields " + ", ".join(sorted(allowed)))
+        rider = RiderConfig(**rider)
+    if not isinstance(rider, RiderConfig):
+        raise ConfigError("rider", rider, "a RiderConfig or a mapping of its fields")
+    return rider
+
+
 def make_chair_config(
-    chair: ChairConfig | None = None, rider: RiderConfig | dict | None = None
+    chair: ChairConfig | None = None, rider: RiderConfig | Mapping | None = None
 ) -> ChairConfig:
     """Combine the env's ``chair`` and ``rider`` kwargs into one :class:`ChairConfig`.
 
@@ -111,15 +130,4 @@ def make_chair_config(
         raise ConfigError("chair", chair, "a ChairConfig or None")
     if rider is None:
         return base
-    if isinstance(rider, dict):
-        allowed = set(RiderConfig.__dataclass_fields__)
-        unknown = sorted(set(rider) - allowed)
-        if unknown:
-            raise ConfigError(f"rider.{unknown[0]}", rider[unknown[0]],
-                              "fields " + ", ".join(sorted(allowed)))
-        rider = RiderConfig(**rider)
-    if not isinstance(rider, RiderConfig):
-        raise ConfigError("rider", rider, "a RiderConfig, a dict of its fields, or None")
-    from dataclasses import replace
-
-    return replace(base, rider=rider)
+    return replace(base, rider=rider_config(rider))

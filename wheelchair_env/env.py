@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from wheelchair_env.chair_config import ChairConfig, RiderConfig, make_chair_config
+from wheelchair_env.chair_config import ChairConfig, RiderConfig, make_chair_config, rider_config
 from wheelchair_env.chair_summary import ChairSummary
 from wheelchair_env.errors import ConfigError, check_range
 from wheelchair_env.physics import MAX_PHYSICS_TIMESTEP_S, ChairPhysics
@@ -53,6 +53,13 @@ MAX_INITIAL_SPEED_M_S = 3.0
 """Largest rolling-start speed, m/s: above a running pace, beyond any manual chair in use."""
 
 
+def _number(name: str, value: Any) -> float:
+    """``value`` as a float if it is a real number (not a bool or a string), else ConfigError."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise ConfigError(name, value, "a number")
+    return float(value)
+
+
 def _start_options(options: Mapping[str, Any] | None) -> tuple[float, float]:
     """(speed, m/s; heading, rad) of a rolling start from ``reset``'s options, validated."""
     opts = dict(options or {})
@@ -60,8 +67,8 @@ def _start_options(options: Mapping[str, Any] | None) -> tuple[float, float]:
     if unknown:
         raise ConfigError(f"options.{unknown[0]}", opts[unknown[0]],
                           "keys " + ", ".join(RESET_OPTIONS))
-    speed = float(opts.get("initial_speed_m_s", 0.0))
-    heading = float(opts.get("initial_heading_rad", 0.0))
+    speed = _number("options.initial_speed_m_s", opts.get("initial_speed_m_s", 0.0))
+    heading = _number("options.initial_heading_rad", opts.get("initial_heading_rad", 0.0))
     check_range("options.initial_speed_m_s", speed, -MAX_INITIAL_SPEED_M_S,
                 MAX_INITIAL_SPEED_M_S, "m/s")
     check_range("options.initial_heading_rad", heading, -math.pi / 2, math.pi / 2, "rad")
@@ -392,10 +399,7 @@ class WheelchairEnv(gym.Env):
             ConfigError: the chair cannot stand with this rider, or it would tip backwards
                 parked on this env's steepest terrain; the env is then left as it was.
         """
-        if isinstance(rider, Mapping):
-            rider = RiderConfig(**dict(rider))
-        if not isinstance(rider, RiderConfig):
-            raise ConfigError("rider", rider, "a RiderConfig or a mapping of its fields")
+        rider = rider_config(rider)
         old = self.physics.config.rider
         self._use_summary(self.physics.set_rider(rider))
         try:

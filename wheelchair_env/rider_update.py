@@ -46,12 +46,15 @@ def set_rider(physics: ChairPhysics, rider: RiderConfig) -> ChairSummary:
     m.body_mass[b] = rider.mass_kg
     m.body_inertia[b] = (rider.roll_inertia_kgm2, rider.pitch_inertia_kgm2,
                          rider.yaw_inertia_kgm2)
-    mujoco.mj_setConst(m, physics.data)
+    # mj_setConst works at qpos0 and writes it into the data it is given: a scratch one, so
+    # the chair's state is left alone (a refused rider changes nothing at all)
+    scratch = mujoco.MjData(m)
+    mujoco.mj_setConst(m, scratch)
     try:
         check_standing(m, config)
     except ConfigError:
         m.body_pos[b], m.body_mass[b], m.body_inertia[b] = old
-        mujoco.mj_setConst(m, physics.data)
+        mujoco.mj_setConst(m, scratch)
         raise
     physics.config = config
     physics.summary = summarize(m)
