@@ -446,7 +446,7 @@ def test_the_clock_is_steps_times_the_control_period_and_faults_start_on_time():
 def test_bad_set_rider_and_parking_brake_arguments_raise_config_error_naming_them():
     """Asserts an unknown rider field and a non-bool brake setting are refused by name."""
     env = WheelchairEnv()
-    with pytest.raises(ConfigError, match="rider.mass"):
+    with pytest.raises(ConfigError, match=r"rider\.mass"):
         env.set_rider({"mass": 80.0})
     with pytest.raises(ConfigError, match="on"):
         env.set_parking_brake("no")

@@ -309,3 +309,30 @@ def test_episode_stats_rollback_is_the_largest_retreat_from_the_furthest_point()
     m = stats.metrics()
     assert m["rollback_m"] == pytest.approx(0.8) and m["distance_m"] == pytest.approx(1.2)
     assert m["heading_drift_rad"] == pytest.approx(2 * np.pi - 6.2)  # wrapped to ±π
+
+
+@pytest.mark.parametrize("options, field", [
+    ({"initial_speed_m_s": 9.0}, "options.initial_speed_m_s"),
+    ({"push_phase_s": -1.0}, "options.push_phase_s"),
+    ({"push_phase_s": "x"}, "options.push_phase_s"),
+    ({"rider": "heavy"}, "options.rider"),
+])
+def test_a_refused_task_reset_names_the_option_and_changes_nothing(options, field):
+    """Asserts a bad reset option raises a ConfigError naming it, and leaves the rider, the
+    push and the state as they were (the next reset equals one on a fresh env)."""
+    env = gym.make("WheelchairHillClimb-v0", max_episode_steps=SHORT).unwrapped
+    env.reset(seed=1)
+    before = (env.physics.config.rider, env.push_model, env.data.qpos.copy())
+    with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
+        env.reset(seed=7, options=options)
+    assert (env.physics.config.rider, env.push_model) == before[:2]
+    np.testing.assert_array_equal(env.data.qpos, before[2])
+    fresh = gym.make("WheelchairHillClimb-v0", max_episode_steps=SHORT).unwrapped
+    np.testing.assert_array_equal(env.reset(seed=3)[0]["gyro"], fresh.reset(seed=3)[0]["gyro"])
+
+
+def test_push_phase_is_refused_in_a_task_without_strokes():
+    """Asserts push_phase_s on HoldOnHill (no push) is an error, not silently ignored."""
+    env = gym.make("WheelchairHoldOnHill-v0").unwrapped
+    with pytest.raises(ConfigError, match="push strokes"):
+        env.reset(seed=0, options={"push_phase_s": 0.2})

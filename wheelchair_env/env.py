@@ -15,7 +15,7 @@ from gymnasium import spaces
 
 from wheelchair_env.chair_config import ChairConfig, RiderConfig, make_chair_config, rider_config
 from wheelchair_env.chair_summary import ChairSummary
-from wheelchair_env.errors import ConfigError, check_range
+from wheelchair_env.errors import ConfigError, check_number, check_range
 from wheelchair_env.physics import MAX_PHYSICS_TIMESTEP_S, ChairPhysics
 from wheelchair_env.push import PushModel, make_push
 from wheelchair_env.reward import RewardConfig
@@ -53,25 +53,21 @@ MAX_INITIAL_SPEED_M_S = 3.0
 """Largest rolling-start speed, m/s: above a running pace, beyond any manual chair in use."""
 
 
-def _number(name: str, value: Any) -> float:
-    """``value`` as a float if it is a real number (not a bool or a string), else ConfigError."""
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise ConfigError(name, value, "a number")
-    return float(value)
+def start_options(options: Mapping[str, Any] | None) -> tuple[float, float]:
+    """(speed, m/s; heading, rad) of a rolling start from ``reset``'s options, validated.
 
-
-def _start_options(options: Mapping[str, Any] | None) -> tuple[float, float]:
-    """(speed, m/s; heading, rad) of a rolling start from ``reset``'s options, validated."""
+    Raises:
+        ConfigError: an unknown key, a value that is not a number, or out of range.
+    """
     opts = dict(options or {})
     unknown = sorted(set(opts) - set(RESET_OPTIONS))
     if unknown:
         raise ConfigError(f"options.{unknown[0]}", opts[unknown[0]],
                           "keys " + ", ".join(RESET_OPTIONS))
-    speed = _number("options.initial_speed_m_s", opts.get("initial_speed_m_s", 0.0))
-    heading = _number("options.initial_heading_rad", opts.get("initial_heading_rad", 0.0))
-    check_range("options.initial_speed_m_s", speed, -MAX_INITIAL_SPEED_M_S,
-                MAX_INITIAL_SPEED_M_S, "m/s")
-    check_range("options.initial_heading_rad", heading, -math.pi / 2, math.pi / 2, "rad")
+    speed = check_number("options.initial_speed_m_s", opts.get("initial_speed_m_s", 0.0),
+                         -MAX_INITIAL_SPEED_M_S, MAX_INITIAL_SPEED_M_S, "m/s")
+    heading = check_number("options.initial_heading_rad", opts.get("initial_heading_rad", 0.0),
+                           -math.pi / 2, math.pi / 2, "rad")
     return speed, heading
 
 
@@ -277,7 +273,7 @@ class WheelchairEnv(gym.Env):
                 (+ forward, |v| ≤ 3 m/s), wheels rolling without slip.
         """
         super().reset(seed=seed)
-        speed, heading = _start_options(options)
+        speed, heading = start_options(options)
         self.physics.place_at_start(0.0)
         self.physics.settle()
         if speed != 0.0 or heading != 0.0:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numbers
 from typing import Any
 
 
@@ -43,6 +44,15 @@ def check_range(
         lo = "[" if low_inclusive else "("
         hi = "]" if high_inclusive else ")"
         raise ConfigError(field, value, f"{lo}{low}, {high}{hi} {unit}".strip())
+
+
+def check_number(field: str, value: Any, low: float, high: float, unit: str = "") -> float:
+    """``value`` as a float if it is a real number (not a bool, not a string) in
+    [low, high]; else :class:`ConfigError` naming the field and the range."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ConfigError(field, value, f"a number from {low} to {high} {unit}".strip())
+    check_range(field, value, low, high, unit)
+    return float(value)
 
 
 def check_choice(field: str, value: Any, choices: tuple[str, ...] | list[str]) -> None:

@@ -12,6 +12,7 @@ the base env's rolling-start options of ``reset``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from typing import Any
 
@@ -19,8 +20,8 @@ import gymnasium as gym
 
 from wheelchair_env.chair_config import ChairConfig, RiderConfig
 from wheelchair_env.env import RESET_OPTIONS as ROLLING_START_OPTIONS
-from wheelchair_env.env import WheelchairEnv
-from wheelchair_env.errors import ConfigError, check_range
+from wheelchair_env.env import WheelchairEnv, start_options
+from wheelchair_env.errors import ConfigError, check_number, check_range
 from wheelchair_env.push import PushStrokes
 from wheelchair_env.sensors import SensorConfig
 from wheelchair_env.tasks.episode_stats import EpisodeStats
@@ -94,18 +95,24 @@ class WheelchairTaskEnv(WheelchairEnv):
                               "keys " + ", ".join(RESET_OPTIONS))
         draw = self.task.randomization.draw(self.np_random, self.reset_noise_scale)
         push = self.task.push
-        phase = draw.push_phase_fraction * push.period_s if isinstance(push, PushStrokes) else 0.0
-        draw = replace(
-            draw,
-            rider=opts.get("rider", draw.rider),
-            initial_speed_m_s=float(opts.get("initial_speed_m_s", draw.initial_speed_m_s)),
-            initial_heading_rad=float(opts.get("initial_heading_rad", draw.initial_heading_rad)),
-        )
-        phase = float(opts.get("push_phase_s", phase))
+        strokes = isinstance(push, PushStrokes)
+        phase = draw.push_phase_fraction * push.period_s if strokes else 0.0
+        # every option is checked before anything is changed: a refused reset changes nothing
+        speed, heading = start_options({
+            "initial_speed_m_s": opts.get("initial_speed_m_s", draw.initial_speed_m_s),
+            "initial_heading_rad": opts.get("initial_heading_rad", draw.initial_heading_rad)})
+        draw = replace(draw, rider=opts.get("rider", draw.rider), initial_speed_m_s=speed,
+                       initial_heading_rad=heading)
+        if "push_phase_s" in opts:
+            if not strokes:
+                raise ConfigError("options.push_phase_s", opts["push_phase_s"],
+                                  f"only in tasks with push strokes ({self.task.env_id} has none)")
+            phase = check_number("options.push_phase_s", opts["push_phase_s"], 0.0, math.inf,
+                                 "s")
         if not isinstance(draw.rider, RiderConfig):
             raise ConfigError("options.rider", draw.rider, "a RiderConfig")
         if draw.rider != self.physics.config.rider:
-            self.set_rider(draw.rider)
+            self.set_rider(draw.rider)  # refused (nothing changed) if the terrain cannot hold it
         if isinstance(push, PushStrokes):
             self.push_model = replace(push, phase_s=phase)
         self.start = draw
