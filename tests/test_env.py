@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import pickle
 import warnings
 
@@ -18,6 +19,7 @@ from wheelchair_env.env import WheelchairEnv
 from wheelchair_env.errors import ConfigError
 from wheelchair_env.faults import gyro_noise_burst
 from wheelchair_env.phase_plane import classify_region
+from wheelchair_env.push import PushModel
 from wheelchair_env.sensors import SensorConfig
 from wheelchair_env.terrain import PRESETS
 
@@ -450,3 +452,24 @@ def test_bad_set_rider_and_parking_brake_arguments_raise_config_error_naming_the
         env.set_rider({"mass": 80.0})
     with pytest.raises(ConfigError, match="on"):
         env.set_parking_brake("no")
+
+
+class _NanRider(PushModel):
+    """A user push model that breaks down after 5 ms."""
+
+    def __call__(self, t, measured):
+        return np.array([math.nan if t > 0.005 else 1.0, 0.0])
+
+
+@pytest.mark.parametrize("push", [_NanRider(), lambda t, obs: (math.nan, 0.0)])
+def test_a_push_giving_nan_raises_before_the_physics_moves(push):
+    """Asserts a push model (subclass or callable) returning NaN raises ValueError naming it
+    and leaves the state as it was (a subclass's NaN used to end the episode as a MuJoCo
+    bad-ctrl warning)."""
+    env = WheelchairEnv(push=push)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"push (model|function)"):
+        for _ in range(10):
+            qpos = env.data.qpos.copy()
+            env.step(np.zeros(2))
+    np.testing.assert_array_equal(env.data.qpos, qpos)

@@ -309,6 +309,9 @@ class WheelchairEnv(gym.Env):
         p0, p1 = self.push_model.torques(t, self._obs)
         lim = self._push_limit
         if not (-lim <= p0 <= lim and -lim <= p1 <= lim):  # beyond the rim limit, or NaN
+            if not (math.isfinite(p0) and math.isfinite(p1)):
+                raise ValueError(f"push model {self.push_model!r} gave torques {[p0, p1]} at "
+                                 f"t = {t} s; they must be finite")
             p0 = lim if p0 > lim else (-lim if p0 < -lim else p0)
             p1 = lim if p1 > lim else (-lim if p1 < -lim else p1)
         self._action = (a0, a1)

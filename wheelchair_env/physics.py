@@ -174,8 +174,8 @@ class ChairPhysics:
         return -float(self.data.sensordata[self.gyro.start + 1])
 
     def axle_position(self) -> np.ndarray:
-        """World position of the rear-axle centre, m."""
-        return self.data.xpos[self.frame_id]
+        """World position of the rear-axle centre, m (a copy: it does not follow the state)."""
+        return self.data.xpos[self.frame_id].copy()
 
     def casters_on_ground(self) -> bool:
         """True when both caster wheels touch something (the ground)."""
