@@ -473,3 +473,21 @@ def test_a_push_giving_nan_raises_before_the_physics_moves(push):
             qpos = env.data.qpos.copy()
             env.step(np.zeros(2))
     np.testing.assert_array_equal(env.data.qpos, qpos)
+
+
+def test_leaving_the_built_terrain_truncates_with_finite_reward():
+    """Asserts that rolling back past the 10 m the terrain extends behind the start truncates
+    the episode with info["off_terrain"], a finite reward and distance, NaN slope; before the
+    edge neither flag nor truncation."""
+    env = WheelchairEnv(terrain="step", sensors="ideal", push="none")
+    env.reset(seed=0, options={"initial_speed_m_s": -3.0})
+    for _ in range(6000):
+        _, reward, _, truncated, info = env.step(np.array([-0.08, -0.08]))
+        x = float(env.physics.axle_position()[0])
+        if x > -9.9:
+            assert not truncated and "off_terrain" not in info
+        if truncated:
+            break
+    assert truncated and info["off_terrain"] and x < -10.0
+    assert math.isfinite(reward) and math.isfinite(info["distance_m"])
+    assert math.isnan(info["slope_rad"])

@@ -120,7 +120,11 @@ class WheelchairEnv(gym.Env):
     ``terminated`` when the chair has tipped (θp > θtip + 0.35 rad, or the push handles,
     backrest, footrest or rider's head touch the ground) or on a MuJoCo warning (bad
     qpos/qvel/qacc, contact or constraint buffer full; ``info["physics_error"]`` names it).
-    Truncation after ``max_episode_steps`` (20 s at 1 kHz for ``WheelchairSlope-v0``).
+    ``truncated`` when the rear axle leaves the built terrain (more than ``behind_m``, 10 m by
+    default, behind the start, or past the end of a finite one): ``info["off_terrain"]`` is then
+    True, ``slope_rad`` NaN, and distance and reward stay finite (the end piece's geometry
+    extended). Truncation after ``max_episode_steps`` (20 000 steps, 20 s at 1 kHz, for
+    ``WheelchairSlope-v0``).
 
     ## Arguments
     | Parameter      | Type                        | Default     | Description                  |
@@ -167,6 +171,7 @@ class WheelchairEnv(gym.Env):
         self.control_dt = 1.0 / self.control_hz
         self.n_substeps = math.ceil(self.control_dt / MAX_PHYSICS_TIMESTEP_S - 1e-9)
         self._steps = 0  # control steps since reset: the clock is steps × control_dt, exactly
+        self._off_terrain = False  # the axle is past either end of the built surface
         self.terrain = make_terrain(terrain, **dict(terrain_params or {}))
         self.chair_config = make_chair_config(chair, dict(rider) if isinstance(rider, Mapping)
                                               else rider)
@@ -285,6 +290,7 @@ class WheelchairEnv(gym.Env):
         self._piece = None
         self._piece_cos = 1.0
         self._steps = 0
+        self._off_terrain = False
         x = float(self.physics.axle_position()[0])
         self._distance = self.terrain.distance_along(x)
         truth = self._truth_get(self._sensordata.tolist()) + self._push
@@ -357,7 +363,7 @@ class WheelchairEnv(gym.Env):
         self._obs = obs
         if self.render_mode == "human":
             self.render()
-        return obs, reward, tipped or error is not None, False, info
+        return obs, reward, tipped or error is not None, self._off_terrain, info
 
     def render(self):
         if self.render_mode is None:
@@ -451,14 +457,11 @@ class WheelchairEnv(gym.Env):
         # terrain.slope(x) and terrain.distance_along(x) (Piece.distance), piece cached.
         piece = self._piece
         if piece is None or not (piece.x0 <= x < piece.x1):
-            piece = self._piece = self.terrain.profile.piece_at(x)
-            self._piece_cos = _cos(piece.slope) if piece is not None else math.nan
+            piece = self._piece = self._piece_near(x)
+            self._piece_cos = _cos(piece.slope)
         cos_slope = self._piece_cos
-        if piece is None:
-            slope = distance = math.nan
-        else:
-            slope = piece.slope
-            distance = piece.s_ref + (x - piece.x_ref) / cos_slope
+        distance = piece.s_ref + (x - piece.x_ref) / cos_slope
+        slope = piece.slope if not self._off_terrain else math.nan
         vx, vy = self._root_vel.tolist()
         forward = (vx * _cos(heading) + vy * _sin(heading)) / cos_slope
         progress = distance - self._distance
@@ -505,7 +508,19 @@ class WheelchairEnv(gym.Env):
         info["reward_tip"] = r_tip = -rc.tip_penalty if tipped else 0.0
         if error is not None:
             info["physics_error"] = error
+        if self._off_terrain:
+            info["off_terrain"] = True
         return obs, r_progress + r_effort + r_tip, info
+
+    def _piece_near(self, x: float):
+        """The terrain piece under ``x``; past either end of the built surface the end piece
+        (its geometry extended: distance stays finite) with :attr:`_off_terrain` set."""
+        pieces = self.terrain.profile.pieces
+        piece = self.terrain.profile.piece_at(x)
+        self._off_terrain = piece is None
+        if piece is None:
+            piece = pieces[0] if not x > pieces[0].x0 else pieces[-1]  # NaN x: the first
+        return piece
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
