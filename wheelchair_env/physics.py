@@ -91,7 +91,9 @@ class ChairPhysics:
     # --- state setting ---------------------------------------------------------------------
 
     def place_at_start(self, x_m: float = 0.0) -> None:
-        """Reset to ``home`` and put the chair on the terrain surface with its axle above x_m.
+        """Reset to ``home`` and put the chair on the terrain surface, its wheels touching it at
+        x_m (the axle is R along the surface normal from there: R·sin γ behind x_m on a slope γ,
+        so the env's ``distance_m`` starts near −R·tan γ, −2.5 cm on 1:12, not at 0).
 
         The frame takes the local surface orientation (pitch = slope, roll = cross slope).
         """
