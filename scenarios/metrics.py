@@ -1,5 +1,10 @@
 """Scenario metrics, computed from the ground truth in ``info`` (SI units, ``None`` = n/a).
 
+"Start" is the state the reset put the chair in (the reset's ``info``), not the first step:
+the env settles the chair on its wheels at reset, so on a ramp the path coordinate does not start
+at 0 (≈ −0.025 m up a 1:12 ramp, +0.027 m going down), as in
+``wheelchair_env.tasks.episode_stats``.
+
 Every metric is a plain float/bool/str or ``None`` so that ``metrics.json`` and the sweep CSV
 hold them directly. The definitions (signs as SPEC §2: pitch + nose-up, distance + forward):
 
@@ -12,16 +17,19 @@ max_pitch_rad                  largest frame pitch θp from the horizon, rad
 min_separatrix_margin_rad_s    min over the run of −k·φ − ωp (true φ, ωp), rad/s: the closest
                                approach to the separatrix ω = −kφ; < 0 once region C is entered
 time_in_region_c_s             time spent in the dangerous region C, s
-distance_m                     final distance along the path from the start, m (− = rolled back)
-climb_time_s                   time to travel ``climb_distance_m`` along the path, s; None when
-                               the scenario defines no climb distance or it was not reached
-rollback_m                     largest retreat from the furthest point reached so far, m (≥ 0)
+distance_m                     final distance along the path from the start pose (the reset's
+                               ``info["distance_m"]``), m (− = rolled back)
+climb_time_s                   time to travel ``climb_distance_m`` from the start along the
+                               path, s; None when the scenario defines no climb distance or it
+                               was not reached
+rollback_m                     largest retreat from the furthest point reached so far (the start
+                               counts as reached), m (≥ 0)
 rider_work_j                   positive work of the rider's hand-rim torque, J
 motor_work_j                   positive mechanical work of both hub motors, Σ max(0, τ·ω_rel), J
 steady_motor_torque_nm         mean summed motor torque over the last quarter of the run, N·m,
                                + forward; None if the rider pushed then or the chair tipped
-heading_drift_rad              final minus initial heading (yaw), rad, + left (wrapped to ±π)
-lateral_deviation_m            final minus initial sideways position, m, + left
+heading_drift_rad              final minus start heading (yaw), rad, + left (wrapped to ±π)
+lateral_deviation_m            final minus start sideways position, m, + left
 observer_pitch_rmse_rad        RMS of θ̂p − θp, rad; None without an observer
 observer_speed_rmse_rad_s      RMS of ω̂f − ωf (ωf = mean ground-referenced wheel speed),
                                rad/s; None without an observer
@@ -52,6 +60,9 @@ STEADY_FRACTION = 0.25
 default hill the gravity compensator settles within (J+Jd)/(B+Bd) ≈ 0.36 s, so the last 2.5 s
 of a 10 s run are steady."""
 
+START_KEYS: tuple[str, ...] = ("distance_m", "lateral_deviation_m", "heading_rad")
+"""The reset ``info`` keys the distance, sideways and heading metrics are measured from."""
+
 REGION_CODES: Mapping[str, int] = {"A": 0, "B": 1, "C": 2, "": -1}
 """Integer codes of the phase-plane regions in the time series (−1: no estimate)."""
 
@@ -71,7 +82,8 @@ def _rmse(est: np.ndarray, truth: np.ndarray) -> float | None:
 def compute_metrics(series: Mapping[str, np.ndarray], dt: float, k_rad_s: float,
                     climb_distance_m: float | None = None,
                     physics_error: str | None = None,
-                    controller: str = "") -> dict:
+                    controller: str = "",
+                    start: Mapping[str, float] | None = None) -> dict:
     """All of :data:`METRIC_NAMES` from a run's time series (see ``scenarios.runner``).
 
     Args:
@@ -82,6 +94,9 @@ def compute_metrics(series: Mapping[str, np.ndarray], dt: float, k_rad_s: float,
         climb_distance_m: distance that defines ``climb_time_s``, m, or None.
         physics_error: the env's ``physics_error``, if a run ended on one.
         controller: controller name (``none`` has no α).
+        start: the reset's ``info`` (at least :data:`START_KEYS`): distance, sideways position
+            and heading are measured from it. None: from path coordinate 0, sideways 0 and
+            heading 0 (a scripted trajectory).
     """
     from wheelchair_env.phase_plane import separatrix_margin
 
@@ -89,7 +104,8 @@ def compute_metrics(series: Mapping[str, np.ndarray], dt: float, k_rad_s: float,
     n = len(t)
     tipped = series["tipped"]
     tip_idx = np.flatnonzero(tipped)
-    dist = series["distance_m"]
+    d0, y0, h0 = (0.0, 0.0, 0.0) if start is None else (float(start[k]) for k in START_KEYS)
+    dist = series["distance_m"] - d0  # from the start, m, + forward
     margin = separatrix_margin(series["phi_rad"], series["pitch_rate_rad_s"], k_rad_s)
     wheel = series["wheel_speed_rad_s"]
     rel = wheel + series["pitch_rate_rad_s"][:, None]  # wheel speed relative to the frame
@@ -104,7 +120,7 @@ def compute_metrics(series: Mapping[str, np.ndarray], dt: float, k_rad_s: float,
     if not tip_idx.size and n >= 4 and not np.any(np.abs(push[tail]) > 0.0):
         steady = float(np.mean(motor[tail].sum(axis=1)))
     heading = series["heading_rad"]
-    drift = math.remainder(float(heading[-1] - heading[0]), 2.0 * math.pi)
+    drift = math.remainder(float(heading[-1]) - h0, 2.0 * math.pi)
     alpha = series["ctrl_alpha"]
     return {
         "tipped": bool(tip_idx.size),
@@ -115,13 +131,12 @@ def compute_metrics(series: Mapping[str, np.ndarray], dt: float, k_rad_s: float,
                                     * dt),
         "distance_m": float(dist[-1]),
         "climb_time_s": climb,
-        "rollback_m": float(np.max(np.maximum.accumulate(dist) - dist)),
+        "rollback_m": float(np.max(np.maximum.accumulate(np.maximum(dist, 0.0)) - dist)),
         "rider_work_j": float(np.sum(series["rider_power_w"]) * dt),
         "motor_work_j": float(np.sum(np.maximum(0.0, motor * rel)) * dt),
         "steady_motor_torque_nm": steady,
         "heading_drift_rad": drift,
-        "lateral_deviation_m": float(series["lateral_deviation_m"][-1]
-                                     - series["lateral_deviation_m"][0]),
+        "lateral_deviation_m": float(series["lateral_deviation_m"][-1]) - y0,
         "observer_pitch_rmse_rad": _rmse(series["ctrl_theta_p"], series["pitch_rad"]),
         "observer_speed_rmse_rad_s": _rmse(series["ctrl_omega_f"], wheel.mean(axis=1)),
         "simulated_s": float(n * dt),

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from scenarios.metrics import REGION_CODES, compute_metrics
+from scenarios.metrics import REGION_CODES, START_KEYS, compute_metrics
 from scenarios.scenario import Scenario
 
 #: Truth keys copied from ``info`` every step, and their width (1 = scalar).
@@ -107,6 +107,7 @@ def run_scenario(scenario: Scenario, params: dict | None = None, *, body_every: 
     dt = u.control_dt
     ch = u.chair
     obs, info = env.reset(seed=scenario.seed)
+    start = {k: float(info[k]) for k in START_KEYS}  # metrics count from here, not from step 1
     ctrl = scenario.make_controller(ch, dt)
     scale = ch.torque_to_action(1.0)
     n = max(1, round(scenario.duration_s / dt))
@@ -142,7 +143,7 @@ def run_scenario(scenario: Scenario, params: dict | None = None, *, body_every: 
     metrics = {"scenario": scenario.name, "controller": scenario.controller,
                "params": dict(params or {}), "seed": scenario.seed}
     metrics.update(compute_metrics(series, dt, ch.k_rad_s, scenario.climb_distance_m, error,
-                                   scenario.controller))
+                                   scenario.controller, start))
     result = RunResult(scenario, dt, chair, series, metrics)
     if bodies is not None:
         from scenarios.geometry import model_shapes

@@ -216,6 +216,7 @@ def test_episode_metrics_agree_with_the_scenario_metrics():
     _, info = env.reset(seed=2)
     stats = EpisodeStats(0.001)
     stats.start(info)
+    start = {k: info[k] for k in ("distance_m", "lateral_deviation_m", "heading_rad")}
     keys = ("time_s", "tipped", "distance_m", "phi_rad", "pitch_rate_rad_s", "pitch_rad",
             "wheel_speed_rad_s", "motor_torque_nm", "push_torque_nm", "heading_rad",
             "lateral_deviation_m", "rider_power_w", "forward_speed_m_s")
@@ -232,11 +233,14 @@ def test_episode_metrics_agree_with_the_scenario_metrics():
     arrays["region"] = np.zeros(n, int)
     for k in ("ctrl_alpha", "ctrl_theta_p", "ctrl_omega_f"):
         arrays[k] = np.full(n, np.nan)
-    ref = compute_metrics(arrays, 0.001, env.unwrapped.chair.k_rad_s, controller="none")
+    ref = compute_metrics(arrays, 0.001, env.unwrapped.chair.k_rad_s, controller="none",
+                          start=start)
     mine = stats.metrics()
-    d0 = stats.distance0_m  # the scenario metric counts from path coordinate 0, ours from start
-    assert mine["distance_m"] == pytest.approx(ref["distance_m"] - d0, abs=1e-12)
-    assert mine["rollback_m"] == pytest.approx(ref["rollback_m"], abs=abs(d0) + 1e-12)
+    assert stats.distance0_m != 0.0  # the ramp's start is not path coordinate 0
+    # Both count from the reset's pose; the same float64 differences, so equal to rounding.
+    assert mine["distance_m"] == pytest.approx(ref["distance_m"], abs=1e-12)
+    assert mine["rollback_m"] == pytest.approx(ref["rollback_m"], abs=1e-12)
+    assert mine["heading_drift_rad"] == pytest.approx(ref["heading_drift_rad"], abs=1e-12)
     assert mine["rider_work_j"] == pytest.approx(ref["rider_work_j"], rel=1e-12)
     assert mine["motor_work_j"] == pytest.approx(ref["motor_work_j"], rel=1e-9)
     assert mine["rollback_m"] > 0.0 or mine["distance_m"] > 0.0

@@ -158,6 +158,36 @@ def test_metrics_follow_their_definitions_on_a_scripted_trajectory():
     assert m["steady_motor_torque_nm"] == 0.0
 
 
+def test_distance_and_climb_time_count_from_the_start_pose_not_path_coordinate_0():
+    """Asserts that with a reset at path coordinate 0.5 m (and sideways 0.2 m, heading 0.1
+    rad) distance, climb time, roll-back, drift and deviation are measured from there."""
+    s = _series([0.5, 1.5, 2.5, 2.0, 1.0, 1.5, 3.7, 3.5])
+    start = {"distance_m": 0.5, "lateral_deviation_m": 0.2, "heading_rad": 0.1}
+    m = compute_metrics(s, 0.1, 5.0, climb_distance_m=3.0, controller="none", start=start)
+    assert m["distance_m"] == pytest.approx(3.0)  # 3.5 − 0.5
+    assert m["climb_time_s"] == pytest.approx(0.7)  # 3.7 − 0.5 ≥ 3 first at the 7th sample
+    assert m["rollback_m"] == pytest.approx(1.5)
+    assert m["heading_drift_rad"] == pytest.approx(0.1)  # 0.2 − 0.1
+    assert m["lateral_deviation_m"] == pytest.approx(-1.2)  # −1.0 − 0.2
+    back = compute_metrics(_series([-0.1, -0.2, -0.3]), 0.1, 5.0, controller="none",
+                           start={**start, "distance_m": 0.0})
+    assert back["rollback_m"] == pytest.approx(0.3)  # the start counts as reached
+
+
+def test_rollback_equals_minus_distance_when_the_chair_only_rolls_back_on_a_ramp():
+    """Asserts that on hold-on-hill with Bd = 0 (the chair creeps back from the first step:
+    the env settles it at path coordinate ≈ −0.025 m) roll-back = −distance, both from the
+    start pose."""
+    s, v = apply_params(load("hold-on-hill"), [("duration_s", "0.5"), ("bd", "0")])
+    r = run_scenario(s, v)
+    d = r.series["distance_m"]
+    assert np.all(np.diff(d) <= 0.0) and d[0] < -0.01  # never forward; not at coordinate 0
+    m = r.metrics
+    assert m["distance_m"] < -0.01
+    # Both are differences of the same float64 samples: equal to rounding.
+    assert m["rollback_m"] == pytest.approx(-m["distance_m"], abs=1e-12)
+
+
 def test_lateral_compensation_reduces_heading_drift_on_the_cross_slope():
     """Asserts that the lateral compensator (SPEC §6) turns the chair downhill less."""
     drift = {}
