@@ -491,3 +491,24 @@ def test_leaving_the_built_terrain_truncates_with_finite_reward():
     assert truncated and info["off_terrain"] and x < -10.0
     assert math.isfinite(reward) and math.isfinite(info["distance_m"])
     assert math.isnan(info["slope_rad"])
+
+
+@pytest.mark.parametrize("terrain, params, heading", [
+    ("ramp", {"angle_deg": 10.0}, 1.5),  # across a steep ramp
+    ("cross_slope", {"angle_deg": 8.0}, 0.0),  # along a cross slope
+    ("ramp", {}, 1.0),
+    ("flat", {}, 0.7),
+])
+def test_forward_speed_is_the_speed_along_the_rolling_direction_on_any_surface(
+        terrain, params, heading):
+    """Asserts forward_speed_m_s equals the axle's 3-D speed (1e-6 m/s) for a rolling start
+    at any heading on ramps and cross slopes, driving forwards, and its negative backwards
+    (a horizontal projection divided by the along-path slope's cosine was 1.5 % off across a
+    10° ramp and 1 % along an 8° cross slope)."""
+    for v in (2.0, -1.0):
+        env = WheelchairEnv(terrain=terrain, terrain_params=params, sensors="ideal",
+                            push="none")
+        _, info = env.reset(seed=0, options={"initial_speed_m_s": v,
+                                             "initial_heading_rad": heading})
+        speed = float(np.linalg.norm(env.data.qvel[env.physics.root_dof:][:3]))
+        assert info["forward_speed_m_s"] == pytest.approx(math.copysign(speed, v), abs=1e-6)

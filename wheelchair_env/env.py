@@ -21,7 +21,7 @@ from wheelchair_env.push import PushModel, make_push
 from wheelchair_env.reward import RewardConfig
 from wheelchair_env.sensors import SensorConfig, SensorSuite, make_sensor_config
 from wheelchair_env.terrain import Terrain, make_terrain
-from wheelchair_env.terrain_profile import Piece
+from wheelchair_env.terrain_profile import Piece, rotation
 
 TIP_MARGIN_RAD = 0.35
 """The chair counts as tipped once θp exceeds θtip by this much, rad (20°): far inside region C,
@@ -32,7 +32,7 @@ _FLOAT_DTYPES = (np.dtype(np.float64), np.dtype(np.float32))
 _atan2 = math.atan2
 _hypot = math.hypot
 _cos = math.cos
-_sin = math.sin
+_sqrt = math.sqrt
 _mj_step = mujoco.mj_step
 _mj_step1 = mujoco.mj_step1
 _mj_step2 = mujoco.mj_step2
@@ -172,6 +172,7 @@ class WheelchairEnv(gym.Env):
         self.n_substeps = math.ceil(self.control_dt / MAX_PHYSICS_TIMESTEP_S - 1e-9)
         self._steps = 0  # control steps since reset: the clock is steps × control_dt, exactly
         self._off_terrain = False  # the axle is past either end of the built surface
+        self._piece_normal = (0.0, 0.0, 1.0)  # surface normal of the cached piece, world axes
         self.terrain = make_terrain(terrain, **dict(terrain_params or {}))
         self.chair_config = make_chair_config(chair, dict(rider) if isinstance(rider, Mapping)
                                               else rider)
@@ -245,7 +246,7 @@ class WheelchairEnv(gym.Env):
         self._sensordata = d.sensordata
         self._frame_xmat = d.xmat[ph.frame_id]
         self._frame_xpos = d.xpos[ph.frame_id]
-        self._root_vel = d.qvel[ph.root_dof:ph.root_dof + 2]
+        self._root_vel = d.qvel[ph.root_dof:ph.root_dof + 3]
 
     def _warnings_fired(self) -> bool:
         """True when MuJoCo has raised a warning since the last reset of ``data``."""
@@ -348,8 +349,8 @@ class WheelchairEnv(gym.Env):
         else:
             d.time = t1
         # Frame angles as in ChairPhysics.frame_angles, from the live view of the frame's xmat.
-        r0, _, _, r3, _, _, r6, r7, r8 = self._frame_xmat.tolist()
-        pitch = _atan2(r6, _hypot(r0, r3))
+        r = self._frame_xmat.tolist()
+        pitch = _atan2(r[6], _hypot(r[0], r[3]))
         s = self._sensordata.tolist()
         if error is None:
             f0, f1, f2, f3 = self._fall_ids  # as in ChairPhysics.fallen_part_on_ground
@@ -358,8 +359,7 @@ class WheelchairEnv(gym.Env):
         else:
             tipped = False
         m = self.sensors.sample_values(t1, self._truth_get(s) + push)
-        obs, reward, info = self._outputs(m, s, t1, pitch, _atan2(r7, r8), _atan2(r3, r0),
-                                          tipped, error)
+        obs, reward, info = self._outputs(m, s, t1, r, pitch, tipped, error)
         self._obs = obs
         if self.render_mode == "human":
             self.render()
@@ -434,16 +434,17 @@ class WheelchairEnv(gym.Env):
                                                                   dict[str, Any]]:
         """Observation and ``info`` of the current state (no tip or error check)."""
         obs, _, info = self._outputs(sample, self._sensordata.tolist(), self.data.time,
-                                     *self.physics.frame_angles(), False, None)
+                                     self._frame_xmat.tolist(), self.physics.frame_angles()[0],
+                                     False, None)
         return obs, info
 
     def _outputs(
-        self, m: tuple[float, ...], s: list[float], t: float, pitch: float, roll: float,
-        heading: float, tipped: bool, error: str | None,
+        self, m: tuple[float, ...], s: list[float], t: float, r: list[float], pitch: float,
+        tipped: bool, error: str | None,
     ) -> tuple[dict[str, np.ndarray], float, dict[str, Any]]:
         """Observation, reward and ``info`` from the 10 readings ``m`` (encoder, gyro,
-        accelerometer, push rim), ``sensordata.tolist()``, the time, s, and the frame angles,
-        rad.
+        accelerometer, push rim), ``sensordata.tolist()``, the time, s, the frame's rotation
+        matrix ``r`` (row-major, 9 floats) and its pitch, rad.
 
         Every array of both (the four readings, wheel speeds, push and motor torques) is a
         view of one new 16-float buffer: one allocation per step instead of seven.
@@ -459,11 +460,21 @@ class WheelchairEnv(gym.Env):
         if piece is None or not (piece.x0 <= x < piece.x1):
             piece = self._piece = self._piece_near(x)
             self._piece_cos = _cos(piece.slope)
-        cos_slope = self._piece_cos
-        distance = piece.s_ref + (x - piece.x_ref) / cos_slope
+            self._piece_normal = tuple(rotation(piece.slope, piece.cross)[:, 2].tolist())
+        distance = piece.s_ref + (x - piece.x_ref) / self._piece_cos
         slope = piece.slope if not self._off_terrain else math.nan
-        vx, vy = self._root_vel.tolist()
-        forward = (vx * _cos(heading) + vy * _sin(heading)) / cos_slope
+        # frame angles as in ChairPhysics.frame_angles
+        r0, r1, _, r3, r4, _, _, r7, r8 = r
+        roll = _atan2(r7, r8)
+        heading = _atan2(r3, r0)
+        # forward speed: the axle's velocity along the direction the wheels roll, in the
+        # surface plane: axle axis (the frame's y axis) × surface normal, normalised
+        n0, n1, n2 = self._piece_normal
+        f0 = r4 * n2 - r7 * n1
+        f1 = r7 * n0 - r1 * n2
+        f2 = r1 * n1 - r4 * n0
+        vx, vy, vz = self._root_vel.tolist()
+        forward = (vx * f0 + vy * f1 + vz * f2) / _sqrt(f0 * f0 + f1 * f1 + f2 * f2)
         progress = distance - self._distance
         self._distance = distance
         p0, p1 = self._push
