@@ -161,6 +161,8 @@ def test_out_of_range_action_is_clipped_and_reported():
         ({"sensors": "perfect"}, "sensors"),
         ({"control_hz": 10.0}, "control_hz"),
         ({"push": "shove"}, "push"),
+        # a curb 0.3 m ahead of the drive wheels is under the casters (they reach 0.49 m)
+        ({"terrain": "step", "terrain_params": {"approach_m": 0.3}}, "approach_m.*0.490"),
     ],
 )
 def test_invalid_configuration_raises_error_naming_the_field(kwargs, field):

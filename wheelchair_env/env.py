@@ -13,6 +13,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from wheelchair_env import names
 from wheelchair_env.chair_config import ChairConfig, RiderConfig, make_chair_config, rider_config
 from wheelchair_env.chair_summary import ChairSummary
 from wheelchair_env.errors import ConfigError, check_number, check_range
@@ -255,7 +256,17 @@ class WheelchairEnv(gym.Env):
         return self._warning_numbers.tobytes() != self._no_warnings
 
     def _check_terrain_supported(self) -> None:
-        """Reject terrain so steep that the chair, parked facing uphill, would tip backwards."""
+        """Reject terrain so steep that the chair, parked facing uphill, would tip backwards,
+        and a first segment too short to hold the parked chair (drive-wheel contact at x = 0,
+        casters ``caster_base_m`` ahead, their wheels a radius further)."""
+        caster_r = float(self.physics.model.geom(names.CASTER_WHEEL_GEOMS[0]).size[0])
+        footprint = self.chair.caster_base_m + caster_r
+        first_end = self.terrain.profile.pieces[0].x1
+        if first_end < footprint:
+            raise ConfigError(
+                "terrain first segment (approach_m of the presets)", f"{first_end:.3f} m",
+                f"at least {footprint:.3f} m, this chair's footprint from the drive-wheel "
+                "contact to the front of the casters (the chair starts on the first segment)")
         limit = self.chair.static_stability_braked_rad
         steepest = max((abs(p.slope) for p in self.terrain.profile.pieces), default=0.0)
         if steepest >= limit:
