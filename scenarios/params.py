@@ -15,6 +15,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from controllers import PARAMETERS
 from scenarios.scenario import Scenario
 from wheelchair_env.errors import ConfigError, check_choice, check_range
 
@@ -56,7 +57,8 @@ class Param:
         try:
             v = int(text) if self.kind == "int" else float(text)
         except (TypeError, ValueError):
-            raise ConfigError(self.name, text, f"a number from {self.low} to {self.high}") \
+            what = "an integer" if self.kind == "int" else "a number"
+            raise ConfigError(self.name, text, f"{what} from {self.low} to {self.high}") \
                 from None
         check_range(self.name, v, self.low, self.high, _unit(self.doc))
         return v
@@ -75,10 +77,14 @@ def _unit(doc: str) -> str:
     return doc[doc.index(", ") + 2:].split(",")[0].split(";")[0] if ", " in doc else ""
 
 
-def _ctrl(key: str, only: tuple[str, ...] = ("paper",)) -> Callable[[Scenario, Any], Scenario]:
+def _ctrl(key: str, only: tuple[str, ...] = ("paper",), name: str = ""
+          ) -> Callable[[Scenario, Any], Scenario]:
+    """``--set name=v`` → ``controller_params[key] = v``; errors name ``name`` (the --set
+    name as typed; default ``key``)."""
     def apply(s: Scenario, v: Any) -> Scenario:
         if s.controller not in only:
-            raise ConfigError(key, v, "only with controller " + " or ".join(repr(c) for c in only)
+            raise ConfigError(name or key, v, "only with controller "
+                              + " or ".join(repr(c) for c in only)
                               + f" (this run uses {s.controller!r})")
         return s.replace(controller_params={**s.controller_params, key: v})
     return apply
@@ -90,6 +96,16 @@ def _alpha_max(s: Scenario, v: float) -> Scenario:
         raise ConfigError("alpha_max", v, "only with controller 'paper' or 'conventional' "
                           f"(this run uses {s.controller!r})")
     return s.replace(controller_params={**s.controller_params, key: v})
+
+
+def _controller(s: Scenario, name: str) -> Scenario:
+    """Switch to controller ``name``, keeping the scenario's ``[controller.params]`` that it
+    accepts (all of them when the controller does not change) and dropping the rest."""
+    if name == s.controller:
+        return s
+    accepted = PARAMETERS[name]
+    return s.replace(controller=name, controller_params={
+        k: v for k, v in s.controller_params.items() if k in accepted})
 
 
 _SLOPE_KEY = {"ramp": "angle_deg", "landing": "angle_deg", "course": "ramp_angle_deg"}
@@ -113,12 +129,14 @@ def _field(section: str, key: str) -> Callable[[Scenario, Any], Scenario]:
     return apply
 
 
-def _push(key: str) -> Callable[[Scenario, Any], Scenario]:
+def _push(key: str, name: str = "") -> Callable[[Scenario, Any], Scenario]:
+    """Set ``key`` of the first push that is not ``none`` (errors name ``name`` or
+    ``push.<key>``, as typed)."""
     def apply(s: Scenario, v: Any) -> Scenario:
         pushes = [dict(p) for p in s.push]
         i = next((j for j, p in enumerate(pushes) if p["type"] != "none"), None)
         if i is None:
-            raise ConfigError(f"push.{key}", v, "only in scenarios with a push")
+            raise ConfigError(name or f"push.{key}", v, "only in scenarios with a push")
         pushes[i][key] = v
         return s.replace(push=tuple(pushes))
     return apply
@@ -130,19 +148,22 @@ PARAMS: tuple[Param, ...] = (
     Param("alpha_max", "largest assistance ratio (controller conventional: its constant α), "
           "dimensionless", "float", _alpha_max, 0.0, 10.0),
     Param("bd", "Bd, gravity compensator damping, N·m·s/rad", "float",
-          _ctrl("damping_nms"), 0.0, 1000.0),
+          _ctrl("damping_nms", name="bd"), 0.0, 1000.0),
     Param("jd", "Jd, gravity compensator inertia, kg·m²", "float",
-          _ctrl("inertia_kgm2"), 0.0, 100.0),
+          _ctrl("inertia_kgm2", name="jd"), 0.0, 100.0),
     Param("kd", "Kd, optional holding stiffness, N·m/rad (0 = off, as in the paper)", "float",
-          _ctrl("stiffness_nm_rad"), 0.0, 1000.0),
+          _ctrl("stiffness_nm_rad", name="kd"), 0.0, 1000.0),
     Param("derivative_filter", "τ of the gravity compensator's Jd·s/(τs + 1), s "
-          "(0 = the paper's unfiltered Jd·s)", "float", _ctrl("derivative_filter_s"), 0.0, 1.0),
+          "(0 = the paper's unfiltered Jd·s)", "float",
+          _ctrl("derivative_filter_s", name="derivative_filter"), 0.0, 1.0),
     Param("gravity", "gravity compensation (SPEC §5)", "onoff", _ctrl("gravity")),
     Param("lateral", "lateral (cross-slope) compensation (SPEC §6)", "onoff", _ctrl("lateral")),
     Param("lateral_stiffness", "KdΔ, lateral compensator stiffness on the wheel-angle "
-          "half-difference, N·m/rad", "float", _ctrl("lateral_stiffness_nm_rad"), 0.0, 1e4),
+          "half-difference, N·m/rad", "float",
+          _ctrl("lateral_stiffness_nm_rad", name="lateral_stiffness"), 0.0, 1e4),
     Param("lateral_damping", "BdΔ, lateral compensator damping on the wheel-speed "
-          "half-difference, N·m·s/rad", "float", _ctrl("lateral_damping_nms"), 0.0, 1e4),
+          "half-difference, N·m·s/rad", "float",
+          _ctrl("lateral_damping_nms", name="lateral_damping"), 0.0, 1e4),
     Param("law", "assistance-ratio law of controller paper", "choice", _ctrl("law"),
           choices=("phase_plane", "constant")),
     Param("encoder_form", "observer's encoder model (relative = physical, paper = eq. 5)",
@@ -166,13 +187,13 @@ PARAMS: tuple[Param, ...] = (
           _field("chair", "peak_motor_torque_nm"), 1.0, 150.0),
     Param("anti_tip", "rear anti-tip bars", "onoff", _field("chair", "anti_tip")),
     Param("push_peak_nm", "peak hand-rim torque of the (first) push, N·m per wheel, + forward",
-          "float", _push("peak_torque_nm"), 0.0, 200.0),
-    Param("push_start_s", "start of the (first) push, s", "float", _push("start_s"),
-          0.0, 60.0),
+          "float", _push("peak_torque_nm", "push_peak_nm"), 0.0, 200.0),
+    Param("push_start_s", "start of the (first) push, s", "float",
+          _push("start_s", "push_start_s"), 0.0, 60.0),
     Param("sensors", "sensor realism: default (noise, bias, quantisation) or ideal", "choice",
           lambda s, v: s.replace(sensors=v), choices=("default", "ideal")),
-    Param("controller", "controller: none, conventional (eq. 8, constant α) or paper",
-          "choice", lambda s, v: s.replace(controller=v, controller_params={}),
+    Param("controller", "controller: none, conventional (eq. 8, constant α) or paper; keeps "
+          "the scenario's [controller.params] it accepts", "choice", _controller,
           choices=("none", "conventional", "paper")),
     Param("duration_s", "simulated time, s", "float",
           lambda s, v: s.replace(duration_s=v), 0.01, 60.0),

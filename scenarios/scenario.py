@@ -42,7 +42,7 @@ from controllers import CONTROLLERS, make_controller
 from scenarios.metrics import METRIC_NAMES
 from scenarios.push_script import PUSH_TYPES, build_push
 from wheelchair_env.chair_config import ChairConfig, RiderConfig
-from wheelchair_env.errors import ConfigError, check_choice, check_range
+from wheelchair_env.errors import ConfigError, check_choice, check_number, check_range
 from wheelchair_env.faults import BiasStep, Dropout, NoiseBurst, Stuck
 from wheelchair_env.sensors import SensorConfig
 from wheelchair_env.terrain import PRESETS, make_terrain
@@ -123,18 +123,26 @@ class Scenario:
         check_choice("terrain.preset", self.terrain, PRESETS)
         check_choice("sensors.preset", self.sensors, SENSOR_PRESETS)
         check_choice("controller.name", self.controller, tuple(CONTROLLERS))
-        check_range("duration_s", self.duration_s, 0.0, MAX_DURATION_S, "s",
-                    low_inclusive=False)
+        if not isinstance(self.description, str):
+            raise ConfigError("description", self.description, "a string")
+        # Numbers by type (a string or bool is refused, not converted), then range.
+        duration = check_number("duration_s", self.duration_s, 0.0, MAX_DURATION_S, "s")
+        check_range("duration_s", duration, 0.0, MAX_DURATION_S, "s", low_inclusive=False)
+        object.__setattr__(self, "duration_s", duration)
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ConfigError("seed", self.seed, "an integer ≥ 0")
         object.__setattr__(self, "faults", tuple(self.faults))
         object.__setattr__(self, "push", tuple(self.push))
+        if isinstance(self.metrics, str) or not isinstance(self.metrics, (list, tuple)):
+            raise ConfigError("metrics", self.metrics, "a list of metric names, e.g. "
+                              '["distance_m", "rollback_m"], from: ' + ", ".join(METRIC_NAMES))
         object.__setattr__(self, "metrics", tuple(self.metrics))
-        for m in self.metrics:
-            check_choice("metrics", m, METRIC_NAMES)
+        for i, m in enumerate(self.metrics):
+            check_choice(f"metrics[{i}]", m, METRIC_NAMES)
         if self.climb_distance_m is not None:
-            check_range("climb_distance_m", self.climb_distance_m, 0.0, 100.0, "m",
-                        low_inclusive=False)
+            climb = check_number("climb_distance_m", self.climb_distance_m, 0.0, 100.0, "m")
+            check_range("climb_distance_m", climb, 0.0, 100.0, "m", low_inclusive=False)
+            object.__setattr__(self, "climb_distance_m", climb)
         check_keys("rider", self.rider, _RIDER_KEYS)
         check_keys("chair", self.chair, _CHAIR_KEYS)
         check_keys("sensors", self.sensor_params, _SENSOR_KEYS)
@@ -195,10 +203,8 @@ def scenario_from_dict(data: Mapping[str, Any], source: str = "") -> Scenario:
         raise ConfigError("name", None, f"a scenario name (missing in {source or 'the file'})")
     kw: dict[str, Any] = {k: data[k] for k in ("name", "description", "duration_s", "seed",
                                                "climb_distance_m") if k in data}
-    if "duration_s" in kw:
-        kw["duration_s"] = float(kw["duration_s"])
     if "metrics" in data:
-        kw["metrics"] = tuple(data["metrics"])
+        kw["metrics"] = data["metrics"]  # checked (a list of names) by Scenario
     terrain = _table("terrain", data.get("terrain", {}))
     kw["terrain"] = terrain.pop("preset", "flat")
     kw["terrain_params"] = terrain

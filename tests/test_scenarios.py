@@ -65,6 +65,35 @@ def test_a_user_scenario_file_loads_without_code_changes(tmp_path):
         load_scenario_file(bad)
 
 
+@pytest.mark.parametrize("line, message", [
+    ('duration_s = "abc"', r"^duration_s = 'abc' .*a number from 0.0 to 60.0 s"),
+    ("duration_s = [1]", r"^duration_s = \[1\] .*a number"),
+    ("duration_s = true", r"^duration_s = True .*a number"),
+    ('climb_distance_m = "3"', r"^climb_distance_m = '3' .*a number from 0.0 to 100.0 m"),
+    ('metrics = "distance_m"', r"^metrics = 'distance_m' .*a list of metric names"),
+    ('metrics = ["distance_m", "speed"]', r"^metrics\[1\] = 'speed' .*'rollback_m'"),
+    ("description = 3", r"^description = 3 .*a string"),
+])
+def test_a_scenario_file_with_a_wrong_type_is_refused_before_anything_runs(tmp_path, line,
+                                                                           message):
+    """Asserts that a string, list or bool where a number (or a list where a string) belongs
+    raises ConfigError naming the field when the file is loaded, not after the run (a string
+    climb_distance_m once passed the range check and crashed the metrics)."""
+    p = tmp_path / "typed.toml"
+    p.write_text(f'name = "typed"\n{line}\n', encoding="utf-8")
+    with pytest.raises(ConfigError, match=message):
+        load(str(p))
+
+
+def test_numbers_in_a_scenario_file_are_floats_whatever_toml_type_they_have(tmp_path):
+    """Asserts that integer TOML numbers (duration_s = 2) are accepted and stored as floats."""
+    p = tmp_path / "ints.toml"
+    p.write_text('name = "ints"\nduration_s = 2\nclimb_distance_m = 3\n', encoding="utf-8")
+    s = load(str(p))
+    assert (s.duration_s, s.climb_distance_m) == (2.0, 3.0)
+    assert type(s.duration_s) is float and type(s.climb_distance_m) is float
+
+
 def test_set_values_out_of_range_or_for_the_wrong_controller_are_rejected():
     """Asserts that --set checks ranges, names and whether the parameter applies."""
     s = load("tip-over")
@@ -76,6 +105,33 @@ def test_set_values_out_of_range_or_for_the_wrong_controller_are_rejected():
         apply_params(s, [("slope_deg", "3")])
     s2, values = apply_params(s, [("alpha_max", "2"), ("controller", "conventional")])
     assert s2.controller_params == {"alpha": 2.0} and values["controller"] == "conventional"
+
+
+def test_choosing_a_controller_keeps_the_scenario_params_it_accepts():
+    """Asserts that --controller keeps [controller.params] when it names the same controller,
+    keeps the ones the new controller accepts when it switches, and drops the others."""
+    s = load("tip-over").replace(controller_params={"beta": 3.0, "rise_time_constant_s": 0.2})
+    same, _ = apply_params(s, [("controller", "paper")])
+    assert same.controller_params == {"beta": 3.0, "rise_time_constant_s": 0.2}
+    conv, _ = apply_params(s, [("controller", "conventional")])
+    assert conv.controller_params == {"rise_time_constant_s": 0.2}  # beta: paper only
+    none, _ = apply_params(s, [("controller", "none")])
+    assert none.controller_params == {}
+
+
+@pytest.mark.parametrize("assignments, message", [
+    ([("controller", "conventional"), ("bd", "0")], r"^bd = 0.0 .*only with controller 'paper'"),
+    ([("controller", "none"), ("derivative_filter", "0.01")], r"^derivative_filter = 0.01 "),
+    ([("controller", "none"), ("lateral_damping", "4")], r"^lateral_damping = 4.0 "),
+    ([("push_peak_nm", "20")], r"^push_peak_nm = 20.0 .*only in scenarios with a push"),
+    ([("push_start_s", "1")], r"^push_start_s = 1.0 "),
+    ([("seed", "1.5")], r"^seed = '1.5' .*an integer from 0"),
+])
+def test_set_errors_name_the_set_name_the_user_typed(assignments, message):
+    """Asserts that a refused --set names the parameter as typed (bd, not damping_nms) and
+    says an integer where one is needed."""
+    with pytest.raises(ConfigError, match=message):
+        apply_params(load("hold-on-hill"), assignments)
 
 
 #: A valid value for every documented --set name (a name added without one fails the test).
