@@ -125,3 +125,25 @@ def test_rider_config_rejects_negative_mass():
     """Asserts that a negative rider mass raises ConfigError naming rider.mass_kg and the range."""
     with pytest.raises(ConfigError, match=r"rider\.mass_kg = -3.0 .*allowed"):
         RiderConfig(mass_kg=-3.0)
+
+
+def test_the_footrest_keeps_its_ground_clearance_for_any_wheel_radius():
+    """Asserts the footrest's height above level ground, parked, is the same (1 mm: the
+    settled tyre and caster sink) for the smallest, reference and largest wheel radius, and
+    that a small-wheel chair does not count as fallen when crossing the course (its footrest
+    used to clear the ground by 8 mm at R = 0.20 m and touch at the foot of the ramp)."""
+    from wheelchair_env.chair_config import ChairConfig
+    from wheelchair_env.env import WheelchairEnv
+
+    heights = []
+    for r in (0.20, 0.305, 0.36):
+        env = WheelchairEnv(chair=ChairConfig(wheel_radius_m=r), sensors="ideal", push="none")
+        env.reset(seed=0)
+        heights.append(float(env.data.geom_xpos[env.model.geom("footrest_collision").id][2]))
+    assert max(heights) - min(heights) < 1e-3
+    env = WheelchairEnv(terrain="course", chair=ChairConfig(wheel_radius_m=0.2),
+                        sensors="ideal", push="none")
+    env.reset(seed=0, options={"initial_speed_m_s": 1.2})
+    for _ in range(2500):
+        _, _, terminated, _, _ = env.step(np.array([0.12, 0.12]))
+        assert not terminated

@@ -16,7 +16,8 @@ from wheelchair_env.chair_config import ChairConfig
 from wheelchair_env.errors import ConfigError
 
 REFERENCE_WHEEL_RADIUS_M = 0.305
-"""Wheel radius the MJCF is drawn for, m; other radii move the casters to keep the frame level."""
+"""Wheel radius the MJCF is drawn for, m; other radii move the casters (to keep the frame level)
+and the footrest (to keep its ground clearance)."""
 
 ANTI_TIP_WHEEL_RADIUS_M = 0.03
 """Radius of the small anti-tip roller, m (typical 50-70 mm roller)."""
@@ -64,6 +65,17 @@ def build_chair_spec(config: ChairConfig) -> mujoco.MjSpec:
             geom.pos = [geom.pos[0] + dx, geom.pos[1], geom.pos[2]]
     for camera in frame.cameras:
         camera.pos = [camera.pos[0] + dx, camera.pos[1], camera.pos[2]]
+    # The footrest keeps its ground clearance (as the casters keep the frame level): with
+    # smaller wheels the frame sits lower, and a footrest fixed to it would scrape the ground
+    # (0.8 cm clearance at R = 0.20 m) and count as a fall.
+    for name in names.FOOTREST_GEOMS:
+        geom = _find(frame.geoms, name, "geom")
+        fromto = np.array(geom.fromto, dtype=float)
+        if np.all(np.isfinite(fromto)):
+            fromto[[2, 5]] -= dr
+            geom.fromto = fromto
+        else:
+            geom.pos = [geom.pos[0], geom.pos[1], geom.pos[2] - dr]
 
     rider_cfg = config.rider
     rider = spec.body(names.RIDER_BODY)

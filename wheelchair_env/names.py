@@ -31,6 +31,8 @@ BODY_COLLISION_GEOMS = (
     "rider_head_collision",
 )
 """Geoms that touch the ground only when the chair has fallen."""
+FOOTREST_GEOMS = ("footrest_collision", "footrest_visual")
+"""The footrest, hung from the frame at a fixed ground clearance whatever the wheel size."""
 
 HUB_MOTORS = ("left_hub_motor", "right_hub_motor")
 PUSHRIMS = ("left_pushrim", "right_pushrim")
