@@ -112,6 +112,8 @@ class PaperController(Controller):
         self.speed = speed
         self._limited = assistance.speed_limit is not None
         self._applied = tuple(getattr(c, "applied", None) for c in self.compensators)
+        self._speed_cut = tuple(getattr(c, "reports_speed_limit", True)
+                                for c in self.compensators)
         self._v = float("nan")
         self._chair = None
         self._peak = 0.0
@@ -179,13 +181,21 @@ class PaperController(Controller):
         cl_ = peak if ul > peak else (-peak if ul < -peak else ul)
         cr_ = peak if ur > peak else (-peak if ur < -peak else ur)
         saturated = cl_ != ul or cr_ != ur
-        if saturated:  # share of the compensation the motors deliver
-            hl *= _delivered(cl_, al, gl * hl * sl, peak)
-            hr *= _delivered(cr_, ar, gr * hr * sr, peak)
+        ml = mr = 1.0  # share of the compensation the motors deliver (motor room)
+        if saturated:
+            ml = _delivered(cl_, al, gl * hl * sl, peak)
+            mr = _delivered(cr_, ar, gr * hr * sr, peak)
+            hl *= ml
+            hr *= mr
         if hl != 1.0 or hr != 1.0:
-            for hook, (cl, cr) in zip(self._applied, comps, strict=True):
+            motor_cut = saturated and (ml != 1.0 or mr != 1.0)
+            for hook, speed_cut, (cl, cr) in zip(self._applied, self._speed_cut, comps,
+                                                 strict=True):
                 if hook is not None:
-                    hook(hl * cl, hr * cr)
+                    if speed_cut:
+                        hook(hl * cl, hr * cr)
+                    elif motor_cut:
+                        hook(ml * cl, mr * cr)
         self._prev = out = (cl_, cr_)
         self._last = (push_missing, assist, comps, gl, hl, gr, hr, saturated)
         return out

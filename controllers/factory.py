@@ -111,7 +111,8 @@ def _paper(**params) -> PaperController:
         comps.append(GravityCompensator(GravityParams(**_pick(params, _GRAVITY))))
     if params.get("lateral", True):
         lat = {k[len("lateral_"):]: params[k] for k in _LATERAL if k in params}
-        comps.append(LateralCompensator(LateralParams(**lat)))
+        comps.append(LateralCompensator(LateralParams(**lat),
+                                        anti_windup=params.get("anti_windup", True)))
     assist = PowerAssist(law, LagParams(**_pick(params, _LAG)), _speed_limit(params))
     return PaperController(obs, assist, comps,
                            gate_compensators=params.get("gate_compensators", True))

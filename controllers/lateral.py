@@ -24,14 +24,45 @@ differential motion than PnΔ predicts; d̂Δ then reads the compensator's own t
 gain at DC is FΔ(0) = BdΔ/(Bf/2 + BdΔ) ≈ 1, and in the env the torque wandered to several N·m on
 *flat* ground and made the heading drift worse. The direct form feeds back measured motion
 through the real plant (passive), so it stays stable whatever the scrub.
+
+**[decision] saturation and steering.** The same scrub makes PnΔ run ahead of the chair whenever
+the rider steers, and the law then *enforces* PnΔ's heading. Measured (env, 500 Hz, push
+(15, −15) N·m until 1 s, then none; the earlier law): the heading moved by 84° between 1.5 and
+5 s with the compensator against 7.5° without, the differential torque pinned at the motor
+limit (91 N·m asked). Three measures:
+
+* τΔ is clamped to ± ``peak_motor_torque_nm`` (what one motor can give, since τΔ is added to one
+  wheel and taken from the other);
+* back-calculation: when less than the law's τΔ is delivered (this clamp, or the motor room
+  the assistance leaves, reported by :class:`~controllers.composed.PaperController` through
+  :meth:`LateralCompensator.applied`), the nominal state's distance from the estimate is scaled
+  by the delivered share λ, (θnΔ, ωnΔ) ← (θ̂Δ, ω̂Δ) + λ·(θnΔ − θ̂Δ, ωnΔ − ω̂Δ), so the law
+  (linear in that distance) gives exactly what was delivered and |τΔ| never winds up. The
+  speed limit's cut of one wheel's forward part is *not* reported: it is a persistent partial
+  cut at cruising speed, and a nominal model that tracked it collapsed onto the estimate and
+  lost the stiffness (5° cross slope, 10 m: 0.115 rad of drift without the compensator, 0.118
+  with it when told, 0.018 when not);
+* the reference drives PnΔ only while the *rider* steers (|push half-difference| above
+  ``reference_deadband_nm``): eq. 8's fading assist (τ_fall = 1 s) keeps the rider's last
+  steering in memory for seconds after the hand left the rim, and PnΔ, driven by it, went on
+  turning by ≈ 2 rad of wheel difference that the scrubbing chair, left alone, does not (7.5°).
+  While the rider does not steer, PnΔ only coasts to rest (its own (Bf/2 + 20)/(Jf/2) ≈ 4.3 /s)
+  and the compensator holds the heading against the fading assist's differential as it does
+  against the cross slope's. Measured with all three: 15.6° against 7.5° (the coast of PnΔ
+  and the ≤ peak/KdΔ = 0.04 rad the back-calculation leaves it ahead), and the 5° cross-slope
+  drift 0.018 rad against 0.115 (it was 0.029). Considered and measured worse: re-anchoring PnΔ
+  on the estimate when the steering ends; single rim-noise samples above the deadband (3.5 σ)
+  then count as "steering" every few seconds and each re-anchoring drops the held offset
+  (cross-slope drift 0.040-0.046 rad).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from controllers.linear_model import discretize_wheel
-from wheelchair_env.errors import check_range
+from wheelchair_env.errors import ConfigError, check_range
 
 
 @dataclass(frozen=True)
@@ -82,12 +113,25 @@ class LateralParams:
 
 
 class LateralCompensator:
-    """Differential torque from the differential-axis estimates (module docstring)."""
+    """Differential torque from the differential-axis estimates (module docstring).
+
+    Args:
+        params: :class:`LateralParams`.
+        anti_windup: the clamp, the back-calculation and the steering-only reference (module
+            docstring, "saturation and steering"). Default True; False gives the earlier
+            unbounded law (kept to show the wind-up; the factory's ``anti_windup`` sets both
+            compensators).
+    """
 
     name = "lateral"
+    #: told only of the motor room, not of the speed limit's cut (module docstring)
+    reports_speed_limit = False
 
-    def __init__(self, params: LateralParams | None = None) -> None:
+    def __init__(self, params: LateralParams | None = None, anti_windup: bool = True) -> None:
+        if not isinstance(anti_windup, bool):
+            raise ConfigError("anti_windup", anti_windup, "True or False")
         self.params = params if params is not None else LateralParams()
+        self.anti_windup = anti_windup
         # PnΔ discretised, as plain floats (hot path): (a, c, gω, gθ) of
         # linear_model.discretize_wheel, state (ωnΔ, θnΔ)
         self._pn = (1.0, 0.0, 0.0, 0.0)
@@ -97,6 +141,9 @@ class LateralCompensator:
         # CΔ = BdΔ + KdΔ/s (the frozen params, bound for the hot path)
         self._kd, self._bd = self.params.stiffness_nm_rad, self.params.damping_nms
         self._started = False
+        self._peak = math.inf  # |τΔ| limit, N·m (reset: the chair's peak motor torque)
+        self._u = 0.0  # the last τΔ returned, N·m
+        self._w_hat = self._th_hat = 0.0  # the estimates it was computed from
 
     def reset(self, chair, dt: float) -> None:
         """Discretise PnΔ (ωnΔ, θnΔ) at period dt (s): Jf/2 and Bf/2 + nominal_damping_nms."""
@@ -106,6 +153,32 @@ class LateralCompensator:
         self._wn, self._thn = 0.0, 0.0
         self._r_prev = 0.0
         self._started = False
+        self._peak = chair.peak_motor_torque_nm if self.anti_windup else math.inf
+        self._u = 0.0
+        self._w_hat = self._th_hat = 0.0
+
+    def applied(self, left: float, right: float) -> None:
+        """What the motors delivered of the last :meth:`torque` (N·m per wheel).
+
+        The delivered differential τΔ = (left − right)/2 is a share λ ∈ [0, 1] of the law's
+        τΔ; the nominal state's distance from the estimate is scaled by λ,
+        (θnΔ, ωnΔ) ← (θ̂Δ, ω̂Δ) + λ (θnΔ − θ̂Δ, ωnΔ − ω̂Δ), so that the law (linear in that
+        distance) gives exactly the delivered torque (back-calculation, module docstring).
+        """
+        u = self._u
+        if u == 0.0 or not self.anti_windup:
+            return
+        lam = 0.5 * (left - right) / u
+        if lam >= 1.0:
+            return
+        lam = lam if lam > 0.0 else 0.0
+        self._rescale(lam)
+        self._u = lam * u
+
+    def _rescale(self, lam: float) -> None:
+        w_hat, th_hat = self._w_hat, self._th_hat
+        self._wn = w_hat + lam * (self._wn - w_hat)
+        self._thn = th_hat + lam * (self._thn - th_hat)
 
     def torque(self, estimate, push: tuple[float, float], assist: tuple[float, float]
                ) -> tuple[float, float]:
@@ -117,21 +190,32 @@ class LateralCompensator:
             assist: this step's assistance torques, N·m (applied over the coming period).
         """
         w_hat, th_hat = estimate.omega_diff, estimate.theta_diff
+        db = self._deadband
+        p = 0.5 * (push[0] - push[1])
+        steering = p > db or p < -db or not self.anti_windup
         if not self._started:  # align the nominal model with the chair's first reading
             wn, thn = 0.0, th_hat
             self._started = True
         else:
-            # the reference over the period that just ended: that push + last step's assist
-            r = 0.5 * (push[0] - push[1]) + self._r_prev
-            db = self._deadband
+            # the reference over the period that just ended: that push + last step's assist,
+            # only while the rider steers (module docstring, "saturation and steering")
+            r = p + self._r_prev if steering else 0.0
             r = r - db if r > db else (r + db if r < -db else 0.0)
             a, c, g_w, g_th = self._pn
             wn = self._wn
             thn = self._thn + c * wn + g_th * r
             wn = a * wn + g_w * r
         self._wn, self._thn = wn, thn
+        self._w_hat, self._th_hat = w_hat, th_hat
         self._r_prev = 0.5 * (assist[0] - assist[1])
         u = self._kd * (thn - th_hat) + self._bd * (wn - w_hat)
         if u != u:  # NaN estimate: no lateral torque
+            self._u = 0.0
             return 0.0, 0.0
+        peak = self._peak
+        if u > peak or u < -peak:  # what a motor can give: clamp, back-calculate
+            lam = peak / abs(u)
+            self._rescale(lam)
+            u *= lam
+        self._u = u
         return u, -u

@@ -13,7 +13,7 @@ from controllers import as_policy, make_controller
 from controllers.gravity import GravityParams
 from wheelchair_env.env import WheelchairEnv
 from wheelchair_env.faults import gyro_noise_burst
-from wheelchair_env.push import PushStrokes
+from wheelchair_env.push import CallablePush, PushStrokes
 from wheelchair_env.sensors import SensorConfig
 
 
@@ -334,3 +334,73 @@ def test_compensation_at_a_curb_stays_within_the_motor_limit():
         worst[anti_windup] = max(raw)
     assert worst[True] <= peak + 1e-9
     assert worst[False] > 100.0
+
+
+def _spin_push(t, measured):
+    """(15, −15) N·m until 1 s, then hands off: a rider spinning the chair on the spot."""
+    return (15.0, -15.0) if t < 1.0 else (0.0, 0.0)
+
+
+def _heading_change_after_release(lateral):
+    """Unwrapped heading change, rad, from 1.5 s to 5 s of :func:`_spin_push` (flat, 500 Hz)."""
+    env = WheelchairEnv(terrain="flat", push=CallablePush(_spin_push), control_hz=500.0)
+    policy = as_policy(make_controller("paper", lateral=lateral), env.chair, env.control_dt)
+    obs, info = env.reset(seed=0)
+    heading, prev, at_release = 0.0, info["heading_rad"], None
+    for _ in range(round(5.0 * 500.0)):
+        obs, _, term, _, info = env.step(policy(obs))
+        assert not term
+        h = info["heading_rad"]
+        heading += (h - prev + math.pi) % (2.0 * math.pi) - math.pi
+        prev = h
+        if at_release is None and info["time_s"] >= 1.5:
+            at_release = heading
+    return heading - at_release
+
+
+def test_lateral_compensator_does_not_go_on_turning_the_chair_after_the_rider_stops_steering():
+    """Asserts that after a 1 s spin push (15, −15) N·m the heading change from 1.5 to 5 s with
+    the lateral compensator is at most 3× that without it.
+
+    Without it the scrubbing chair stops by itself (measured 7.5°). The compensator may add
+    the coast of its nominal model (time constant (Jf/2)/(Bf/2 + 20) ≈ 0.23 s) and the
+    back-calculated lead of at most peak/KdΔ = 0.04 rad of wheel difference (2.5° of heading):
+    a few degrees, measured 15.6° (2.1×). The earlier law, which integrated the rider's and
+    the fading assist's steering whatever the motors delivered, turned the chair by 84° (11×)
+    with its differential torque pinned at the motor limit.
+    """
+    off = abs(_heading_change_after_release(False))
+    on = abs(_heading_change_after_release(True))
+    assert off > math.radians(1.0)  # the bare chair's own coast is real, not zero
+    assert on <= 3.0 * off
+
+
+class _DiffEstimate:
+    omega_diff = 0.0
+    theta_diff = 0.0
+
+
+def test_lateral_compensator_torque_and_nominal_lead_stay_within_the_motor_limit():
+    """Asserts that with a blocked chair (static encoders) and a steering push (10, 0) N·m for
+    2 s the lateral torque stays within ± peak motor torque, and that once the chair has moved
+    by peak/KdΔ (+1 % for rounding of the coast) the compensator asks for no more turning.
+
+    Without the clamp and back-calculation θnΔ ran to 2.5 rad and the torque to 2500 N·m.
+    """
+    from controllers.lateral import LateralCompensator
+    from controllers.synthetic import synthetic_chair
+
+    chair, dt = synthetic_chair(), 0.001
+    lat = LateralCompensator()
+    lat.reset(chair, dt)
+    est = _DiffEstimate()
+    peak, kd = chair.peak_motor_torque_nm, lat.params.stiffness_nm_rad
+    worst = 0.0
+    for k in range(4000):  # 2 s of push, then 2 s of nothing (the nominal model coasts)
+        push = (10.0, 0.0) if k < 2000 else (0.0, 0.0)
+        u, _ = lat.torque(est, push, (0.0, 0.0))
+        worst = max(worst, abs(u))
+    assert worst <= peak + 1e-9
+    est.theta_diff = 1.01 * peak / kd
+    u, _ = lat.torque(est, (0.0, 0.0), (0.0, 0.0))
+    assert u <= 0.0
