@@ -169,7 +169,8 @@ class RatioLaw(Protocol):
 
     @property
     def max_ratio(self) -> float:
-        """The largest α the law can give, dimensionless (for the safety factor α/α_max)."""
+        """The largest α the law can give, dimensionless (for the safety factor α/α_max of a
+        law without its own ``safety``)."""
 
 
 @dataclass(frozen=True)
@@ -219,11 +220,19 @@ class PhasePlaneRatioParams:
 
 
 class PhasePlaneRatio:
-    """Eq. 9: α = α_max·exp(β ω̂p/φ̂), φ̂ = θ̂p − θtip, θtip from the chair summary."""
+    """Eq. 9: α = α_max·exp(β ω̂p/φ̂), φ̂ = θ̂p − θtip, θtip from the chair summary.
+
+    Attributes:
+        safety: eq. 9's normalised value s = exp(β ω̂p/φ̂) ∈ [0, 1] of the last :meth:`ratio`
+            (1 moving away from the balance point, 0 at or past it or without an estimate),
+            so α = α_max·s. It does not depend on α_max: with α_max = 0 (no assistance) the
+            anti-tip gate on the compensators still closes in region C.
+    """
 
     def __init__(self, params: PhasePlaneRatioParams | None = None) -> None:
         self.params = params if params is not None else PhasePlaneRatioParams()
         self.theta_tip = math.nan
+        self.safety = 0.0
         self._alpha_max, self._beta = self.params.alpha_max, self.params.beta
 
     @property
@@ -238,10 +247,13 @@ class PhasePlaneRatio:
     def ratio(self, estimate) -> float:
         """α from the observer's θ̂p, ω̂p (0 when there is no estimate: safe)."""
         if estimate is None:
+            self.safety = 0.0
             return 0.0
-        # φ̂ = θ̂p − θtip (phase_plane.balance_offset, written out: this runs every period)
-        return alpha_law(estimate.theta_p - self.theta_tip, estimate.omega_p, self._alpha_max,
-                         self._beta)
+        # φ̂ = θ̂p − θtip (phase_plane.balance_offset, written out: this runs every period);
+        # α_max·s is alpha_law(…, α_max, …) to the bit (1.0·exp(x) = exp(x))
+        s = self.safety = alpha_law(estimate.theta_p - self.theta_tip, estimate.omega_p, 1.0,
+                                    self._beta)
+        return self._alpha_max * s
 
 
 class PowerAssist:
@@ -259,9 +271,11 @@ class PowerAssist:
 
     Attributes (of the last :meth:`torque`):
         alpha: α of the ratio law, dimensionless.
-        safety: s = α/α_max ∈ [0, 1]: 1 when the law leaves the ratio at its maximum (a
-            constant ratio always), → 0 as the chair heads for the balance point (eq. 9);
-            α_max = the law's ``max_ratio`` read at :meth:`reset` (1 when it is 0).
+        safety: s ∈ [0, 1]: the law's own ``safety`` when it has one (eq. 9's normalised
+            value, :attr:`PhasePlaneRatio.safety`: 1 in normal stance, → 0 as the chair heads
+            for the balance point, 0 at or past it, whatever α_max, even 0); for a law
+            without one α/α_max with α_max its ``max_ratio`` read at :meth:`reset` (1 when
+            that is 0; a constant ratio, which ignores pitch, always 1).
         speed_factor: g(v) of the speed limit (1 without one).
     """
 
@@ -272,6 +286,7 @@ class PowerAssist:
         self.speed_limit = speed_limit
         self._lag = lag_coefficients(self.lag_params, 1.0)
         self._monotone = self.lag_params.monotone_fade
+        self._has_safety = hasattr(law, "safety")
         self._top = law.max_ratio
         self._reset_state()
 
@@ -279,7 +294,7 @@ class PowerAssist:
         self._yl = self._yr = 0.0  # the lags' outputs, N·m
         self._tl = self._tr = 0.0  # the last assist torques, N·m
         self.alpha = 0.0
-        self.safety = 0.0 if self._top > 0.0 else 1.0
+        self.safety = 0.0 if self._has_safety or self._top > 0.0 else 1.0
         self.speed_factor = 1.0
 
     def reset(self, chair, dt: float) -> None:
@@ -307,9 +322,13 @@ class PowerAssist:
         rise_r = (xr > db or xr < -db) and xr * (xr - yr) > 0.0
         yl = self._yl = a_rise * yl + b_rise * xl if rise_l else a_fall * yl + b_fall * xl
         yr = self._yr = a_rise * yr + b_rise * xr if rise_r else a_fall * yr + b_fall * xr
-        a = self.alpha = self.law.ratio(estimate)
-        top = self._top
-        self.safety = a / top if top > 0.0 else 1.0
+        law = self.law
+        a = self.alpha = law.ratio(estimate)
+        if self._has_safety:
+            self.safety = law.safety
+        else:
+            top = self._top
+            self.safety = a / top if top > 0.0 else 1.0
         tl, tr = a * yl, a * yr
         lim = self.speed_limit
         if lim is not None:

@@ -38,7 +38,10 @@ class ControllerRecord:
             + forward (NaN without a limit).
         speed_factor: the assisted-speed limit's factor g(v) ∈ [0, 1] (1 without a limit).
         region: phase-plane region of (φ̂, ω̂p), "A"/"B"/"C", or "" without observer.
-        torque_assist: eq. 8 assistance.
+        torque_assist: eq. 8 assistance as delivered (clipped to ± peak motor torque; the
+            assistance has priority over the compensators, :mod:`controllers.composed`), so
+            torque_assist + torque_gravity + torque_lateral = torque_total per wheel.
+        torque_assist_commanded: eq. 8 assistance as the law asks (before the clip).
         gate: (left, right) factor on each wheel's compensation, in [0, 1]: the safety factor
             α/α_max where that wheel's compensation is forward, times the speed limit's g(v)
             where it drives along the motion, times the share the motors deliver when they
@@ -63,6 +66,7 @@ class ControllerRecord:
     region: str = ""
     gate: tuple[float, float] = (1.0, 1.0)
     torque_assist: tuple[float, float] = _ZERO2
+    torque_assist_commanded: tuple[float, float] = _ZERO2
     torque_gravity: tuple[float, float] = _ZERO2
     torque_lateral: tuple[float, float] = _ZERO2
     torque_total: tuple[float, float] = _ZERO2

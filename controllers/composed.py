@@ -8,15 +8,19 @@ compensator undid it: in a caster lift the real wheels accelerate less than the 
 Pn driven by the push, so C(Pn r − ω̂f) adds *forward* torque, whose reaction pitches the frame
 further nose-up; held at a curb the same loop amplifies the push by up to Bd/B ≈ 44. Measured
 on the 1:12 ramp with 30 N·m strokes (``WheelchairHillClimb-v0``): +6…+22 N·m per wheel in
-region C with α = 0, 3 of 3 seeds tipped. So the law's safety factor s = α/α_max ∈ [0, 1]
-(:attr:`PowerAssist.safety`) scales the *forward* part of each wheel's compensation
+region C with α = 0, 3 of 3 seeds tipped. So the law's safety factor s ∈ [0, 1], eq. 9's
+normalised value exp(β ω̂p/φ̂) (= α/α_max, but defined for α_max = 0 too: 0 at or past the
+balance point; :attr:`PowerAssist.safety`; with a constant ratio, which has none, the
+``gate_law``'s) scales the *forward* part of each wheel's compensation
 (Σ compensators, per wheel); braking (negative) compensation passes unchanged, since it pitches
 the frame nose-down. Reason for this choice over a separate φ̂ limit: s is already the
 controller's one statement of "how close to the balance point, how fast", from the same φ̂, ω̂p
 and β, so assistance and compensation fade together and β still sets the trade-off; in normal
 stance (ω̂p ≈ 0) s ≈ 1 and eq. 11 is untouched. ``gate_compensators=False`` restores the
 ungated sum (the paper's parts side by side). The recorded ``torque_gravity`` and
-``torque_lateral`` are the applied values (gate, speed limit and motor room below).
+``torque_lateral`` are the applied values (gate, speed limit and motor room below), and so
+is ``torque_assist`` (clipped to ± peak; ``torque_assist_commanded`` is eq. 8's value): the
+three add up to ``torque_total`` per wheel.
 
 **[decision] the assisted-speed limit on the compensators.** The speed limit of the unit
 (:class:`~controllers.assistance.AssistSpeedLimit`) tapers the assistance above 1.2 m/s to 0 at
@@ -95,11 +99,16 @@ class PaperController(Controller):
         speed: the unit's speed source for the assisted-speed limit; None (default) picks
             :class:`~controllers.speed.ObserverSpeed` with an observer, else
             :class:`~controllers.speed.EncoderSpeed`. Unused when the assistance has no limit.
+        gate_law: a ratio law whose ``safety`` the gate uses instead of the assistance's, or
+            None (default: the assistance's). The factory's ``law="constant"`` passes eq. 9
+            (:class:`~controllers.assistance.PhasePlaneRatio`): a constant ratio ignores
+            pitch, and its safety of 1 would let the compensators drive the chair over the
+            balance point.
     """
 
     def __init__(self, observer: KalmanObserver | None, assistance: PowerAssist,
                  compensators: Sequence[Compensator] = (), gate_compensators: bool = True,
-                 speed: SpeedSource | None = None) -> None:
+                 speed: SpeedSource | None = None, gate_law=None) -> None:
         if observer is None and compensators:
             raise ConfigError("compensators", [c.name for c in compensators],
                               "none without an observer")
@@ -110,6 +119,10 @@ class PaperController(Controller):
         if speed is None:
             speed = ObserverSpeed() if observer is not None else EncoderSpeed()
         self.speed = speed
+        if gate_law is not None and not hasattr(gate_law, "safety"):
+            raise ConfigError("gate_law", gate_law, "a ratio law with a safety attribute "
+                              "(e.g. PhasePlaneRatio) or None")
+        self.gate_law = gate_law
         self._limited = assistance.speed_limit is not None
         self._applied = tuple(getattr(c, "applied", None) for c in self.compensators)
         self._speed_cut = tuple(getattr(c, "reports_speed_limit", True)
@@ -127,6 +140,8 @@ class PaperController(Controller):
         if self.observer is not None:
             self.observer.reset(chair, dt)
         self.assistance.reset(chair, dt)
+        if self.gate_law is not None:
+            self.gate_law.reset(chair)
         self.speed.reset(chair, dt)
         for c in self.compensators:
             c.reset(chair, dt)
@@ -163,7 +178,12 @@ class PaperController(Controller):
             sr += t[1]
         gl = gr = 1.0  # anti-tip gate
         if self.gate_compensators and (sl > 0.0 or sr > 0.0):
-            s = pa.safety
+            gate_law = self.gate_law
+            if gate_law is None:
+                s = pa.safety
+            else:
+                gate_law.ratio(est)
+                s = gate_law.safety
             gl = s if sl > 0.0 else 1.0
             gr = s if sr > 0.0 else 1.0
         hl = hr = 1.0  # hard limits: speed limit, motor room (reported to the compensators)
@@ -208,6 +228,10 @@ class PaperController(Controller):
         push_missing, assist, torques, gl, hl, gr, hr, saturated = self._last
         gl *= hl  # the factor on each wheel's compensation, as applied
         gr *= hr
+        peak = self._peak
+        al, ar = assist  # the assistance has priority: delivered = clipped to ± peak
+        delivered = (peak if al > peak else (-peak if al < -peak else al),
+                     peak if ar > peak else (-peak if ar < -peak else ar))
         comps = {c.name: (gl * t[0], gr * t[1])
                  for c, t in zip(self.compensators, torques, strict=True)}
         extra = {}
@@ -224,7 +248,8 @@ class PaperController(Controller):
             speed_m_s=self._v,
             speed_factor=self.assistance.speed_factor,
             gate=(gl, gr),
-            torque_assist=assist,
+            torque_assist=delivered,
+            torque_assist_commanded=assist,
             torque_gravity=comps.get("gravity", (0.0, 0.0)),
             torque_lateral=comps.get("lateral", (0.0, 0.0)),
             torque_total=self._prev,

@@ -55,6 +55,15 @@ def _pick(params: Mapping, keys) -> dict:
     return {k: params[k] for k in keys if k in params}
 
 
+def _flag(params: Mapping, name: str) -> bool:
+    """The on/off parameter ``name`` (default True), refused unless a bool: a string such as
+    ``"False"`` is truthy and would switch the part on."""
+    on = params.get(name, True)
+    if not isinstance(on, bool):
+        raise ConfigError(f"paper.{name}", on, "True or False")
+    return on
+
+
 def _speed_limit(params: Mapping) -> AssistSpeedLimit | None:
     """The unit's :class:`AssistSpeedLimit` (on unless ``speed_limit=False``)."""
     on = params.get("speed_limit", True)
@@ -104,18 +113,24 @@ def _paper(**params) -> PaperController:
     check_choice("paper.law", law_name, ("phase_plane", "constant"))
     ratio = PhasePlaneRatioParams(**_pick(params, ("alpha_max", "beta")))
     law = PhasePlaneRatio(ratio) if law_name == "phase_plane" else ConstantRatio(ratio.alpha_max)
-    obs = KalmanObserver(ObserverParams(tuning=params.get("tuning", KalmanTuning()),
+    tuning = params.get("tuning", KalmanTuning())
+    if not isinstance(tuning, KalmanTuning):
+        raise ConfigError("paper.tuning", tuning, "a KalmanTuning")
+    obs = KalmanObserver(ObserverParams(tuning=tuning,
                                         **_pick(params, ("encoder_form", "mode"))))
     comps = []
-    if params.get("gravity", True):
+    gravity, lateral = _flag(params, "gravity"), _flag(params, "lateral")
+    gate_compensators = _flag(params, "gate_compensators")
+    if gravity:
         comps.append(GravityCompensator(GravityParams(**_pick(params, _GRAVITY))))
-    if params.get("lateral", True):
+    if lateral:
         lat = {k[len("lateral_"):]: params[k] for k in _LATERAL if k in params}
         comps.append(LateralCompensator(LateralParams(**lat),
                                         anti_windup=params.get("anti_windup", True)))
     assist = PowerAssist(law, LagParams(**_pick(params, _LAG)), _speed_limit(params))
-    return PaperController(obs, assist, comps,
-                           gate_compensators=params.get("gate_compensators", True))
+    gate_law = PhasePlaneRatio(ratio) if law_name == "constant" else None
+    return PaperController(obs, assist, comps, gate_compensators=gate_compensators,
+                           gate_law=gate_law)
 
 
 CONTROLLERS: Mapping[str, Callable[..., PaperController]] = {

@@ -312,3 +312,93 @@ def test_encoder_speed_converges_to_the_quantised_speed_with_its_time_constant()
     k = len(out) + 1
     theta = q * math.floor(w * k * DT / q)
     assert abs(sp.update(theta, theta) - 1.5) < 0.03
+
+
+class _RegionC:
+    """An estimate past the balance point (φ̂ = +0.05 rad), pitching nose-up."""
+
+    def __init__(self, chair):
+        self.theta_p = chair.theta_tip_rad + 0.05
+        self.omega_p = 0.5
+
+
+@pytest.mark.parametrize("alpha_max", [0.0, 3.0])
+def test_safety_factor_is_zero_past_the_balance_point_whatever_alpha_max(alpha_max):
+    """Asserts that the phase-plane law's safety factor (which gates the compensators) is 0 in
+    region C and 1 in normal stance for α_max = 0 (no assistance) as for α_max = 3.
+
+    With α_max = 0 the earlier s = α/α_max fell back to 1 and the compensators drove the
+    chair over the balance point at full torque.
+    """
+    from types import SimpleNamespace
+
+    from controllers.assistance import PhasePlaneRatio, PhasePlaneRatioParams
+
+    pa = PowerAssist(PhasePlaneRatio(PhasePlaneRatioParams(alpha_max=alpha_max)))
+    pa.reset(CHAIR, DT)
+    pa.torque((0.0, 0.0), _RegionC(CHAIR))
+    assert pa.safety == 0.0
+    pa.torque((0.0, 0.0), SimpleNamespace(theta_p=CHAIR.theta_tip_rad - 0.3, omega_p=0.0))
+    assert pa.safety == 1.0
+
+
+@pytest.mark.parametrize("law", ["phase_plane", "constant"])
+def test_with_alpha_max_zero_no_forward_compensation_passes_the_gate_in_region_c(law):
+    """Asserts that with α_max = 0 (and the constant law, whose ratio ignores pitch) a forward
+    compensation (+5 N·m left) is cut to 0 in region C while the braking one (−5 N·m) passes.
+
+    Before, s = α/α_max fell back to 1 for α_max = 0 and a constant ratio always gave 1.
+    """
+    from controllers.assistance import PhasePlaneRatio, PhasePlaneRatioParams
+    from controllers.composed import PaperController
+
+    ratio = PhasePlaneRatioParams(alpha_max=0.0)
+    rl = PhasePlaneRatio(ratio) if law == "phase_plane" else ConstantRatio(0.0)
+    c = PaperController(_StaticObserver(_RegionC(CHAIR)), PowerAssist(rl),
+                        [_FixedCompensator()],
+                        gate_law=None if law == "phase_plane" else PhasePlaneRatio(ratio))
+    c.reset(CHAIR, DT)
+    assert tuple(c.act(_obs(push=(0.0, 0.0)))) == (0.0, -5.0)
+    if law == "constant":  # the factory gives the constant law the same eq. 9 gate
+        assert isinstance(make_controller("paper", law=law).gate_law, PhasePlaneRatio)
+
+
+class _StaticObserver:
+    """A stand-in observer whose estimate is fixed (pitch only; nothing else is read here)."""
+
+    def __init__(self, est):
+        self.theta_p, self.omega_p = est.theta_p, est.omega_p
+
+    def reset(self, chair, dt: float) -> None:
+        """Nothing to prepare."""
+
+    def step_values(self, *args) -> None:
+        """The estimate stays where it is."""
+
+
+def test_recorded_parts_add_up_to_the_applied_torque_when_the_motors_saturate():
+    """Asserts that with a push held at 25 N·m (α = 3: 75 N·m of assist asked, 40 N·m possible)
+    the recorded assist, gravity and lateral torques add up to the recorded total on each
+    wheel (1e-9 N·m: rounding of the shares), and that the commanded assist is kept apart.
+
+    Before, torque_assist was the commanded 73 N·m next to a total of 40.
+    """
+    c = make_controller("paper", CHAIR, DT)
+    for _ in range(1000):
+        c.act(_obs(push=(25.0, 25.0)))
+    rec = c.record
+    assert rec.saturated
+    assert rec.torque_assist_commanded[0] > CHAIR.peak_motor_torque_nm + 10.0
+    for i in (0, 1):
+        parts = rec.torque_assist[i] + rec.torque_gravity[i] + rec.torque_lateral[i]
+        assert parts == pytest.approx(rec.torque_total[i], abs=1e-9)
+
+
+@pytest.mark.parametrize("name,value", [("gravity", "False"), ("lateral", "no"),
+                                        ("gate_compensators", 0), ("tuning", {"q": 1.0})])
+def test_factory_refuses_non_bool_switches_and_a_tuning_that_is_not_a_kalman_tuning(name, value):
+    """Asserts that make_controller('paper') raises ConfigError naming the parameter at
+    construction for a switch that is not a bool (a string "False" is truthy and switched the
+    part on) and for a tuning that is not a KalmanTuning (a dict failed only at reset)."""
+    with pytest.raises(ConfigError, match=rf"paper\.{name}"):
+        make_controller("paper", **{name: value})
