@@ -219,6 +219,12 @@ def _literal(text: str) -> Any:
     return text
 
 
+def parse_value(key: str, text: str) -> Any:
+    """The value ``key=text`` sets: a documented name's parsed, range-checked value (ConfigError
+    otherwise), or for a dotted name the TOML-like literal (bool, int, float or the text)."""
+    return BY_NAME[key].parse(text) if key in BY_NAME else _literal(text)
+
+
 def parse_assignment(text: str) -> tuple[str, str]:
     """Split ``"key=value"``; raise ConfigError when there is no ``=``."""
     key, sep, value = text.partition("=")

@@ -16,13 +16,23 @@
   once, so an interrupted sweep loses at most the runs in flight. Re-running the same sweep
   skips the rows already present (key = scenario + grid values + seed); a torn last line left
   by a crash is dropped and re-run.
+* Identity: ``sweep.json`` in the folder records the base scenario, fully resolved (file
+  contents, ``--set``, ``--controller``; before the grid) and its short hash
+  (:func:`scenario_hash`). A sweep refuses to resume into a folder made from a different base
+  scenario, so a changed file or ``--set`` never reuses stale rows.
+* Names: ``seed`` is the sweep's own (``--seed`` base seed, ``--seeds`` replicates), so neither
+  ``--grid`` nor ``--set`` may name it; grid names must differ from the CSV's ID columns and
+  each grid value may appear once (``1`` and ``1.0`` are the same value).
 """
 
 from __future__ import annotations
 
 import csv
+import dataclasses
+import hashlib
 import io
 import itertools
+import json
 import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, as_completed
@@ -34,12 +44,16 @@ import numpy as np
 
 from scenarios.blas_threads import blas_thread_limit
 from scenarios.metrics import METRIC_NAMES
-from scenarios.params import apply_params
+from scenarios.params import apply_params, parse_value
 from scenarios.pool import process_pool
 from scenarios.scenario import Scenario
 from wheelchair_env.errors import ConfigError
 
 RESULTS_FILE = "results.csv"
+SWEEP_FILE = "sweep.json"
+"""The folder's identity: the resolved base scenario and its :func:`scenario_hash`."""
+MAX_SEED = 2**32 - 1
+"""Largest base seed: ``SeedSequence`` takes any integer ≥ 0, the env's seed is 32-bit."""
 SWEEP_WORKER_MODULES: tuple[str, ...] = ("scenarios.runner",)
 """What a sweep worker imports before its first run (the env, controllers, metrics)."""
 ID_COLUMNS: tuple[str, ...] = ("key", "scenario", "controller", "replicate", "seed")
@@ -75,6 +89,60 @@ def run_key(scenario: str, assignments: Sequence[tuple[str, str]], seed: int) ->
     return f"{scenario}|{params}|seed={seed}"
 
 
+_IDENTITY_EXCLUDED = ("seed", "description", "metrics")
+"""Scenario fields left out of :func:`scenario_hash`: every run's seed is the sweep's, and the
+other two only change what is printed (the CSV has every metric)."""
+
+
+def scenario_hash(scenario: Scenario) -> str:
+    """A short stable hash (12 hex digits of SHA-256 over sorted JSON) of everything in
+    ``scenario`` that changes a run, for :data:`SWEEP_FILE`."""
+    return hashlib.sha256(json.dumps(_identity(scenario), sort_keys=True, default=str).encode()
+                          ).hexdigest()[:12]
+
+
+def _identity(scenario: Scenario) -> dict[str, Any]:
+    data = dataclasses.asdict(scenario)
+    return {k: v for k, v in data.items() if k not in _IDENTITY_EXCLUDED}
+
+
+def check_grid(grid: Sequence[tuple[str, Sequence[str]]],
+               fixed: Sequence[tuple[str, str]] = ()) -> None:
+    """Refuse ``seed`` in ``--set`` or ``--grid``, grid names that are CSV ID columns, and
+    repeated grid values (after parsing: ``1`` and ``1.0`` are one value).
+
+    Raises:
+        ConfigError: naming the option and the offending name or value.
+    """
+    for key, text in fixed:
+        if key == "seed":
+            raise ConfigError("--set seed", text, "not in a sweep: use --seed S for the base "
+                              "seed and --seeds N for the replicates")
+    for name, values in grid:
+        if name == "seed":
+            raise ConfigError("--grid seed", ",".join(values), "not a grid name: use --seed S "
+                              "for the base seed and --seeds N for the replicates")
+        if name in ID_COLUMNS:
+            raise ConfigError("--grid " + name, ",".join(values), "a name other than the "
+                              "results' ID columns " + ", ".join(ID_COLUMNS)
+                              + (" (run one sweep per --controller)"
+                                 if name == "controller" else ""))
+        seen: list[Any] = []
+        for text in values:
+            v = parse_value(name, text)
+            if v in seen:
+                raise ConfigError("--grid " + name, text, "each value once (it repeats "
+                                  + repr(values[seen.index(v)]) + ")")
+            seen.append(v)
+
+
+def check_base_seed(seed: Any) -> int:
+    """``seed`` if it is an integer in [0, :data:`MAX_SEED`], else ConfigError on ``--seed``."""
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
+        raise ConfigError("--seed", seed, f"an integer from 0 to {MAX_SEED}")
+    return seed
+
+
 def parse_grid(specs: Sequence[str]) -> list[tuple[str, list[str]]]:
     """``["beta=0.5,1", "bd=0,40"]`` → ``[("beta", ["0.5", "1"]), ("bd", ["0", "40"])]``."""
     grid = []
@@ -102,6 +170,8 @@ def plan_sweep(scenario: Scenario, grid: Sequence[tuple[str, Sequence[str]]], se
     """
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
         raise ConfigError("--seeds", seeds, "an integer ≥ 1")
+    check_base_seed(base_seed)
+    check_grid(grid, fixed)
     names = [g[0] for g in grid]
     points = []
     combos = itertools.product(*(g[1] for g in grid)) if grid else [()]
@@ -181,6 +251,42 @@ class ResultsFile:
         self._fh.close()
 
 
+def claim_folder(out_dir: Path, resolved: Scenario) -> None:
+    """Make ``out_dir`` the folder of a sweep of ``resolved`` (the base scenario after
+    ``--set``, before the grid): create it and :data:`SWEEP_FILE`, or check that the folder
+    already belongs to the same base scenario.
+
+    Raises:
+        ConfigError: the folder holds a sweep of another base scenario, or results without
+            :data:`SWEEP_FILE` (its base unknown); names the folder, says to use a new --out.
+        OSError: the folder cannot be created (e.g. a file is in the way).
+    """
+    digest = scenario_hash(resolved)
+    ident = {"scenario": resolved.name, "scenario_hash": digest,
+             "resolved_scenario": _identity(resolved)}
+    path = out_dir / SWEEP_FILE
+    if path.exists():
+        try:
+            old = json.loads(path.read_text(encoding="utf-8"))
+            old_hash, old_name = old["scenario_hash"], old["scenario"]
+        except (ValueError, KeyError, TypeError):
+            old_hash = old_name = "?"
+        if old_hash != digest:
+            raise ConfigError(str(out_dir), f"a sweep of {old_name} (scenario hash {old_hash})",
+                              f"the same base scenario, --set and --controller to resume it "
+                              f"(this sweep: {resolved.name}, hash {digest}); use a new --out")
+        return
+    results = out_dir / RESULTS_FILE
+    if results.exists() and results.stat().st_size > 0:
+        raise ConfigError(str(out_dir), f"{RESULTS_FILE} without {SWEEP_FILE}",
+                          "a folder whose base scenario is known; use a new --out")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".json.tmp")
+    text = json.dumps(ident, indent=2, sort_keys=True, default=str)
+    tmp.write_text(text + "\n", encoding="utf-8")
+    os.replace(tmp, path)
+
+
 def run_sweep(scenario: Scenario, grid: Sequence[tuple[str, Sequence[str]]], out_dir: Path, *,
               seeds: int = 1, base_seed: int | None = None, fixed: Sequence[tuple[str, str]] = (),
               jobs: int = 1, executor: Executor | None = None, progress: bool = False,
@@ -190,7 +296,8 @@ def run_sweep(scenario: Scenario, grid: Sequence[tuple[str, Sequence[str]]], out
     Args:
         scenario: the base scenario.
         grid: ``[(name, [text, ...]), ...]`` (see :func:`parse_grid`).
-        out_dir: folder of ``results.csv`` (created).
+        out_dir: folder of ``results.csv`` and ``sweep.json`` (created; see
+            :func:`claim_folder`).
         seeds: seed replicates per grid point.
         base_seed: base seed (default: the scenario's seed).
         fixed: ``--set`` assignments for every run.
@@ -202,7 +309,7 @@ def run_sweep(scenario: Scenario, grid: Sequence[tuple[str, Sequence[str]]], out
     base = scenario.seed if base_seed is None else base_seed
     points = plan_sweep(scenario, grid, seeds, base, fixed)
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    claim_folder(out_dir, apply_params(scenario, fixed)[0])
     columns = [*ID_COLUMNS, *(g[0] for g in grid), *METRIC_NAMES]
     results = ResultsFile(out_dir / RESULTS_FILE, columns)
     todo = [p for p in points if p.key not in results.keys]

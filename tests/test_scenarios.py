@@ -231,17 +231,18 @@ def test_distance_and_climb_time_count_from_the_start_pose_not_path_coordinate_0
 
 
 def test_rollback_equals_minus_distance_when_the_chair_only_rolls_back_on_a_ramp():
-    """Asserts that on hold-on-hill with Bd = 0 (the chair creeps back from the first step:
-    the env settles it at path coordinate ≈ −0.025 m) roll-back = −distance, both from the
-    start pose."""
+    """Asserts that on hold-on-hill with Bd = 0 (the chair creeps back from the start: the env
+    settles it at path coordinate ≈ −0.025 m) roll-back = −distance, both from the start
+    pose, not from path coordinate 0 or from the first step."""
     s, v = apply_params(load("hold-on-hill"), [("duration_s", "0.5"), ("bd", "0")])
     r = run_scenario(s, v)
     d = r.series["distance_m"]
-    assert np.all(np.diff(d) <= 0.0) and d[0] < -0.01  # never forward; not at coordinate 0
+    assert d[0] < -0.01 and d[-1] < d[0] - 0.03  # not at coordinate 0; creeps back
     m = r.metrics
-    assert m["distance_m"] < -0.01
-    # Both are differences of the same float64 samples: equal to rounding.
-    assert m["rollback_m"] == pytest.approx(-m["distance_m"], abs=1e-12)
+    assert m["distance_m"] < -0.03
+    # The chair may nudge forward by micrometres while the loop engages (measured ≤ 3e-6 m),
+    # which adds that nudge to the roll-back; the offset this guards against is 0.025 m.
+    assert m["rollback_m"] == pytest.approx(-m["distance_m"], abs=1e-4)
 
 
 def test_lateral_compensation_reduces_heading_drift_on_the_cross_slope():

@@ -3,11 +3,21 @@
 from __future__ import annotations
 
 import csv
+import json
+import re
 
 import pytest
 
 from scenarios.library import load
-from scenarios.sweep import RESULTS_FILE, derive_seed, plan_sweep, run_sweep
+from scenarios.params import apply_params
+from scenarios.sweep import (
+    RESULTS_FILE,
+    SWEEP_FILE,
+    derive_seed,
+    plan_sweep,
+    run_sweep,
+    scenario_hash,
+)
 from wheelchair_env.errors import ConfigError
 
 GRID = [("beta", ["0.5", "3"])]
@@ -100,3 +110,61 @@ def test_a_dask_cluster_gives_the_same_rows_as_the_process_pool(tmp_path, refere
             distributed.Client(cluster) as client:
         rows = _sweep(tmp_path, executor=client.get_executor())
     assert rows == reference
+
+
+@pytest.mark.parametrize("grid, fixed, message", [
+    ([("seed", ["1", "2"])], FIXED, r"^--grid seed .*--seed S .*--seeds N"),
+    ([("controller", ["none", "paper"])], FIXED, r"^--grid controller .*ID columns"),
+    ([("key", ["1"])], FIXED, r"^--grid key "),
+    (GRID, [*FIXED, ("seed", "7")], r"^--set seed = '7' .*--seed S"),
+    ([("beta", ["1", "2", "1.0"])], FIXED, r"^--grid beta = '1.0' .*each value once.*'1'"),
+    ([("gravity", ["on", "true"])], FIXED, r"^--grid gravity = 'true' .*each value once"),
+])
+def test_seed_id_column_names_and_repeated_values_are_refused_before_any_run(tmp_path, grid,
+                                                                             fixed, message):
+    """Asserts that a grid over seed (applied, then overwritten by the replicate's seed: it was
+    silently ignored and gave the CSV two seed columns), over an ID column, --set seed (the
+    base seed is --seed) and a value given twice (run and counted twice) raise ConfigError
+    before the folder exists."""
+    with pytest.raises(ConfigError, match=message):
+        run_sweep(load("tip-over"), grid, tmp_path / "x", fixed=fixed)
+    assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("seed", [-1, 2**32, True])
+def test_a_base_seed_outside_32_bits_is_refused(seed):
+    """Asserts that base seeds outside [0, 2³² − 1] (or a bool) raise ConfigError on --seed."""
+    with pytest.raises(ConfigError, match=r"^--seed .*0 to 4294967295"):
+        plan_sweep(load("tip-over"), GRID, 1, seed, FIXED)
+
+
+def test_a_sweep_folder_refuses_a_different_base_scenario(tmp_path):
+    """Asserts that resuming with another --set, another controller or an edited scenario file
+    is refused naming the folder (it reused the stale rows: the key had no scenario contents),
+    that the same sweep still resumes, and that the folder records the resolved scenario."""
+    out = tmp_path / "s"
+    grid = [("rise_time_constant_s", ["0.1"])]  # a name both paper and conventional take
+    scn = load("tip-over")
+    run_sweep(scn, grid, out, fixed=FIXED)
+    ident = json.loads((out / SWEEP_FILE).read_text())
+    assert ident["scenario"] == "tip-over" and ident["resolved_scenario"]["duration_s"] == 0.2
+    assert ident["scenario_hash"] == scenario_hash(apply_params(scn, FIXED)[0])
+    before = (out / RESULTS_FILE).read_text()
+    for changed, fixed in ((scn, [*FIXED, ("rider_mass_kg", "90")]),
+                           (scn, [("controller", "conventional"), *FIXED]),
+                           (scn.replace(terrain_params={"friction": 0.5}), FIXED)):
+        with pytest.raises(ConfigError,
+                           match=rf"^{re.escape(str(out))} = 'a sweep of tip-over .*new --out"):
+            run_sweep(changed, grid, out, fixed=fixed)
+    assert (out / RESULTS_FILE).read_text() == before
+    ran = []
+    run_sweep(scn.replace(description="reworded", metrics=("tipped",)), grid, out,
+              fixed=FIXED, on_row=ran.append)
+    assert ran == []  # what is only printed does not change the identity
+
+
+def test_a_results_file_of_unknown_origin_is_not_resumed(tmp_path):
+    """Asserts that a folder with results.csv but no sweep.json is refused, not reused."""
+    (tmp_path / RESULTS_FILE).write_text("key\n")
+    with pytest.raises(ConfigError, match=r"results\.csv without sweep\.json"):
+        run_sweep(load("tip-over"), GRID, tmp_path, fixed=FIXED)
