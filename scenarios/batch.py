@@ -9,6 +9,7 @@ from scenarios.params import apply_params
 from scenarios.pool import process_pool
 from scenarios.runner import RunResult, run_scenario
 from scenarios.scenario import Scenario
+from wheelchair_env.errors import ConfigError
 
 
 def _run(scenario: Scenario, assignments: tuple, body_every: int) -> RunResult:
@@ -20,8 +21,11 @@ def run_variants(variants: Sequence[tuple[Scenario, Sequence[tuple[str, str]]]],
                  body_every: int = 0) -> list[RunResult]:
     """Run ``(scenario, [(key, text), ...])`` variants; results in the given order.
 
-    Every variant is validated first (a bad value raises ConfigError before any run).
+    Every variant is validated first (a bad value raises ConfigError before any run), and
+    ``jobs`` must be an integer ≥ 1.
     """
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise ConfigError("jobs", jobs, "an integer ≥ 1")
     items = [(s, tuple(a)) for s, a in variants]
     for s, a in items:
         apply_params(s, a)

@@ -22,8 +22,12 @@ from collections.abc import Sequence
 from scenarios.eval_policies import BASELINES
 from scenarios.evaluation import EvaluationResult, run_units
 from scenarios.leaderboard import rows, to_markdown, write_leaderboard
+from scenarios.paths import check_output_dir
 from wheelchair_env.errors import ConfigError, check_choice, check_range
 from wheelchair_env.tasks.specs import TASK_IDS
+
+PROG = "wheelchair-testbed"
+"""The program name errors start with (as ``scenarios.cli``'s)."""
 
 DEFAULT_EPISODES = 5
 """Episodes per (task, policy) by default: enough to see the spread of the randomised starts,
@@ -31,6 +35,22 @@ short enough for a laptop (the full default bench is ~5 min on one core)."""
 
 DEFAULT_OUT = "out/bench"
 """Default output folder."""
+
+
+MAX_SEED = 2**32 - 1
+"""Largest episode seed: the env's seed is 32-bit."""
+MAX_EPISODES = 10**6
+"""Most episodes per (task, policy): far beyond any useful bench, a guard against typos."""
+MAX_JOBS = 256
+"""Most worker processes (``scenarios.evaluation.run_units`` allows as many)."""
+MAX_EPISODE_STEPS = 10**7
+"""Longest episode, steps (≈ 2.8 h at 1 kHz): a guard against typos, tasks are ≤ 30 s."""
+
+
+def _check_int(field: str, value, low: int, high: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ConfigError(field, value, f"an integer from {low} to {high}")
+    check_range(field, value, low, high)
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -60,7 +80,11 @@ def bench(tasks: Sequence[str], policies: Sequence[str], episodes: int, seed: in
         check_choice("tasks", t, TASK_IDS)
     for p in policies:
         check_choice("policies", p, BASELINES)
-    check_range("episodes", episodes, 1, 1e6)
+    _check_int("episodes", episodes, 1, MAX_EPISODES)
+    _check_int("seed", seed, 0, MAX_SEED - episodes + 1)  # episode i uses seed + i
+    _check_int("jobs", jobs, 1, MAX_JOBS)
+    if max_episode_steps is not None:
+        _check_int("max_episode_steps", max_episode_steps, 1, MAX_EPISODE_STEPS)
     keys = [(t, p) for t in tasks for p in policies]
     units = [(p, t, seed + i, max_episode_steps, {}) for t, p in keys for i in range(episodes)]
     done = run_units(units, jobs)
@@ -73,10 +97,11 @@ def run(args: argparse.Namespace) -> int:
     """Run the bench for parsed ``args``; prints the leaderboard; returns the exit status."""
     t0 = time.perf_counter()
     try:
+        check_output_dir("--out", args.out)
         results = bench(args.tasks, args.policies, args.episodes, args.seed, args.jobs,
                         args.max_episode_steps)
     except ConfigError as e:
-        print(f"bench: {e}", file=sys.stderr)
+        print(f"{PROG}: error: {e}", file=sys.stderr)
         return 2
     wall = time.perf_counter() - t0
     steps = "" if args.max_episode_steps is None else f", max {args.max_episode_steps} steps"

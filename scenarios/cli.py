@@ -1,7 +1,8 @@
 """``wheelchair-testbed``: list, run, sweep, report, demo (and ``bench`` from issue 5).
 
-Errors (unknown scenario, parameter, or a value out of range) print one line naming it and
-the allowed values, exit with code 2 and write nothing.
+Errors (unknown scenario, parameter, or a value out of range; an output path that cannot be
+written) print one line naming it and the allowed values, exit with code 2 and write nothing.
+Ctrl-C prints one line and exits with code 130 (a sweep says how many rows it kept).
 """
 
 from __future__ import annotations
@@ -17,6 +18,8 @@ from wheelchair_env.errors import ConfigError
 
 PROG = "wheelchair-testbed"
 EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130
+"""128 + SIGINT, the shell's code for a command stopped by Ctrl-C."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -61,18 +64,29 @@ def cmd_list(args) -> int:
     return 0
 
 
+def _check_jobs(args) -> None:
+    if isinstance(args.jobs, bool) or not isinstance(args.jobs, int) or args.jobs < 1:
+        raise ConfigError("--jobs", args.jobs, "an integer ≥ 1")
+
+
 def cmd_run(args) -> int:
     """Run one scenario; write DIR/metrics.json (and an .rrd); print a summary."""
     from scenarios.library import load
     from scenarios.params import apply_params
+    from scenarios.paths import check_output_dir, check_output_file
     from scenarios.runner import make_env, run_scenario
 
     scenario, values = apply_params(load(args.scenario), _sets(args))
+    out = check_output_dir("--out", args.out or Path("out") / scenario.name)
+    check_output_file("--out", out / "metrics.json")
+    if args.rerun is not None:
+        check_output_file("--rerun", args.rerun)
     env = make_env(scenario)  # validates what only the compiled chair can (slope vs stability)
     record = args.rerun is not None or args.spawn
     result = run_scenario(scenario, values, body_every=10 if record else 0, env=env)
-    out = Path(args.out or Path("out") / scenario.name)
     out.mkdir(parents=True, exist_ok=True)
+    if args.rerun is not None:
+        Path(args.rerun).parent.mkdir(parents=True, exist_ok=True)
     (out / "metrics.json").write_text(json.dumps(result.metrics, indent=2) + "\n",
                                       encoding="utf-8")
     if record:
@@ -107,27 +121,41 @@ def cmd_sweep(args) -> int:
     """Run a grid × seeds sweep; append to DIR/results.csv; print the table; write plots."""
     from scenarios.figures import sweep_figures
     from scenarios.library import load
-    from scenarios.sweep import format_table, parse_grid, plan_sweep, run_sweep, summarize
+    from scenarios.paths import check_output_dir
+    from scenarios.sweep import (
+        RESULTS_FILE,
+        format_table,
+        parse_grid,
+        plan_sweep,
+        run_sweep,
+        summarize,
+    )
 
     base = load(args.scenario)
     grid = parse_grid(args.grid)
     fixed = _sets(args)
-    if args.jobs < 1:
-        raise ConfigError("--jobs", args.jobs, "an integer ≥ 1")
+    _check_jobs(args)
     seed = base.seed if args.seed is None else args.seed
     plan_sweep(base, grid, args.seeds, seed, fixed)  # validate every point before writing
+    out = check_output_dir("--out", args.out)
     client, executor = _executor(args)
     try:
-        rows = run_sweep(base, grid, Path(args.out), seeds=args.seeds, base_seed=seed,
+        rows = run_sweep(base, grid, out, seeds=args.seeds, base_seed=seed,
                          fixed=fixed, jobs=args.jobs, executor=executor,
                          progress=not args.no_progress)
+    except KeyboardInterrupt:
+        path = out / RESULTS_FILE
+        # Whole lines only (a torn last one is re-run on resume), minus the header.
+        n = max(0, path.read_text(encoding="utf-8").count("\n") - 1) if path.is_file() else 0
+        print(f"{PROG}: interrupted; {n} rows in {path}; run the same command again to "
+              "resume", file=sys.stderr)
+        return EXIT_INTERRUPTED
     finally:
         if client is not None:
             client.close()
     names = [g[0] for g in grid]
     summary = summarize(rows, names, base.metrics)
     table = format_table(summary, [*names, "runs", *base.metrics])
-    out = Path(args.out)
     (out / "summary.md").write_text(table + "\n", encoding="utf-8")
     sweep_figures(summary, names, base.metrics, out)
     print(table)
@@ -137,10 +165,13 @@ def cmd_sweep(args) -> int:
 
 def cmd_report(args) -> int:
     """Regenerate the paper-style figures from fresh runs."""
+    from scenarios.paths import check_output_dir
     from scenarios.report import report, validate
 
     fixed = _sets(args)
+    _check_jobs(args)
     validate(fixed)
+    check_output_dir("--out", args.out)
     for p in report(Path(args.out), fixed, args.jobs):
         print(f"wrote {p}")
     return 0
@@ -148,10 +179,13 @@ def cmd_report(args) -> int:
 
 def cmd_demo(args) -> int:
     """The headline demo (β on tip-over, Bd on hold-on-hill / hill-climb, one .rrd)."""
+    from scenarios.paths import check_output_dir
     from scenarios.report import demo, validate
 
     fixed = _sets(args)
+    _check_jobs(args)
     validate(fixed)
+    check_output_dir("--out", args.out)
     tables = demo(Path(args.out), fixed, args.jobs)
     for name, md in tables.items():
         print(f"\n## {name}\n{md}")
@@ -232,6 +266,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ConfigError as e:
         print(f"{PROG}: error: {e}", file=sys.stderr)
         return EXIT_USAGE
+    except OSError as e:  # an output path that went bad after the checks (disk full, ...)
+        print(f"{PROG}: error: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
     except SystemExit as e:  # argparse: --help (0) or a usage error (2)
         return int(e.code or 0) if isinstance(e.code, int) else EXIT_USAGE
 

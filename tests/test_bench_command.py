@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import csv
 
+import pytest
+
 from scenarios import bench_command
 from scenarios.leaderboard import CSV_COLUMNS
 from wheelchair_env.tasks import TASK_IDS
@@ -67,4 +69,34 @@ def test_unknown_task_exits_with_status_2_and_names_the_choices(tmp_path, capsys
     """Asserts that a bad task id gives exit status 2 and lists the valid ids."""
     args = _parse(["bench", "--tasks", "WheelchairMoon-v0", "--out", str(tmp_path)])
     assert bench_command.run(args) == 2
-    assert "WheelchairHillClimb-v0" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "WheelchairHillClimb-v0" in err and err.startswith("wheelchair-testbed: error: ")
+
+
+@pytest.mark.parametrize("option, value, needle", [
+    ("--seed", "-1", "seed = -1"),
+    ("--max-episode-steps", "0", "max_episode_steps = 0"),
+    ("--max-episode-steps", "-5", "max_episode_steps = -5"),
+    ("--jobs", "0", "jobs = 0"),
+    ("--episodes", "0", "episodes = 0"),
+])
+def test_bad_numbers_exit_2_with_one_line_before_anything_runs(tmp_path, capsys, option, value,
+                                                               needle):
+    """Asserts that a negative seed or a non-positive step/job/episode count is one line
+    (wheelchair-testbed: error: ...), exit 2, no folder (they gave gymnasium tracebacks)."""
+    out = tmp_path / "never"
+    args = _parse(["bench", "--tasks", TASKS[0], "--policies", "none", "--episodes", "1",
+                   "--max-episode-steps", STEPS, option, value, "--out", str(out)])
+    assert bench_command.run(args) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("wheelchair-testbed: error: ") and needle in err
+    assert len(err.strip().splitlines()) == 1 and not out.exists()
+
+
+def test_an_out_path_under_a_file_exits_2_before_the_bench_runs(tmp_path, capsys):
+    """Asserts that --out under an existing file is refused before any episode runs."""
+    (tmp_path / "f").write_text("")
+    args = _parse(["bench", "--tasks", TASKS[0], "--policies", "none", "--episodes", "1",
+                   "--max-episode-steps", STEPS, "--out", str(tmp_path / "f" / "b")])
+    assert bench_command.run(args) == 2
+    assert "--out" in capsys.readouterr().err

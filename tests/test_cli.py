@@ -46,6 +46,13 @@ def test_run_writes_metrics_json_with_every_metric(tmp_path, capsys):
     (["sweep", "tip-over", "--grid", "beta=0.5,abc"], "beta"),
     (["sweep", "tip-over", "--grid", "beta"], "--grid"),
     (["run", "tip-over", "--bogus"], "--bogus"),
+    (["sweep", "tip-over", "--grid", "seed=1,2"], "--seed S"),
+    (["sweep", "tip-over", "--grid", "beta=1", "--set", "seed=7"], "--seed S"),
+    (["sweep", "tip-over", "--grid", "beta=1", "--seed", "-1"], "--seed = -1"),
+    (["sweep", "tip-over", "--grid", "beta=1,1.0"], "each value once"),
+    (["sweep", "tip-over", "--grid", "beta=1", "--jobs", "0"], "--jobs = 0"),
+    (["report", "--jobs", "0"], "--jobs = 0"),
+    (["demo", "--jobs", "-2"], "--jobs = -2"),
 ])
 def test_errors_exit_2_with_one_line_and_write_nothing(tmp_path, capsys, argv, needle):
     """Asserts that a bad scenario, name or value exits 2 with one stderr line, no files."""
@@ -55,6 +62,59 @@ def test_errors_exit_2_with_one_line_and_write_nothing(tmp_path, capsys, argv, n
     assert code == 2
     assert len(err.strip().splitlines()) == 1 and needle in err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("argv", [
+    ["run", "tip-over", "--set", "duration_s=0.05", "--rerun", "{file}/x.rrd", "--out", "{new}"],
+    ["run", "tip-over", "--set", "duration_s=0.05", "--out", "{file}"],
+    ["run", "tip-over", "--set", "duration_s=0.05", "--out", "{file}/sub"],
+    ["sweep", "tip-over", "--grid", "beta=1", "--set", "duration_s=0.05", "--out", "{file}"],
+    ["report", "--out", "{file}"],
+    ["demo", "--out", "{file}/demo"],
+])
+def test_an_output_path_under_a_file_exits_2_before_running_and_writes_nothing(tmp_path,
+                                                                               capsys, argv):
+    """Asserts that --out or --rerun at or under an existing file is one line, exit 2, before
+    anything runs or is written (--rerun under a file once gave a traceback after
+    metrics.json was written)."""
+    file = tmp_path / "a_file"
+    file.write_text("keep\n")
+    new = tmp_path / "new"
+    code = main([a.format(file=file, new=new) for a in argv])
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert err.startswith("wheelchair-testbed: error: --") and str(file) in err
+    assert not new.exists() and file.read_text() == "keep\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file"]
+
+
+def test_ctrl_c_in_a_sweep_is_one_line_exit_130_and_the_same_command_resumes(tmp_path, capsys,
+                                                                          monkeypatch):
+    """Asserts that KeyboardInterrupt after the first row prints one line with the rows kept
+    and how to resume, exits 130, and the same command then completes the sweep."""
+    import scenarios.sweep as sweep
+
+    real = sweep.run_point
+    calls = []
+
+    def interrupted_after_one(*a):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(*a)
+
+    monkeypatch.setattr(sweep, "run_point", interrupted_after_one)
+    out = tmp_path / "s"
+    argv = ["sweep", "tip-over", "--grid", "beta=0.5,3", "--set", "duration_s=0.05",
+            "--no-progress", "--out", str(out)]
+    assert main(argv) == 130
+    err = capsys.readouterr().err
+    assert err.strip().splitlines() == [
+        f"wheelchair-testbed: interrupted; 1 rows in {out / 'results.csv'}; run the same "
+        "command again to resume"]
+    monkeypatch.setattr(sweep, "run_point", real)
+    assert main(argv) == 0
+    assert "2 runs in" in capsys.readouterr().out
 
 
 def test_the_module_entry_point_runs_as_a_process(tmp_path):
