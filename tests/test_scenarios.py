@@ -245,6 +245,15 @@ def test_rollback_equals_minus_distance_when_the_chair_only_rolls_back_on_a_ramp
     assert m["rollback_m"] == pytest.approx(-m["distance_m"], abs=1e-4)
 
 
+@pytest.mark.parametrize("jobs", [0, -1, 1.5, True])
+def test_run_variants_refuses_a_job_count_below_one(jobs):
+    """Asserts that report/demo's runner refuses jobs < 1 or a non-integer before any run."""
+    from scenarios.batch import run_variants
+
+    with pytest.raises(ConfigError, match=r"^jobs = .*an integer ≥ 1"):
+        run_variants([(load("tip-over"), (("duration_s", "0.05"),))], jobs=jobs)
+
+
 def test_lateral_compensation_reduces_heading_drift_on_the_cross_slope():
     """Asserts that the lateral compensator (SPEC §6) turns the chair downhill less."""
     drift = {}
