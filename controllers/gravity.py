@@ -23,8 +23,9 @@ The compensation is split equally between the wheels.
 **[decision] anti-windup.** Held against a curb (``terrain="step"``, 30 N·m strokes) the chair
 does not move while Pn, driven by push + assist, keeps accelerating: the direct form's
 u = C(Pn r − ω̂f) wound up to 1200 N·m per wheel within 8 s (the motors saturated at 40 N·m
-throughout, between strokes too, and would have kept pushing for Pn's J/B ≈ 19 s after the
-rider stopped). Two standard measures, both on the direct form:
+throughout, between strokes too, and would have kept pushing for Pn's J/B after the
+rider stopped: Jf/Bf = 9.65/0.9 ≈ 10.7 s for the env's chair, 9.6/0.5 ≈ 19 s for the synthetic
+chair of :mod:`controllers.synthetic`). Two standard measures, both on the direct form:
 
 * the compensation is clamped to ± ``peak_motor_torque_nm`` per wheel (what a motor can give);
 * back-calculation: whenever less than the law's u is delivered (this clamp, or what
@@ -34,7 +35,9 @@ rider stopped). Two standard measures, both on the direct form:
   so that the law gives exactly the delivered torque, Bd e + Jd (e − e₋₁)/dt + Kd ∫e = u_applied,
   e = ωn − ω̂f (with the derivative filter, its output D = τ/(τ+dt)·D₋₁ + Jd/(τ+dt)·(e − e₋₁)
   in place of the difference). So Pn never runs away from the measured speed by more than the
-  motors can make up; with nothing delivered e relaxes to 0 with Jd/Bd = 0.125 s.
+  motors can make up; with nothing delivered (u = 0, Kd = 0) e relaxes to 0 with Jd/Bd = 0.125 s
+  at the defaults when ``derivative_filter_s`` = 0 (with τ > 0 the relation is
+  Bd e + D = 0, D the filtered difference: e decays with the roots of that first-order pair).
 
 The reference r fed to Pn is the rider's push plus the assistance as the motor can give it
 (clipped to ± peak per wheel), not as commanded. When nothing is cut the back-calculation is
@@ -42,7 +45,8 @@ the identity (u_applied = u), so eq. 10-11 are untouched. The disturbance form h
 driven by r (F is a stable filter of d̂f, whose input is the applied torque): it is clamped only.
 
 What this realisation does not do: it acts on d̂f only, never on the wheel speed itself, so the
-plant's own modes (J/B ≈ 19 s) are those of the bare chair. The residue of the estimate's lag
+plant's own modes (Jf/Bf ≈ 19 s for the synthetic chair of the unit tests, ≈ 10.7 s for the
+env's) are those of the bare chair. The residue of the estimate's lag
 therefore decays with J/B: with Kd > 0 the chair stops to within ≈ 1e-3 rad/s and then creeps
 on slowly (≈ 0.01 rad over 10 s in the unit test). The direct form u = r + C(Pn r − ω̂f) would
 also act on those modes.
@@ -77,7 +81,11 @@ class GravityParams:
         nominal_inertia_kgm2: J of Pn, kg·m²; None (default) = Jf of the chair summary.
         nominal_damping_nms: B of Pn, N·m·s/rad; None (default) = Bf of the chair summary.
         realisation: ``"direct"`` (default) or ``"disturbance"`` (see
-            :class:`GravityCompensator`).
+            :class:`GravityCompensator`). The direct form's Bd, Jd, Kd, τ are checked at
+            :meth:`GravityCompensator.reset` against the control period
+            (:func:`check_direct_loop`: the discrete loop on Pn must stay stable with the
+            gains × :data:`LOOP_GAIN_MARGIN`); e.g. Bd ≤ 268 N·m·s/rad at 50 Hz with Jd = 5,
+            Jd ≤ 7.7 kg·m² at 1 kHz with Bd = 40 (Jf ≈ 9.6; the earlier rule said 0.8·Jf).
         anti_windup: clamp the compensation to ± peak motor torque per wheel and back-calculate
             the nominal model from the delivered torque (module docstring). Default True;
             False gives the unbounded law (kept to show the wind-up).
@@ -183,6 +191,66 @@ class AttenuationFilter:
 
 REALISATIONS: tuple[str, ...] = ("direct", "disturbance")
 
+#: Gain margin the direct form's discrete loop must keep, dimensionless: the loop must stay
+#: stable with Bd, Jd, Kd all multiplied by it. Reason: the discrete loop gain is ≈ dt/J times
+#: the controller's, so 1.25 covers a real axis inertia down to J/1.25 (a lighter rider than
+#: the summary's; 1.25 is also what the earlier rule Jd < 0.8·J stood for: the backward
+#: difference's root near −Jd/J). A margin on the pole radius instead would refuse every
+#: setting: the plant's own slow mode sits at exp(−(B+Bd)·dt/(J+Jd)) ≈ 0.997 at 1 kHz.
+LOOP_GAIN_MARGIN = 1.25
+
+
+def direct_loop_poles(J: float, B: float, dt: float, bd: float, jd: float, kd: float,
+                      tau: float = 0.0) -> np.ndarray:
+    """Poles (z) of the direct form's discrete regulation loop on the nominal plant.
+
+    Plant Pn = 1/(J s + B) exact at dt (:func:`~controllers.linear_model.discretize_wheel`),
+    speed and angle measured exactly at each step, u[k] = −Bd ω[k] + D[k] − Kd θ[k] held over
+    [t_k, t_{k+1}], D[k] = τ/(τ+dt)·D[k−1] − Jd/(τ+dt)·(ω[k] − ω[k−1]) (as implemented, so
+    the past sample ω[k−1] is the loop's extra period of delay). State (ω, ω₋₁, D₋₁) and θ
+    when Kd > 0 (with Kd = 0 θ does not feed back: its pole at 1 is left out).
+
+    Args:
+        J: inertia, kg·m². B: damping, N·m·s/rad. dt: period, s.
+        bd: Bd, N·m·s/rad. jd: Jd, kg·m². kd: Kd, N·m/rad. tau: derivative filter τ, s.
+    """
+    a, c, g_w, g_th = discretize_wheel(J, B, dt)
+    p, g = tau / (tau + dt), jd / (tau + dt)
+    # rows: ω, ω₋₁, D₋₁, θ;   u = (−Bd − g) ω + g ω₋₁ + p D₋₁ − Kd θ
+    u = np.array([-bd - g, g, p, -kd])
+    M = np.array([[a, 0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0], [-g, g, p, 0.0],
+                  [c, 0.0, 0.0, 1.0]])
+    M[0] += g_w * u
+    M[3] += g_th * u
+    n = 4 if kd > 0.0 else 3
+    return np.linalg.eigvals(M[:n, :n])
+
+
+def check_direct_loop(J: float, B: float, dt: float, bd: float, jd: float, kd: float,
+                      tau: float = 0.0, names=("damping_nms", "inertia_kgm2",
+                                               "stiffness_nm_rad")) -> None:
+    """Raise ConfigError unless :func:`direct_loop_poles` with the gains times
+    :data:`LOOP_GAIN_MARGIN` lie inside the unit circle (tolerance 1e-9 for the plant's own
+    pole at 1 when B = Bd = 0). The error names Jd when the D term alone is unstable, else Bd
+    when the loop is without Kd, else Kd (``names`` are the fields' names, in that order)."""
+    m = LOOP_GAIN_MARGIN
+
+    def radius(b, j, k):
+        return float(np.max(np.abs(direct_loop_poles(J, B, dt, m * b, m * j, m * k, tau))))
+
+    r = radius(bd, jd, kd)
+    if r <= 1.0 + 1e-9:
+        return
+    if radius(0.0, jd, 0.0) > 1.0 + 1e-9:
+        name, value = names[1], jd
+    elif radius(bd, jd, 0.0) > 1.0 + 1e-9:
+        name, value = names[0], bd
+    else:
+        name, value = names[2], kd
+    raise ConfigError(name, value,
+                      f"a discrete loop stable with the gains × {m} (pole radius {r:.4g} ≥ 1 "
+                      f"at dt = {dt:g} s, J = {J:.4g} kg·m²): lower it or the period")
+
 
 class GravityCompensator:
     """Gravity compensation, motor torque added to the assistance (module docstring).
@@ -240,12 +308,9 @@ class GravityCompensator:
         B = chair.wheel_axis_damping_nms if p.nominal_damping_nms is None \
             else p.nominal_damping_nms
         self.nominal = (J, B)
-        if p.realisation == "direct" and p.inertia_kgm2 >= 0.8 * J:
-            # the backward-difference Jd·ė with one period of delay has a closed-loop root
-            # near −Jd/J: unstable for Jd ≥ J, ringing close to it
-            raise ConfigError("inertia_kgm2", p.inertia_kgm2,
-                              f"below 0.8·J = {0.8 * J:.3g} kg·m² with realisation 'direct' "
-                              "(use realisation='disturbance' for more)")
+        if p.realisation == "direct":  # the discrete loop, with a gain margin
+            check_direct_loop(J, B, dt, p.damping_nms, p.inertia_kgm2, p.stiffness_nm_rad,
+                              p.derivative_filter_s)
         self._filter = AttenuationFilter(J, B, p, dt)
         self._pn = discretize_wheel(J, B, dt)
         self._wn, self._thn = 0.0, 0.0

@@ -61,6 +61,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from controllers.gravity import check_direct_loop
 from controllers.linear_model import discretize_wheel
 from wheelchair_env.errors import ConfigError, check_range
 
@@ -146,8 +147,16 @@ class LateralCompensator:
         self._w_hat = self._th_hat = 0.0  # the estimates it was computed from
 
     def reset(self, chair, dt: float) -> None:
-        """Discretise PnΔ (ωnΔ, θnΔ) at period dt (s): Jf/2 and Bf/2 + nominal_damping_nms."""
+        """Discretise PnΔ (ωnΔ, θnΔ) at period dt (s): Jf/2 and Bf/2 + nominal_damping_nms.
+
+        Raises:
+            ConfigError: naming ``damping_nms`` or ``stiffness_nm_rad`` when the discrete loop
+                (:func:`~controllers.gravity.check_direct_loop`) cannot carry them at dt.
+        """
         j = chair.wheel_axis_inertia_kgm2 / 2.0
+        # the discrete loop τΔ = −KdΔ θΔ − BdΔ ωΔ on Jf/2, Bf/2 (the least damped axis the
+        # chair can be, scrub left out), with the gravity compensator's gain margin
+        check_direct_loop(j, chair.wheel_axis_damping_nms / 2.0, dt, self._bd, 0.0, self._kd)
         b = chair.wheel_axis_damping_nms / 2.0 + self.params.nominal_damping_nms
         self._pn = discretize_wheel(j, b, dt)
         self._wn, self._thn = 0.0, 0.0

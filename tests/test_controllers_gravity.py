@@ -278,3 +278,66 @@ def test_a_nan_speed_estimate_gives_no_torque_and_is_not_carried_on(tau):
         u = comp.torque(_Estimate(w))
     assert np.isfinite(u).all() and abs(u[0]) > 0.0
     assert comp.torque(_Estimate(math.nan)) == (0.0, 0.0)
+
+
+def _exact_loop(bd: float, jd: float, dt: float, plant_inertia: float, steps: int) -> np.ndarray:
+    """|ωf| of a plant 1/(J s + B) (J = plant_inertia) under the direct form, fed the exact
+    speed and angle (no observer), from ωf = 1 rad/s, no clamp; rad/s per step."""
+    from types import SimpleNamespace
+
+    from controllers.linear_model import discretize_wheel
+
+    comp = GravityCompensator(GravityParams(damping_nms=bd, inertia_kgm2=jd, anti_windup=False))
+    comp.reset(CHAIR, dt)
+    a, c, g_w, g_th = discretize_wheel(plant_inertia, B, dt)
+    w, th, out = 1.0, 0.0, np.zeros(steps)
+    for k in range(steps):
+        ul, ur = comp.torque(SimpleNamespace(omega_f=w, theta_f=th), (0.0, 0.0), (0.0, 0.0))
+        w, th = a * w + g_w * (ul + ur), th + c * w + g_th * (ul + ur)
+        out[k] = abs(w)
+    return out
+
+
+def test_direct_form_refuses_gains_its_discrete_loop_cannot_carry():
+    """Asserts the reset check on the direct form's discrete loop: at 50 Hz with Jd = 5 the
+    largest accepted Bd (bisected) is refused 1 % above, accepted 1 % below, and there the
+    loop on the nominal plant stays bounded (|ωf| ≤ its start, 8 s), as it does on a plant
+    3 % inside the gain margin (inertia J/1.25·1.03), while 3 % outside it (J/1.25·0.97) it
+    grows past 10× its start. So the poles the check computes are the implementation's.
+
+    Before, Bd = 500 at 50 Hz and Bd = 1e4 at 1 kHz (limit cycles) were accepted.
+    """
+    from controllers.gravity import LOOP_GAIN_MARGIN, check_direct_loop
+
+    dt, jd = 0.02, 5.0
+
+    def accepted(bd):
+        try:
+            check_direct_loop(J, B, dt, bd, jd, 0.0)
+        except ConfigError:
+            return False
+        return True
+
+    lo, hi = 0.0, 1e4
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if accepted(mid) else (lo, mid)
+    with pytest.raises(ConfigError, match="damping_nms"):
+        GravityCompensator(GravityParams(damping_nms=1.01 * lo, inertia_kgm2=jd)).reset(CHAIR, dt)
+    for bd, dt_ in ((500.0, 0.02), (1e4, 1e-3)):
+        with pytest.raises(ConfigError, match="damping_nms"):
+            GravityCompensator(GravityParams(damping_nms=bd)).reset(CHAIR, dt_)
+    bd = 0.99 * lo
+    assert np.max(_exact_loop(bd, jd, dt, J, 400)) <= 1.0 + 1e-9
+    assert np.max(_exact_loop(bd, jd, dt, J / LOOP_GAIN_MARGIN * 1.03, 400)) <= 1.0 + 1e-9
+    assert np.max(_exact_loop(bd, jd, dt, J / LOOP_GAIN_MARGIN * 0.97, 400)) > 10.0
+
+
+def test_lateral_compensator_refuses_a_damping_its_discrete_loop_cannot_carry():
+    """Asserts BdΔ = 1e4 N·m·s/rad at 1 kHz (loop gain dt·BdΔ/(Jf/2) ≈ 2: the discrete pole
+    near 1 − 2 is outside the unit circle) is refused naming damping_nms, the default accepted."""
+    from controllers.lateral import LateralCompensator, LateralParams
+
+    LateralCompensator().reset(CHAIR, DT)
+    with pytest.raises(ConfigError, match="damping_nms"):
+        LateralCompensator(LateralParams(damping_nms=1e4)).reset(CHAIR, DT)
