@@ -18,6 +18,12 @@ the push, with no hand on the rim: measured on the 1:12 ramp with 30 N·m stroke
 wheel for 0.6 s after each stroke, which held the casters up until the next stroke tipped the
 chair (3 of 3 seeds, ``gravity=False``). Assist cut by the α law is gone, not postponed. For a
 constant α (conventional unit) the fade is monotone anyway, so nothing changes there.
+Cost with a steadily *held* push: rim noise makes about half the steps "fading" (x < y), and a
+noise dip of α on such a step is kept until the next rising step (a millisecond or so later),
+so the dips do not accumulate: measured in the env (8 N·m held on both rims for 2.5 s, flat,
+1 kHz, the α law's gyro-noise dips down to α = 2.5) the mean assist was 23.68 N·m with the
+monotone fade against 23.94 without (−1.1 %). With a noise-free held push the lag rises toward
+x at every step and the fade never applies.
 
 **[decision] assisted-speed limit** (:class:`AssistSpeedLimit`, not in the paper). Real
 power-assist units cut assistance above a legal speed: Japanese power-assisted wheelchairs
