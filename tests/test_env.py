@@ -250,16 +250,45 @@ def test_anti_tip_bars_stop_the_fall_that_tips_the_plain_chair():
     assert 0.05 < peak_pitch < env.chair.theta_tip_rad  # bars touched, CoM never over the axle
 
 
-@pytest.mark.parametrize(("friction", "slides"), [(0.08, True), (1.0, False)])
-def test_braked_chair_slides_only_where_ground_friction_is_below_the_slope(friction, slides):
-    """Asserts that a braked chair on 6° slides iff μ < tan 6° = 0.105 (Coulomb friction)."""
-    env = WheelchairEnv(terrain="ramp", terrain_params={"angle_deg": 6.0, "friction": friction},
-                        push="none", sensors="ideal")
+def _braked_rear_share(angle_deg: float) -> float:
+    """Share of the chair's weight component normal to a γ slope that the braked drive wheels
+    carry, parked facing uphill (from their contacts' normal forces; the casters roll freely,
+    so only this share can hold the chair by friction)."""
+    env = WheelchairEnv(terrain="ramp", terrain_params={"angle_deg": angle_deg}, push="none",
+                        sensors="ideal")
     env.reset(seed=0)
+    env.set_parking_brake(True)
+    for _ in range(300):
+        env.step(np.zeros(2))
+    m, d = env.model, env.data
+    wheels = {m.geom(g).id for g in wheelchair_env.names.DRIVE_WHEEL_GEOMS}
+    force, rear = np.zeros(6), 0.0
+    for i in range(d.ncon):
+        if d.contact[i].geom1 in wheels or d.contact[i].geom2 in wheels:
+            mujoco.mj_contactForce(m, d, i, force)
+            rear += force[0]
+    weight = env.chair.total_mass_kg * env.chair.gravity_m_s2
+    return rear / (weight * math.cos(math.radians(angle_deg)))
+
+
+@pytest.mark.parametrize(("scale", "slides"), [(0.9, True), (1.1, False)])
+def test_braked_chair_slides_only_where_ground_friction_is_below_the_coulomb_limit(scale,
+                                                                                   slides):
+    """Asserts that a braked chair on 6° slides iff μ < μ* = tanγ / (share of the normal load
+    on the braked drive wheels) (Coulomb friction on the braked wheels only: the casters
+    roll). μ* ≈ 0.123 here, not tan 6° = 0.105: tested at 0.9·μ* and 1.1·μ*."""
+    share = _braked_rear_share(6.0)
+    assert 0.7 < share < 1.0
+    mu_star = math.tan(math.radians(6.0)) / share
+    env = WheelchairEnv(terrain="ramp",
+                        terrain_params={"angle_deg": 6.0, "friction": scale * mu_star},
+                        push="none", sensors="ideal")
+    _, start = env.reset(seed=0)
     env.set_parking_brake(True)
     for _ in range(1000):
         _, _, _, _, info = env.step(np.zeros(2))
-    assert (info["distance_m"] < -0.05) == slides
+    # 1 s: sliding at 0.9·μ* covers ≈ 0.1 m, holding creeps < 0.1 mm
+    assert (info["distance_m"] - start["distance_m"] < -0.01) == slides
 
 
 def test_info_truth_equals_the_physics_terrain_and_phase_plane_helpers():
