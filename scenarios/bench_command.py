@@ -20,10 +20,10 @@ import time
 from collections.abc import Sequence
 
 from scenarios.eval_policies import BASELINES
-from scenarios.evaluation import EvaluationResult, run_units
+from scenarios.evaluation import MAX_SEED, EvaluationResult, run_units
 from scenarios.leaderboard import rows, to_markdown, write_leaderboard
 from scenarios.paths import check_output_dir
-from wheelchair_env.errors import ConfigError, check_choice, check_range
+from wheelchair_env.errors import ConfigError, check_choice, check_int
 from wheelchair_env.tasks.specs import TASK_IDS
 
 PROG = "wheelchair-testbed"
@@ -37,20 +37,12 @@ DEFAULT_OUT = "out/bench"
 """Default output folder."""
 
 
-MAX_SEED = 2**32 - 1
-"""Largest episode seed: the env's seed is 32-bit."""
 MAX_EPISODES = 10**6
 """Most episodes per (task, policy): far beyond any useful bench, a guard against typos."""
 MAX_JOBS = 256
 """Most worker processes (``scenarios.evaluation.run_units`` allows as many)."""
 MAX_EPISODE_STEPS = 10**7
 """Longest episode, steps (≈ 2.8 h at 1 kHz): a guard against typos, tasks are ≤ 30 s."""
-
-
-def _check_int(field: str, value, low: int, high: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise ConfigError(field, value, f"an integer from {low} to {high}")
-    check_range(field, value, low, high)
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -80,11 +72,11 @@ def bench(tasks: Sequence[str], policies: Sequence[str], episodes: int, seed: in
         check_choice("tasks", t, TASK_IDS)
     for p in policies:
         check_choice("policies", p, BASELINES)
-    _check_int("episodes", episodes, 1, MAX_EPISODES)
-    _check_int("seed", seed, 0, MAX_SEED - episodes + 1)  # episode i uses seed + i
-    _check_int("jobs", jobs, 1, MAX_JOBS)
+    check_int("episodes", episodes, 1, MAX_EPISODES)
+    check_int("seed", seed, 0, MAX_SEED - episodes + 1)  # episode i uses seed + i
+    check_int("jobs", jobs, 1, MAX_JOBS)
     if max_episode_steps is not None:
-        _check_int("max_episode_steps", max_episode_steps, 1, MAX_EPISODE_STEPS)
+        check_int("max_episode_steps", max_episode_steps, 1, MAX_EPISODE_STEPS)
     keys = [(t, p) for t in tasks for p in policies]
     units = [(p, t, seed + i, max_episode_steps, {}) for t, p in keys for i in range(episodes)]
     done = run_units(units, jobs)

@@ -13,10 +13,10 @@ episode on a reused env equals one on a fresh env whatever ran on it before (tes
 
 Whole episodes run in warm worker processes (``jobs``, :func:`scenarios.pool.process_pool`),
 longest first (by episode length) so that the last ones to finish are short. That is where the
-speed is: one 1 kHz step of this env costs ≈ 0.1 ms (``benchmarks/tasks.py``), less than what
-``gymnasium.vector.AsyncVectorEnv`` spends on inter-process traffic per step (≈ 0.3 ms on an
-idle machine, ≈ 0.9 ms measured on a loaded one), so vectorisation is for API compatibility and
-processes running whole episodes are for speed.
+speed is: one 1 kHz step of a task env costs 0.05–0.07 ms (``benchmarks/tasks.py``, motors
+off), far less than what ``gymnasium.vector.AsyncVectorEnv`` spends on inter-process traffic
+per step (0.75–0.9 ms measured here), so vectorisation is for API compatibility and processes
+running whole episodes are for speed.
 """
 
 from __future__ import annotations
@@ -31,8 +31,14 @@ import gymnasium as gym
 import numpy as np
 
 from scenarios.eval_policies import make_policy, policy_name
-from wheelchair_env.errors import ConfigError, check_range
+from wheelchair_env.errors import ConfigError, check_int, check_range
 from wheelchair_env.tasks.episode_stats import EPISODE_METRICS, EpisodeStats
+
+MAX_SEED = 2**63 - 1
+"""Largest episode seed: numpy's SeedSequence takes any non-negative integer; this keeps every
+seed in a signed 64-bit column of ``episodes.csv``."""
+MAX_JOBS = 256
+"""Most worker processes: far beyond the cores of any machine this runs on, a typo guard."""
 
 SUMMARY_METRICS: tuple[str, ...] = ("rider_work_j", "motor_work_j", "rollback_m",
                                     "distance_m", "max_speed_m_s", "abs_heading_drift_rad")
@@ -232,7 +238,7 @@ def run_units(units: Sequence[tuple], jobs: int = 1) -> list[EpisodeResult]:
     it finishes one; every episode is seeded from its own seed, so the results equal
     ``jobs=1``. Policies must then be picklable.
     """
-    check_range("jobs", jobs, 1, 256)
+    check_int("jobs", jobs, 1, MAX_JOBS)
     if jobs == 1 or len(units) <= 1:
         from scenarios.blas_threads import blas_thread_limit
 
@@ -280,12 +286,13 @@ def evaluate(policy: Any, env_id: str, episodes: int = 10, seed: int = 0, *,
         The per-episode results; ``.summary()`` gives return mean ± std, success and tip
         rates and the mean metrics (rider work, roll-back, drift ...).
     """
-    check_range("episodes", episodes, 1, 1e6)
-    check_range("seed", seed, 0, 2**63 - 1)
+    check_int("episodes", episodes, 1, 10**6)
+    check_int("seed", seed, 0, MAX_SEED - int(episodes) + 1)  # episode i uses seed + i
+    check_int("jobs", jobs, 1, MAX_JOBS)
     if max_episode_steps is not None:
-        check_range("max_episode_steps", max_episode_steps, 1, 1e9)
-    if int(episodes) != episodes or int(seed) != seed:
-        raise ConfigError("episodes/seed", (episodes, seed), "integers")
+        check_int("max_episode_steps", max_episode_steps, 1, 10**9)
+    if name is not None and not isinstance(name, str):
+        raise ConfigError("name", name, "a string or None")
     kwargs = dict(env_kwargs or {})
     units = [(policy, env_id, int(seed) + i, max_episode_steps, kwargs)
              for i in range(int(episodes))]

@@ -1,5 +1,9 @@
 """The benchmark leaderboard: one table per task, policies ranked by mean return (MD + CSV).
 
+The ± is the population standard deviation of the episode returns (numpy's default, ddof = 0:
+the spread of the episodes run, not an estimate for unseen seeds). Policies with exactly equal
+mean returns share a rank.
+
 ``leaderboard.csv`` has one row per (task, policy) with the numbers of
 :meth:`scenarios.evaluation.EvaluationResult.summary`; ``leaderboard.md`` shows them rounded;
 ``episodes.csv`` has one row per episode (seed, return, success, every episode metric).
@@ -22,8 +26,9 @@ CSV_COLUMNS: tuple[str, ...] = (
 )
 """Columns of ``leaderboard.csv``."""
 
-_MD_HEADER = ("rank", "policy", "return (mean ± std)", "success", "tipped", "rider work J",
-              "roll-back m", "heading drift (abs) rad", "max speed m/s", "distance m")
+_MD_HEADER = ("rank", "policy", "return (mean ± population std)", "success", "tipped",
+              "rider work J", "roll-back m", "heading drift (abs) rad", "max speed m/s",
+              "distance m")
 
 
 def rows(results: Iterable[EvaluationResult]) -> list[dict]:
@@ -44,14 +49,19 @@ def to_markdown(summary_rows: Sequence[dict], *, title: str = "Leaderboard",
     if note:
         lines += [note, ""]
     task = None
-    rank = 0
+    place = rank = 0
+    last_mean = None
     for s in summary_rows:
         if s["env_id"] != task:
             task = s["env_id"]
-            rank = 0
+            place = rank = 0
+            last_mean = None
             lines += ["", f"### {task}", "", "| " + " | ".join(_MD_HEADER) + " |",
                       "|" + "|".join("---" for _ in _MD_HEADER) + "|"]
-        rank += 1
+        place += 1
+        if s["return_mean"] != last_mean:  # equal mean returns share a rank ("2, 2, 4")
+            rank = place
+            last_mean = s["return_mean"]
         cells = (
             str(rank), f"`{s['policy']}`", fmt_mean_std(s["return_mean"], s["return_std"]),
             f"{s['success_rate']:.0%}", f"{s['tip_rate']:.0%}", f"{s['rider_work_j_mean']:.0f}",

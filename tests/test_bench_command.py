@@ -100,3 +100,21 @@ def test_an_out_path_under_a_file_exits_2_before_the_bench_runs(tmp_path, capsys
                    "--max-episode-steps", STEPS, "--out", str(tmp_path / "f" / "b")])
     assert bench_command.run(args) == 2
     assert "--out" in capsys.readouterr().err
+
+
+def _row(policy: str, mean: float) -> dict:
+    return {"env_id": "T-v0", "policy": policy, "return_mean": mean, "return_std": 0.0,
+            "success_rate": 0.0, "tip_rate": 0.0, "rider_work_j_mean": 0.0,
+            "rollback_m_mean": 0.0, "abs_heading_drift_rad_mean": 0.0,
+            "max_speed_m_s_mean": 0.0, "distance_m_mean": 0.0}
+
+
+def test_equal_mean_returns_share_a_rank_and_the_std_is_labelled():
+    """Asserts ranks 1, 2, 2, 4 for returns 3, 1, 1, 0 and that the column says which std."""
+    from scenarios.leaderboard import to_markdown
+
+    md = to_markdown([_row("a", 3.0), _row("b", 1.0), _row("c", 1.0), _row("d", 0.0)])
+    ranks = [line.split("|")[1].strip() for line in md.splitlines() if line.startswith("| ")
+             and "`" in line]
+    assert ranks == ["1", "2", "2", "4"]
+    assert "population std" in md

@@ -543,3 +543,12 @@ def test_forward_speed_is_the_speed_along_the_rolling_direction_on_any_surface(
                                              "initial_heading_rad": heading})
         speed = float(np.linalg.norm(env.data.qvel[env.physics.root_dof:][:3]))
         assert info["forward_speed_m_s"] == pytest.approx(math.copysign(speed, v), abs=1e-6)
+
+
+@pytest.mark.parametrize("hz", [1000.0, 500.0])
+def test_render_fps_is_the_step_rate(hz):
+    """Asserts metadata["render_fps"] equals the control rate (one frame per step), so
+    RecordVideo and HumanRendering play in real time (it was 50 at 1 kHz: 20× slow)."""
+    env = WheelchairEnv(control_hz=hz)
+    assert env.metadata["render_fps"] == round(hz) == round(1.0 / env.control_dt)
+    assert WheelchairEnv.metadata["render_fps"] == 1000  # the class default is not changed

@@ -244,3 +244,17 @@ def test_episode_metrics_agree_with_the_scenario_metrics():
     assert mine["rider_work_j"] == pytest.approx(ref["rider_work_j"], rel=1e-12)
     assert mine["motor_work_j"] == pytest.approx(ref["motor_work_j"], rel=1e-9)
     assert mine["rollback_m"] > 0.0 or mine["distance_m"] > 0.0
+
+
+@pytest.mark.parametrize(("kwargs", "field"), [
+    ({"episodes": True}, "episodes"), ({"episodes": 0}, "episodes"),
+    ({"seed": True}, "seed"), ({"seed": -1}, "seed"), ({"seed": 1.5}, "seed"),
+    ({"jobs": 1.5}, "jobs"), ({"jobs": "2"}, "jobs"), ({"jobs": True}, "jobs"),
+    ({"max_episode_steps": 2.0}, "max_episode_steps"), ({"name": 5}, "name"),
+])
+def test_evaluate_refuses_arguments_of_the_wrong_type_naming_them(kwargs, field):
+    """Asserts evaluate() raises ConfigError naming the argument for a bool, float or string
+    where an integer is needed (they were accepted, or failed inside Gymnasium), before any
+    episode runs."""
+    with pytest.raises(ConfigError, match=field):
+        evaluate("none", "WheelchairDescent-v0", **{"episodes": 1, **kwargs})

@@ -15,6 +15,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 from gymnasium.wrappers import FlattenObservation
 
+from wheelchair_env.chair_config import RiderConfig
 from wheelchair_env.env import WheelchairEnv
 from wheelchair_env.errors import ConfigError
 from wheelchair_env.tasks import TASK_IDS, TASKS, get_task, register_tasks
@@ -316,19 +317,25 @@ def test_episode_stats_rollback_is_the_largest_retreat_from_the_furthest_point()
     ({"push_phase_s": -1.0}, "options.push_phase_s"),
     ({"push_phase_s": "x"}, "options.push_phase_s"),
     ({"rider": "heavy"}, "options.rider"),
+    ({"rider": RiderConfig(mass_kg=90.0), "push_phase_s": math.inf}, "options.push_phase_s"),
 ])
 def test_a_refused_task_reset_names_the_option_and_changes_nothing(options, field):
     """Asserts a bad reset option raises a ConfigError naming it, and leaves the rider, the
-    push and the state as they were (the next reset equals one on a fresh env)."""
+    push, the state and the generator as they were: the next unseeded reset equals that of a
+    twin env that never saw the refused one."""
     env = gym.make("WheelchairHillClimb-v0", max_episode_steps=SHORT).unwrapped
+    twin = gym.make("WheelchairHillClimb-v0", max_episode_steps=SHORT).unwrapped
     env.reset(seed=1)
+    twin.reset(seed=1)
     before = (env.physics.config.rider, env.push_model, env.data.qpos.copy())
     with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
         env.reset(seed=7, options=options)
     assert (env.physics.config.rider, env.push_model) == before[:2]
     np.testing.assert_array_equal(env.data.qpos, before[2])
-    fresh = gym.make("WheelchairHillClimb-v0", max_episode_steps=SHORT).unwrapped
-    np.testing.assert_array_equal(env.reset(seed=3)[0]["gyro"], fresh.reset(seed=3)[0]["gyro"])
+    obs, info = env.reset()
+    obs_twin, info_twin = twin.reset()
+    np.testing.assert_array_equal(obs["gyro"], obs_twin["gyro"])
+    assert info["rider_mass_kg"] == info_twin["rider_mass_kg"]
 
 
 def test_push_phase_is_refused_in_a_task_without_strokes():

@@ -147,7 +147,9 @@ class WheelchairEnv(gym.Env):
     * v0: initial version.
     """
 
-    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}  # noqa: RUF012
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 1000}  # noqa: RUF012
+    """Class default for the default 1 kHz control; each env sets ``render_fps`` to its own
+    control rate."""
 
     def __init__(
         self,
@@ -170,6 +172,9 @@ class WheelchairEnv(gym.Env):
         check_range("height", height, 16, 4096, "pixels")
         self.control_hz = float(control_hz)
         self.control_dt = 1.0 / self.control_hz
+        # one frame per step: Gymnasium's RecordVideo and HumanRendering play frames at
+        # render_fps, so it must be the step rate for real-time playback (as MujocoEnv asserts)
+        self.metadata = {**type(self).metadata, "render_fps": round(self.control_hz)}
         self.n_substeps = math.ceil(self.control_dt / MAX_PHYSICS_TIMESTEP_S - 1e-9)
         self._steps = 0  # control steps since reset: the clock is steps × control_dt, exactly
         self._off_terrain = False  # the axle is past either end of the built surface

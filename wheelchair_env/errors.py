@@ -55,6 +55,14 @@ def check_number(field: str, value: Any, low: float, high: float, unit: str = ""
     return float(value)
 
 
+def check_int(field: str, value: Any, low: int, high: int) -> int:
+    """``value`` if it is an integer (not a bool) in [low, high]; else :class:`ConfigError`."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise ConfigError(field, value, f"an integer from {low} to {high}")
+    check_range(field, value, low, high)
+    return int(value)
+
+
 def check_choice(field: str, value: Any, choices: tuple[str, ...] | list[str]) -> None:
     """Raise :class:`ConfigError` unless ``value`` is one of ``choices``."""
     if value not in choices:

@@ -28,18 +28,22 @@ _SPACES = """
 def _start_text(spec: TaskSpec) -> str:
     r = spec.randomization
     n = r.nominal_rider
+    strokes = isinstance(spec.push, PushStrokes)
+    stroke = (f" the first push stroke delayed by U(0, {r.push_phase_fraction:g}) stroke "
+              "periods;") if strokes else ""
+    phase_option = " ``push_phase_s``," if strokes else ""
     return f"""
     ## Starting State
     The chair stands on the terrain at path coordinate 0, settled 0.3 s with brakes on, then
     released (the env's start). From the seed (``env.np_random``), uniform, half-widths scaled
     by ``reset_noise_scale``: rider mass {n.mass_kg:g} ± {r.rider_mass_kg:g} kg (inertia ∝
     mass), rider CoM {n.com_forward_m:g} ± {r.rider_com_forward_m:g} m ahead of and
-    {n.com_height_m:g} ± {r.rider_com_height_m:g} m above the axle; the first push stroke
-    delayed by U(0, {r.push_phase_fraction:g}) stroke periods; rolling at ±
+    {n.com_height_m:g} ± {r.rider_com_height_m:g} m above the axle;{stroke} rolling at ±
     {r.initial_speed_m_s:g} m/s; heading ± {math.degrees(r.initial_heading_rad):g}° about the
     surface normal. ``env.unwrapped.chair`` is the drawn chair after ``reset``.
     ``reset_noise_scale=0``: the exact nominal start. ``reset(options=...)`` may fix any part:
-    ``rider`` (RiderConfig), ``push_phase_s``, ``initial_speed_m_s``, ``initial_heading_rad``.
+    ``rider`` (RiderConfig),{phase_option} ``initial_speed_m_s``, ``initial_heading_rad``; a
+    refused option changes nothing.
 """
 
 
@@ -100,7 +104,8 @@ def _task_doc(spec: TaskSpec, description: str) -> str:
     ## Episode End
     ``terminated`` when the chair tips over backwards (the env's test) or on a MuJoCo
     warning{finish}. Truncated after {spec.max_episode_steps} steps
-    ({spec.episode_s:g} s at {CONTROL_HZ} Hz).
+    ({spec.episode_s:g} s at {CONTROL_HZ} Hz), and when the rear axle leaves the built terrain
+    (``info["off_terrain"]``; more than 10 m behind the start where the terrain ends there).
 {_ARGS}"""
 
 
@@ -137,8 +142,10 @@ class CourseEnv(WheelchairTaskEnv):
 TipOverEnv.__doc__ = _task_doc(get_task("WheelchairTipOver-v0"), """
     Hard pushes (SPEC §1 problem 1): every stroke's reaction pitches the frame nose-up, and
     assistance multiplies it. The chair first crosses 1 m of level ground, then climbs a 5 cm
-    step (casters must lift). Assistance that ignores pitch tips the chair over backwards; no
-    assistance is safe but slow. The paper's α law (SPEC §4) is what this task measures.
+    step (casters must lift). Assistance that ignores pitch tips the chair over backwards, and
+    a light rider with a rearward CoM (drawn at the ends of the ranges) can tip it with the
+    scripted strokes alone: the controller must then brake, not only withhold assistance. The
+    paper's α law (SPEC §4) is what this task measures.
 """)
 HillClimbEnv.__doc__ = _task_doc(get_task("WheelchairHillClimb-v0"), """
     Up a 1:12 ramp (the steepest ADA/ISO ramp) from a standstill on it. The unassisted rider

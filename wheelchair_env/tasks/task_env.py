@@ -12,7 +12,6 @@ the base env's rolling-start options of ``reset``.
 
 from __future__ import annotations
 
-import math
 from dataclasses import replace
 from typing import Any
 
@@ -87,34 +86,39 @@ class WheelchairTaskEnv(WheelchairEnv):
     # --- Gymnasium API ------------------------------------------------------------------
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        gym.Env.reset(self, seed=seed)  # seeds np_random; the draws below come from it
+        # Every option is checked before anything is changed (the generator included): a
+        # refused reset changes nothing, and the next reset draws as if it had not happened.
         opts = dict(options or {})
         unknown = sorted(set(opts) - set(RESET_OPTIONS))
         if unknown:
             raise ConfigError(f"options.{unknown[0]}", opts[unknown[0]],
                               "keys " + ", ".join(RESET_OPTIONS))
-        draw = self.task.randomization.draw(self.np_random, self.reset_noise_scale)
+        start_options({k: opts[k] for k in ROLLING_START_OPTIONS if k in opts})
         push = self.task.push
         strokes = isinstance(push, PushStrokes)
+        if "push_phase_s" in opts:
+            if not strokes:
+                raise ConfigError("options.push_phase_s", opts["push_phase_s"],
+                                  f"only in tasks with push strokes ({self.task.env_id} has none)")
+            # any finite delay (1e6 s is 11 days: a bound only to refuse inf)
+            check_number("options.push_phase_s", opts["push_phase_s"], 0.0, 1e6, "s")
+        if "rider" in opts and not isinstance(opts["rider"], RiderConfig):
+            raise ConfigError("options.rider", opts["rider"], "a RiderConfig")
+
+        gym.Env.reset(self, seed=seed)  # seeds np_random; the draws below come from it
+        draw = self.task.randomization.draw(self.np_random, self.reset_noise_scale)
         phase = draw.push_phase_fraction * push.period_s if strokes else 0.0
-        # every option is checked before anything is changed: a refused reset changes nothing
+        phase = float(opts.get("push_phase_s", phase))
         speed, heading = start_options({
             "initial_speed_m_s": opts.get("initial_speed_m_s", draw.initial_speed_m_s),
             "initial_heading_rad": opts.get("initial_heading_rad", draw.initial_heading_rad)})
         draw = replace(draw, rider=opts.get("rider", draw.rider), initial_speed_m_s=speed,
                        initial_heading_rad=heading)
-        if "push_phase_s" in opts:
-            if not strokes:
-                raise ConfigError("options.push_phase_s", opts["push_phase_s"],
-                                  f"only in tasks with push strokes ({self.task.env_id} has none)")
-            phase = check_number("options.push_phase_s", opts["push_phase_s"], 0.0, math.inf,
-                                 "s")
-        if not isinstance(draw.rider, RiderConfig):
-            raise ConfigError("options.rider", draw.rider, "a RiderConfig")
+        push_model = replace(push, phase_s=phase) if strokes else None
         if draw.rider != self.physics.config.rider:
             self.set_rider(draw.rider)  # refused (nothing changed) if the terrain cannot hold it
-        if isinstance(push, PushStrokes):
-            self.push_model = replace(push, phase_s=phase)
+        if push_model is not None:
+            self.push_model = push_model
         self.start = draw
 
         obs, info = super().reset(seed=None, options={
