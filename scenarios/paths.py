@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import os
+import tempfile
 from pathlib import Path
 
 from wheelchair_env.errors import ConfigError
@@ -17,7 +18,8 @@ def _existing_ancestor(path: Path) -> Path:
 
 
 def check_output_dir(option: str, path: str | Path, given: str | Path | None = None) -> Path:
-    """``path`` as a folder that exists or can be created and written (nothing is created).
+    """``path`` as a folder that exists or can be created and written (nothing is left: a
+    temporary file is made and removed in the first existing folder above it).
 
     Args:
         option: the command-line option, for the message.
@@ -36,6 +38,12 @@ def check_output_dir(option: str, path: str | Path, given: str | Path | None = N
         raise ConfigError(option, shown, f"a path in a folder ({p} {what})")
     if not os.access(base, os.W_OK | os.X_OK):
         raise ConfigError(option, shown, f"a folder this user can write ({base} is not)")
+    try:  # os.access says yes to root everywhere (/proc, read-only mounts): try it for real
+        with tempfile.TemporaryFile(dir=base):
+            pass
+    except OSError as e:
+        raise ConfigError(option, shown, f"a folder files can be written in ({base}: "
+                          f"{e.strerror})") from None
     return p
 
 

@@ -11,6 +11,7 @@ import pytest
 
 from scenarios.cli import main
 from scenarios.metrics import METRIC_NAMES
+from wheelchair_env.errors import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -175,3 +176,13 @@ def test_sweep_on_a_dask_scheduler_address_writes_the_rows_of_the_process_pool(t
     dask = (tmp_path / "dask" / "results.csv").read_text().splitlines()
     assert len(pool) == 5  # header + 2 β values × 2 seeds
     assert sorted(dask) == sorted(pool)
+
+
+@pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs Linux's /proc")
+def test_an_out_folder_under_proc_is_refused_before_running():
+    """Asserts a folder in which nothing can be written (under /proc, where even root's
+    os.access says yes) is a one-line error naming --out, not a failure after the run."""
+    from scenarios.paths import check_output_dir
+
+    with pytest.raises(ConfigError, match="--out"):
+        check_output_dir("--out", "/proc/no_such_dir/out")
