@@ -349,11 +349,11 @@ class WheelchairEnv(gym.Env):
         # integration), mj_step1 computes positions, velocities and their sensors at the new
         # state. The trajectory is mj_step's, bit for bit; the acceleration-stage reading (the
         # accelerometer) is the one the integrator used over the period that just ended.
-        m = self.model
-        _mj_step2(m, d)
+        model = self.model
+        _mj_step2(model, d)
         if self.n_substeps > 1:
-            _mj_step(m, d, self.n_substeps - 1)
-        _mj_step1(m, d)
+            _mj_step(model, d, self.n_substeps - 1)
+        _mj_step1(model, d)
         self._steps = k = self._steps + 1
         t1 = k * self.control_dt  # d.time would carry the rounding of k additions
 
