@@ -136,10 +136,14 @@ def heading_figure(runs: Sequence[tuple[str, RunResult]], path: Path) -> Path:
     fig, (a0, a1) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     for label, r in runs:
         s = r.series
-        a0.plot(s["distance_m"], s["heading_rad"] - s["heading_rad"][0], lw=1.1, label=label)
-        a1.plot(s["distance_m"], s["lateral_deviation_m"], lw=1.1, label=label)
+        d0 = r.start.get("distance_m", 0.0)  # from the start pose, as the metrics count
+        h0 = r.start.get("heading_rad", float(s["heading_rad"][0]))
+        a0.plot(s["distance_m"] - d0, s["heading_rad"] - h0, lw=1.1, label=label)
+        a1.plot(s["distance_m"] - d0, s["lateral_deviation_m"]
+                - r.start.get("lateral_deviation_m", 0.0), lw=1.1, label=label)
     a0.set(ylabel="heading change, rad (+ left)", title="Cross slope (right side lower)")
-    a1.set(ylabel="lateral deviation, m (+ left)", xlabel="distance along the path, m")
+    a1.set(ylabel="lateral deviation from the start, m (+ left)",
+           xlabel="distance from the start, m")
     a0.legend(fontsize=7)
     return _save(fig, path)
 

@@ -14,6 +14,7 @@ Timeline ``sim_time`` (s). Entities:
 
 from __future__ import annotations
 
+import hashlib
 from pathlib import Path
 
 import numpy as np
@@ -95,6 +96,13 @@ def _xyzw(wxyz: np.ndarray) -> np.ndarray:
     return np.asarray(wxyz)[..., [1, 2, 3, 0]]
 
 
+def _durations(t_s: np.ndarray) -> np.ndarray:
+    """Times, s, as timedelta64[ns] rounded to the nanosecond (rerun's float path truncates:
+    1.031 s became 1.030999999 s)."""
+    return np.round(np.asarray(t_s, dtype=float) * 1e9).astype(np.int64).astype(
+        "timedelta64[ns]")
+
+
 def _log_scene(rec: rr.RecordingStream, result: RunResult) -> None:
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     for sh in result.geoms:
@@ -103,7 +111,7 @@ def _log_scene(rec: rr.RecordingStream, result: RunResult) -> None:
         rec.log(path, rr.Transform3D(translation=sh.pos, quaternion=_xyzw(sh.quat)), static=True)
         rec.log(path, _shape(sh), static=True)
     if len(result.body_time_s):
-        t = rr.TimeColumn(TIMELINE, duration=result.body_time_s)
+        t = rr.TimeColumn(TIMELINE, duration=_durations(result.body_time_s))
         for body, (pos, quat) in result.bodies.items():
             rr.send_columns(f"world/chair/{body}", indexes=[t],
                             columns=rr.Transform3D.columns(translation=pos,
@@ -113,7 +121,7 @@ def _log_scene(rec: rr.RecordingStream, result: RunResult) -> None:
 
 def _log_signals(rec: rr.RecordingStream, result: RunResult) -> None:
     s = {**result.series, **derived_series(result)}
-    t = rr.TimeColumn(TIMELINE, duration=s["time_s"])
+    t = rr.TimeColumn(TIMELINE, duration=_durations(s["time_s"]))
     for group, members in SIGNALS.items():
         for name, (key, col) in members.items():
             y = np.asarray(s[key], dtype=float)
@@ -128,7 +136,7 @@ def _log_phase_plane(rec: rr.RecordingStream, result: RunResult) -> None:
     s = result.series
     k = result.chair.k_rad_s
     sel = slice(None, None, PHASE_EVERY)
-    t = rr.TimeColumn(TIMELINE, duration=s["time_s"][sel])
+    t = rr.TimeColumn(TIMELINE, duration=_durations(s["time_s"][sel]))
     truth = np.column_stack([s["phi_rad"], s["pitch_rate_rad_s"]])
     est = np.column_stack([s["ctrl_phi"], s["ctrl_omega_p"]])
     # y down in 2-D views: plot −ωp so that "nose-up faster" is up on screen.
@@ -147,26 +155,38 @@ def _log_phase_plane(rec: rr.RecordingStream, result: RunResult) -> None:
         rec.log(path, rr.Points2D.from_fields(colors=[color], radii=[0.01]), static=True)
 
 
+def default_recording_id(result: RunResult) -> str:
+    """Scenario name, seed and 8 hex digits of a hash of the scenario as run (after --set):
+    runs that differ in any setting get different ids, so rerun keeps them apart when they
+    are opened together (it merges files that share an id)."""
+    sc = result.scenario
+    digest = hashlib.sha256(repr(sc).encode()).hexdigest()[:8]
+    return f"{sc.name}-{sc.seed}-{digest}"
+
+
 def record_run(result: RunResult, path: str | Path | None = None, *, spawn: bool = False,
                recording_id: str | None = None) -> None:
-    """Write ``result`` to an ``.rrd`` file (``path``) and/or a spawned viewer.
+    """Write ``result`` to an ``.rrd`` file (``path``) or stream it to a spawned viewer.
 
     Args:
         result: a finished run (for the 3-D view, run it with ``body_every > 0``).
         path: the ``.rrd`` to write, or None.
         spawn: open a rerun viewer and stream to it.
-        recording_id: rerun recording id (default: scenario name + seed).
+        recording_id: rerun recording id (default: scenario name, seed and a short hash of the
+            scenario as run, so two runs that differ only in a --set value are two recordings
+            when opened together).
     """
-    rid = recording_id or f"{result.scenario.name}-{result.scenario.seed}"
-    rec = rr.RecordingStream(APP_ID, recording_id=rid)
+    if (path is None) == (not spawn):
+        # rerun's save() and spawn() each replace the other's sink: both would write an
+        # empty file. To keep and watch a run, save it and open the file: rerun FILE.rrd
+        raise ValueError("record_run needs exactly one of a path or spawn=True")
+    rec = rr.RecordingStream(APP_ID, recording_id=recording_id or default_recording_id(result))
     bp = blueprint()
     if path is not None:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
         rec.save(str(path), default_blueprint=bp)
-    if spawn:
+    else:
         rec.spawn(default_blueprint=bp)
-    if path is None and not spawn:
-        raise ValueError("record_run needs a path or spawn=True")
     _log_scene(rec, result)
     _log_signals(rec, result)
     _log_phase_plane(rec, result)

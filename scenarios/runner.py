@@ -62,9 +62,13 @@ class RunResult:
         scenario: the scenario as run (after ``--set`` changes).
         dt: control period, s.
         chair: :class:`ChairInfo`.
-        series: arrays of length n (one per control step): ``time_s``, the truth keys of
-            :data:`TRUTH_KEYS`, ``region`` (codes of ``metrics.REGION_CODES``), ``tipped``,
-            ``casters_on_ground``, ``ctrl_*``, ``ctrl_region``, ``obs_*``.
+        series: arrays of length n (one per control step), row i at ``time_s`` = (i+1)·dt,
+            after step i: the truth keys of :data:`TRUTH_KEYS` (``motor_torque_nm`` and
+            ``push_torque_nm`` are what was applied over the period that ended then),
+            ``region`` (codes of ``metrics.REGION_CODES``), ``tipped``,
+            ``casters_on_ground``, ``obs_*`` (the observation of that instant), ``ctrl_*`` and
+            ``ctrl_region`` (the controller's record after reading that observation: its
+            estimates of the same instant, and the torques it commands for the next period).
         metrics: :func:`scenarios.metrics.compute_metrics` plus ``scenario``, ``controller``,
             ``params`` and ``seed``.
         bodies: body name → (positions (m, 3) m, quaternions (m, 4) wxyz), sampled at
@@ -72,6 +76,8 @@ class RunResult:
         body_time_s: (m,) sample times of ``bodies``, s.
         geoms: static shapes of the chair and terrain for a 3-D view (see
             :func:`scenarios.geometry.model_shapes`); empty unless bodies were asked for.
+        start: the reset's :data:`~scenarios.metrics.START_KEYS` (distance, m; sideways
+            position, m; heading, rad): the pose the metrics count from.
     """
 
     scenario: Scenario
@@ -82,6 +88,7 @@ class RunResult:
     bodies: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
     body_time_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
     geoms: list = field(default_factory=list)
+    start: dict[str, float] = field(default_factory=dict)
 
 
 def make_env(scenario: Scenario):
@@ -116,10 +123,13 @@ def run_scenario(scenario: Scenario, params: dict | None = None, *, body_every: 
     bodies = _BodySampler(u, n, body_every) if body_every > 0 else None
     error = None
     i = 0
+    torque = ctrl.act(obs)
     for i in range(n):
-        torque = ctrl.act(obs)
         action = np.clip(torque * scale, -1.0, 1.0)
         obs, _, terminated, _, info = env.step(action)
+        # The controller reads this step's observation now (its torque is for the next
+        # period), so row i holds its estimates of the same instant as the truth, time_s.
+        torque = ctrl.act(obs)
         rec = ctrl.record
         s["time_s"][i] = info["time_s"]
         for k in TRUTH_KEYS:
@@ -144,7 +154,7 @@ def run_scenario(scenario: Scenario, params: dict | None = None, *, body_every: 
                "params": dict(params or {}), "seed": scenario.seed}
     metrics.update(compute_metrics(series, dt, ch.k_rad_s, scenario.climb_distance_m, error,
                                    scenario.controller, start))
-    result = RunResult(scenario, dt, chair, series, metrics)
+    result = RunResult(scenario, dt, chair, series, metrics, start=start)
     if bodies is not None:
         from scenarios.geometry import model_shapes
 

@@ -83,3 +83,38 @@ def test_the_chair_bodies_move_and_the_shapes_are_there(recorded):
     n = len(result.series["time_s"])
     assert rows["/phase_plane/trajectory"] == n // 10 + 1  # every 10th step + 1 static row
     assert "LineStrips2D:strips" in columns["/phase_plane/separatrix"]
+
+
+def test_runs_that_differ_in_a_setting_get_different_recording_ids():
+    """Asserts two runs of one scenario and seed with another β get different default ids
+    (the same id made rerun merge the two files into one recording), and one run twice the
+    same id."""
+    from scenarios.recording import default_recording_id
+
+    ids = []
+    for beta in ("0.5", "3", "3"):
+        s, v = apply_params(load("tip-over"), [("duration_s", "0.01"), ("beta", beta)])
+        ids.append(default_recording_id(run_scenario(s, v)))
+    assert ids[0] != ids[1] and ids[1] == ids[2]
+    assert ids[0].startswith("tip-over-0-")
+
+
+def test_times_are_logged_to_the_nanosecond_rounded_not_truncated():
+    """Asserts 1.031 s (1.0309999999999999 in binary) is logged as 1 031 000 000 ns."""
+    import numpy as np
+
+    from scenarios.recording import _durations
+
+    assert _durations(np.array([1.031, 0.001]))[0].astype(np.int64) == 1_031_000_000
+    assert _durations(np.array([1.031, 0.001]))[1].astype(np.int64) == 1_000_000
+
+
+def test_record_run_needs_exactly_one_sink(recorded, tmp_path):
+    """Asserts a path together with spawn=True is refused (rerun would write an empty file:
+    each sink replaces the other), and so is neither."""
+    result = recorded[0]
+    with pytest.raises(ValueError, match="exactly one"):
+        record_run(result, tmp_path / "x.rrd", spawn=True)
+    with pytest.raises(ValueError, match="exactly one"):
+        record_run(result)
+    assert not (tmp_path / "x.rrd").exists()

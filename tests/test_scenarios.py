@@ -264,3 +264,16 @@ def test_lateral_compensation_reduces_heading_drift_on_the_cross_slope():
     # asks for at least halving; ask for that with margin against seed-to-seed spread.
     assert drift["off"] > 0.1  # the downhill turn is real
     assert drift["on"] < 0.5 * drift["off"]
+
+
+def test_controller_estimates_are_stored_with_the_truth_of_the_same_instant():
+    """Asserts that in a run's series the observer's pitch-rate estimate lines up with the
+    truth of its own row, not the row before: with ideal sensors the same-row RMS error is
+    several times smaller than against the truth one control step earlier (the estimate was
+    stored one step after the truth it sat next to: 3.4e-3 against 4.5e-4 rad/s)."""
+    s, v = apply_params(load("tip-over"), [("duration_s", "2"), ("sensors", "ideal")])
+    series = run_scenario(s, v).series
+    est, truth = series["ctrl_omega_p"], series["pitch_rate_rad_s"]
+    same = float(np.sqrt(np.mean((est[1:] - truth[1:]) ** 2)))
+    shifted = float(np.sqrt(np.mean((est[1:] - truth[:-1]) ** 2)))
+    assert same < 0.5 * shifted

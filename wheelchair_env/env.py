@@ -355,7 +355,7 @@ class WheelchairEnv(gym.Env):
             _mj_step(model, d, self.n_substeps - 1)
         _mj_step1(model, d)
         self._steps = k = self._steps + 1
-        t1 = k * self.control_dt  # d.time would carry the rounding of k additions
+        t1 = k / self.control_hz  # exact to the last bit; d.time carries k additions' rounding
 
         error = None
         ww = self._warning_words
