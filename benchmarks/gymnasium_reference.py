@@ -2,9 +2,11 @@
 
 Issue 2's target (``env.step`` ≤ 1.5× bare ``mj_step``) cites Gymnasium's InvertedPendulum-v5
 at about 1.34×. This script measures that reference next to this env, in one run and the same
-way: the same number of physics steps on a copy of the env's state after a warm-up, minimum
-over repeats, zero action. It prints each env's ratio and its Python cost per ``env.step`` in
-µs (env.step minus the bare physics), so the two can be compared on the same machine.
+way: the same physics steps, with the same zero controls, from a copy of the env's state, minimum
+over repeats; an env that terminates (the pendulum falls within 23-47 steps at zero action) is
+reset and only its live steps count. It prints each env's ratio and its Python cost per
+``env.step`` in µs (env.step minus the bare physics), so the two can be compared on the same
+machine.
 
 Read the ratio with the physics it divides by: InvertedPendulum-v5 steps MuJoCo twice per
 ``env.step`` (``frame_skip`` = 2) and returns one 4-float array and a one-key ``info``; this
@@ -44,31 +46,49 @@ def _physics_steps(env) -> int:
     return int(getattr(env, "frame_skip", None) or env.n_substeps)
 
 
-def measure(env, steps: int, repeats: int) -> tuple[float, float]:
-    """(env.step s, bare physics s) per env step: minimum over ``repeats`` batches.
+def _segments(env, steps: int, seed: int) -> tuple[float, float]:
+    """(env.step s, bare physics s) summed over ``steps`` live steps.
 
-    The bare loop steps a copy of the env's MjData taken after a 200-step warm-up, with the
-    same controls, ``frame_skip`` (or ``n_substeps``) times per env step.
+    From each reset the env steps until it terminates (a zero action lets the pendulum fall
+    within 23-47 steps and the hopper too; stepping a terminated env measures a state no user
+    steps in) or the budget is used; the bare loop then steps a copy of the reset's state for
+    the same physics steps with the same controls, which is the same trajectory. Resets are
+    not timed.
     """
     action = np.zeros(env.action_space.shape, dtype=env.action_space.dtype)
     n_phys = _physics_steps(env)
-    step = env.step
+    step, model, mj_step = env.step, env.model, mujoco.mj_step
+    t_env = t_bare = 0.0
+    done = 0
+    while done < steps:
+        env.reset(seed=seed + done)
+        snapshot = mujoco.MjData(model)
+        mujoco.mj_copyData(snapshot, model, env.data)
+        n = 0
+        t0 = time.perf_counter()
+        while n < steps - done:
+            _, _, terminated, truncated, _ = step(action)
+            n += 1
+            if terminated or truncated:
+                break
+        t_env += time.perf_counter() - t0
+        snapshot.ctrl[:] = env.data.ctrl
+        t0 = time.perf_counter()
+        for _ in range(n * n_phys):
+            mj_step(model, snapshot)
+        t_bare += time.perf_counter() - t0
+        done += n
+    return t_env, t_bare
+
+
+def measure(env, steps: int, repeats: int) -> tuple[float, float]:
+    """(env.step s, bare physics s) per env step: minimum over ``repeats`` batches of
+    ``steps`` live steps (see :func:`_segments`)."""
     best_env = best_bare = float("inf")
     for r in range(repeats):
-        env.reset(seed=r)
-        for _ in range(200):
-            step(action)
-        snapshot = mujoco.MjData(env.model)
-        mujoco.mj_copyData(snapshot, env.model, env.data)
-        t0 = time.perf_counter()
-        for _ in range(steps):
-            step(action)
-        best_env = min(best_env, (time.perf_counter() - t0) / steps)
-        model, mj_step = env.model, mujoco.mj_step
-        t0 = time.perf_counter()
-        for _ in range(steps * n_phys):
-            mj_step(model, snapshot)
-        best_bare = min(best_bare, (time.perf_counter() - t0) / steps)
+        t_env, t_bare = _segments(env, steps, seed=1000 * r)
+        best_env = min(best_env, t_env / steps)
+        best_bare = min(best_bare, t_bare / steps)
     return best_env, best_bare
 
 

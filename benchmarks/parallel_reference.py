@@ -99,19 +99,36 @@ def _work_child(work: Callable[[Sequence[Any]], object], items: Sequence[Any], b
         out.put((start, time.perf_counter()))
 
 
-def same_work_ratio(work: Callable[[Sequence[Any]], object],
-                    items: Sequence[Any]) -> tuple[float, float, float]:
+def _halves(items: Sequence[Any], cost: Callable[[Any], float] | None
+            ) -> tuple[list, list]:
+    """Two halves of ``items``: even and odd ones, or, with ``cost``, longest first each to
+    the lighter half (as a pool's longest-first scheduling would balance them)."""
+    if cost is None:
+        return list(items[0::2]), list(items[1::2])
+    halves: tuple[list, list] = ([], [])
+    loads = [0.0, 0.0]
+    for item in sorted(items, key=cost, reverse=True):
+        k = 0 if loads[0] <= loads[1] else 1
+        halves[k].append(item)
+        loads[k] += cost(item)
+    return halves
+
+
+def same_work_ratio(work: Callable[[Sequence[Any]], object], items: Sequence[Any],
+                    cost: Callable[[Any], float] | None = None) -> tuple[float, float, float]:
     """(one process runs ``items``, s; two independent processes run half each at once, s;
     ratio).
 
     ``work(items)`` runs a list of work items (runs, episodes) in the calling process. The
-    halves are the even and odd items. ``work`` first runs the first item once (imports,
-    first compile), so both timings start warm; the children are forked after that and wait
-    on a barrier; the parallel time runs from the first start to the last end.
+    halves are the even and odd items, or balanced by ``cost`` (an estimate of each item's
+    time) when given: an unbalanced split would cap the reference below what a longest-first
+    scheduler reaches. ``work`` first runs the first item once (imports, first compile), so
+    both timings start warm; the children are forked after that and wait on a barrier; the
+    parallel time runs from the first start to the last end.
     """
     from scenarios.blas_threads import blas_thread_limit
 
-    halves = (items[0::2], items[1::2])
+    halves = _halves(items, cost)
     with blas_thread_limit(1):  # as on the in-process --jobs 1 path
         work(items[:1])
         start = time.perf_counter()

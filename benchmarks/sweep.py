@@ -7,8 +7,8 @@ of 10 s simulated) with ``--jobs 1`` and with ``--jobs N``, each into a fresh ou
 (nothing is resumed), checks that the rows are identical, and prints both wall times, their
 ratio and the CPU seconds of each (the parent's for ``--jobs 1``, the workers' for ``--jobs
 N``: their excess is the cost of running side by side). Then, in the same round, the
-same-work reference (:func:`benchmarks.parallel_reference.same_work_ratio`): half of those
-runs done by two independent forked processes, no pool — what the machine gives this work.
+same-work reference (:func:`benchmarks.parallel_reference.same_work_ratio`): the same runs,
+half in each of two independent forked processes, no pool — what the machine gives this work.
 The last line has the median of the rounds' ratios, and the ratio of two processes of bare
 ``mj_step`` (the tiny-working-set ceiling).
 
@@ -64,8 +64,8 @@ def main() -> None:
         with tempfile.TemporaryDirectory() as d:
             return run_sweep(scenario, grid, Path(d), seeds=a.seeds, fixed=fixed, jobs=jobs)
 
-    half = plan[: max(2, len(plan) // 2)]
-    alternating_rounds("sweep", run, a.jobs, a.rounds, lambda: same_work_ratio(work, half)[2])
+    # the reference runs the sweep's own runs: half of them in each of two processes
+    alternating_rounds("sweep", run, a.jobs, a.rounds, lambda: same_work_ratio(work, plan)[2])
     print(hardware_line())
 
 

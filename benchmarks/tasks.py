@@ -32,7 +32,7 @@ import numpy as np
 
 from scenarios.bench_command import bench
 from scenarios.eval_policies import make_policy
-from scenarios.evaluation import run_units
+from scenarios.evaluation import run_units, unit_cost
 from scenarios.pool import WARM_MODULES, start_method, warm_up
 from wheelchair_env.tasks import TASK_IDS, register_tasks
 
@@ -89,7 +89,8 @@ def bench_speedup(policies: list[str], episodes: int, steps: int | None, rounds:
         return repr(bench(TASK_IDS, policies, episodes, 0, jobs, steps))
 
     alternating_rounds("bench", run, 2, rounds,
-                       lambda: same_work_ratio(lambda us: run_units(us, jobs=1), units)[2])
+                       lambda: same_work_ratio(lambda us: run_units(us, jobs=1), units,
+                                               cost=unit_cost)[2])
     print(hardware_line())
 
 
