@@ -53,7 +53,9 @@ RESULTS_FILE = "results.csv"
 SWEEP_FILE = "sweep.json"
 """The folder's identity: the resolved base scenario and its :func:`scenario_hash`."""
 MAX_SEED = 2**32 - 1
-"""Largest base seed: ``SeedSequence`` takes any integer ≥ 0, the env's seed is 32-bit."""
+"""Largest base seed. ``SeedSequence`` takes any integer ≥ 0; the replicates' env seeds it
+derives are 32-bit (:func:`derive_seed`), and a base seed of the same width keeps the
+``--seed`` the CSV records readable. A limit of convention, not of the env."""
 SWEEP_WORKER_MODULES: tuple[str, ...] = ("scenarios.runner",)
 """What a sweep worker imports before its first run (the env, controllers, metrics)."""
 ID_COLUMNS: tuple[str, ...] = ("key", "scenario", "controller", "replicate", "seed")
