@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import shutil
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -81,6 +82,10 @@ def cmd_run(args) -> int:
     check_output_file("--out", out / "metrics.json")
     if args.rerun is not None:
         check_output_file("--rerun", args.rerun)
+    if args.spawn and shutil.which("rerun") is None:  # what rerun's spawn() looks for
+        raise ConfigError("--spawn", True, "the rerun viewer on PATH (activate the venv the "
+                          "package is in, or save with --rerun FILE.rrd and open it later "
+                          "with `rerun FILE.rrd`)")
     env = make_env(scenario)  # validates what only the compiled chair can (slope vs stability)
     record = args.rerun is not None or args.spawn
     result = run_scenario(scenario, values, body_every=10 if record else 0, env=env)

@@ -186,3 +186,15 @@ def test_an_out_folder_under_proc_is_refused_before_running():
 
     with pytest.raises(ConfigError, match="--out"):
         check_output_dir("--out", "/proc/no_such_dir/out")
+
+
+def test_spawn_without_the_viewer_on_path_is_a_one_line_error_before_running(
+        capsys, monkeypatch, tmp_path):
+    """Asserts `run --spawn` with no `rerun` executable on PATH exits 2 with one line naming
+    --spawn and writes nothing (it ran the whole simulation, then died with a traceback)."""
+    monkeypatch.setenv("PATH", str(tmp_path))  # an empty folder: no rerun viewer
+    out = tmp_path / "out"
+    assert main(["run", "tip-over", "--spawn", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--spawn" in err[0]
+    assert not out.exists()

@@ -121,8 +121,9 @@ class WheelchairEnv(gym.Env):
     ``terminated`` when the chair has tipped (θp > θtip + 0.35 rad, or the push handles,
     backrest, footrest or rider's head touch the ground) or on a MuJoCo warning (bad
     qpos/qvel/qacc, contact or constraint buffer full; ``info["physics_error"]`` names it).
-    ``truncated`` when the rear axle leaves the built terrain (more than ``behind_m``, 10 m by
-    default, behind the start, or past the end of a finite one): ``info["off_terrain"]`` is then
+    ``truncated`` when the rear axle leaves the built terrain where it has an edge (more than
+    ``behind_m``, 10 m by default, behind the start, or past the end of a finite one; the
+    single-plane presets flat, ramp and cross_slope have none): ``info["off_terrain"]`` is then
     True, ``slope_rad`` NaN, and distance and reward stay finite (the end piece's geometry
     extended). Truncation after ``max_episode_steps`` (20 000 steps, 20 s at 1 kHz, for
     ``WheelchairSlope-v0``).

@@ -107,7 +107,7 @@ class ChairPhysics:
         mujoco.mj_forward(m, d)
 
     def set_rider(self, rider: RiderConfig) -> ChairSummary:
-        """Give the compiled chair a new rider in place (≈ 0.1 ms; a compile is ≈ 25 ms).
+        """Give the compiled chair a new rider in place (≈ 4 ms; a new env ≈ 8 ms).
 
         Exactly as a rebuild with that rider would be (see :mod:`wheelchair_env.rider_update`);
         updates :attr:`config` and :attr:`summary` and returns the new summary. The state in

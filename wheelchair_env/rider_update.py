@@ -6,7 +6,8 @@ inertia at the body origin); here the same numbers are written into ``model.body
 ``body_mass`` and ``body_inertia`` and ``mujoco.mj_setConst`` recomputes the derived constants
 (subtree masses, ``dof_invweight0``/``body_invweight0`` used by the constraint solver, ``dof_M0``).
 A test checks that every numeric array of the model then equals a freshly compiled one, bit for
-bit, and costs ≈ 0.1 ms instead of ≈ 25 ms for a compile.
+bit. The write and ``mj_setConst`` take well under a millisecond; with the new chair summary
+(``summarize``) a rider change costs ≈ 4 ms against ≈ 8 ms for a new env (measured).
 """
 
 from __future__ import annotations
