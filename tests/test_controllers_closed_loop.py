@@ -11,6 +11,7 @@ import pytest
 import wheelchair_env  # noqa: F401  (registers the env)
 from controllers import as_policy, make_controller
 from controllers.gravity import GravityParams
+from controllers.lateral import LateralParams
 from wheelchair_env.env import WheelchairEnv
 from wheelchair_env.faults import gyro_noise_burst
 from wheelchair_env.push import CallablePush, PushStrokes
@@ -341,38 +342,53 @@ def _spin_push(t, measured):
     return (15.0, -15.0) if t < 1.0 else (0.0, 0.0)
 
 
-def _heading_change_after_release(lateral):
-    """Unwrapped heading change, rad, from 1.5 s to 5 s of :func:`_spin_push` (flat, 500 Hz)."""
+def _spin_run(lateral):
+    """Unwrapped heading, rad, at each step of :func:`_spin_push` (flat, 500 Hz), the times,
+    and the lateral compensator's left-wheel torque, N·m."""
     env = WheelchairEnv(terrain="flat", push=CallablePush(_spin_push), control_hz=500.0)
-    policy = as_policy(make_controller("paper", lateral=lateral), env.chair, env.control_dt)
+    ctrl = make_controller("paper", lateral=lateral)
+    policy = as_policy(ctrl, env.chair, env.control_dt)
     obs, info = env.reset(seed=0)
-    heading, prev, at_release = 0.0, info["heading_rad"], None
+    heading, prev = 0.0, info["heading_rad"]
+    hs, ts, lat = [], [], []
     for _ in range(round(5.0 * 500.0)):
         obs, _, term, _, info = env.step(policy(obs))
         assert not term
         h = info["heading_rad"]
         heading += (h - prev + math.pi) % (2.0 * math.pi) - math.pi
         prev = h
-        if at_release is None and info["time_s"] >= 1.5:
-            at_release = heading
-    return heading - at_release
+        hs.append(heading)
+        ts.append(info["time_s"])
+        lat.append(ctrl.record.torque_lateral[0])
+    return np.array(hs), np.array(ts), np.array(lat), env.chair
 
 
 def test_lateral_compensator_does_not_go_on_turning_the_chair_after_the_rider_stops_steering():
-    """Asserts that after a 1 s spin push (15, −15) N·m the heading change from 1.5 to 5 s with
-    the lateral compensator is at most 3× that without it.
+    """Asserts that after a 1 s spin push (15, −15) N·m the chair with the lateral compensator
+    stops turning: from 3 to 5 s its heading moves < 1° (measured 0.1°), its differential
+    torque in the last second stays below half the motor limit (measured 9 of 40 N·m), and the
+    turn after 1.5 s exceeds the bare chair's by at most the coast of the compensator's
+    nominal model at the release turn rate, |ψ̇(1.5 s)|·(Jf/2)/(Bf/2 + 20), plus its
+    back-calculated lead peak/KdΔ = 0.04 rad of wheel difference (2R/W·0.04 rad of heading).
 
-    Without it the scrubbing chair stops by itself (measured 7.5°). The compensator may add
-    the coast of its nominal model (time constant (Jf/2)/(Bf/2 + 20) ≈ 0.23 s) and the
-    back-calculated lead of at most peak/KdΔ = 0.04 rad of wheel difference (2.5° of heading):
-    a few degrees, measured 15.6° (2.1×). The earlier law, which integrated the rider's and
-    the fading assist's steering whatever the motors delivered, turned the chair by 84° (11×)
-    with its differential torque pinned at the motor limit.
+    The earlier law, which integrated the rider's and the fading assist's steering whatever the
+    motors delivered, went on turning the chair at ≈ 24°/s with its differential torque
+    pinned at the motor limit (84° from 1.5 to 5 s). (A ratio to the bare chair's coast was
+    tried as the bound; that coast ranges 1-8° with what the eq. 8 lag leaves over.)
     """
-    off = abs(_heading_change_after_release(False))
-    on = abs(_heading_change_after_release(True))
-    assert off > math.radians(1.0)  # the bare chair's own coast is real, not zero
-    assert on <= 3.0 * off
+    off, t, _, chair = _spin_run(False)
+    on, _, lat, _ = _spin_run(True)
+    at = {x: int(np.argmin(np.abs(t - x))) for x in (1.5, 3.0, 4.0, 5.0)}
+    assert abs(on[at[5.0]] - on[at[3.0]]) < math.radians(1.0)
+    assert np.max(np.abs(lat[at[4.0]:])) < 0.5 * chair.peak_motor_torque_nm
+    rate = abs(on[at[1.5] + 1] - on[at[1.5] - 1]) / (t[at[1.5] + 1] - t[at[1.5] - 1])
+    tau_nominal = (chair.wheel_axis_inertia_kgm2 / 2.0) / (chair.wheel_axis_damping_nms / 2.0
+                                                          + LateralParams().nominal_damping_nms)
+    lead = 2.0 * chair.wheel_radius_m / chair.track_width_m * (
+        chair.peak_motor_torque_nm / LateralParams().stiffness_nm_rad)
+    turn_on = abs(on[at[5.0]] - on[at[1.5]])
+    turn_off = abs(off[at[5.0]] - off[at[1.5]])
+    assert turn_on <= turn_off + rate * tau_nominal + lead
 
 
 class _DiffEstimate:
@@ -404,3 +420,14 @@ def test_lateral_compensator_torque_and_nominal_lead_stay_within_the_motor_limit
     est.theta_diff = 1.01 * peak / kd
     u, _ = lat.torque(est, (0.0, 0.0), (0.0, 0.0))
     assert u <= 0.0
+
+
+def test_observer_pitch_is_right_from_the_first_step_on_a_ramp():
+    """Asserts |θ̂p − θp| < 0.02 rad from the first step on the 1:12 ramp with no push (the
+    observer's at-rest start is true: the env's first observation is of the parked chair; it
+    read the brake-release transient and started 0.17 rad off, 0.07 at 0.5 s). 0.02 rad: one
+    σ of the accelerometer noise over g plus the settled frame's 0.1° offset, with margin."""
+    rows, tipped, _ = _run("paper", 1.0, terrain="ramp")
+    assert not tipped
+    err = np.array([r[1].theta_p - r[0]["pitch_rad"] for r in rows])
+    assert np.max(np.abs(err)) < 0.02

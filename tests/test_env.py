@@ -552,3 +552,21 @@ def test_render_fps_is_the_step_rate(hz):
     env = WheelchairEnv(control_hz=hz)
     assert env.metadata["render_fps"] == round(hz) == round(1.0 / env.control_dt)
     assert WheelchairEnv.metadata["render_fps"] == 1000  # the class default is not changed
+
+
+def test_reset_observes_the_parked_chair_then_releases_the_brakes():
+    """Asserts that on a 1:12 ramp the reset observation is that of the chair parked at rest
+    (ideal accelerometer = g·sin θp within 5 %: after the 0.3 s settle the braked chair still
+    sinks into its soft contacts, measured 2.6 %; the release transient read −0.95 m/s² for
+    +0.80) and that the brakes are off afterwards, so the chair rolls back from step 1; a
+    rolling start is released before it is set rolling."""
+    env = WheelchairEnv(terrain="ramp", sensors="ideal", push="none")
+    obs, info = env.reset(seed=0)
+    g = env.chair.gravity_m_s2
+    assert obs["accelerometer"][0] == pytest.approx(g * math.sin(info["pitch_rad"]), rel=0.05)
+    assert not env.data.eq_active.any()
+    for _ in range(200):
+        _, _, _, _, info = env.step(np.zeros(2))
+    assert info["forward_speed_m_s"] < -0.05
+    env.reset(seed=0, options={"initial_speed_m_s": 0.5})
+    assert not env.data.eq_active.any()

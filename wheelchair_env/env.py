@@ -113,9 +113,11 @@ class WheelchairEnv(gym.Env):
 
     ## Starting State
     The chair stands at rest on the terrain at path coordinate 0 (on the slope for ``ramp``),
-    settled for 0.3 s with its parking brakes on, which are then released; the clock reads 0.
+    settled for 0.3 s with its parking brakes on; the clock reads 0. The observation ``reset``
+    returns is of the parked chair (what a unit switched on while parked reads: at rest), and
+    the brakes are released after it, so the first step starts free.
     ``reset(options={"initial_speed_m_s": v, "initial_heading_rad": h})`` starts it rolling
-    instead (turned by h about the surface normal, + left; speed v, + forward).
+    instead (released, turned by h about the surface normal, + left; speed v, + forward).
 
     ## Episode End
     ``terminated`` when the chair has tipped (θp > θtip + 0.35 rad, or the push handles,
@@ -286,7 +288,8 @@ class WheelchairEnv(gym.Env):
     # --- Gymnasium API ------------------------------------------------------------------
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        """Place the chair at the start, settle it braked, release it; see "Starting State".
+        """Place the chair at the start, settle it braked, observe it, release it; see
+        "Starting State".
 
         Args:
             seed: seeds ``np_random`` (sensor noise, and any randomness of the push model).
@@ -298,8 +301,12 @@ class WheelchairEnv(gym.Env):
         super().reset(seed=seed)
         speed, heading = start_options(options)
         self.physics.place_at_start(0.0)
-        self.physics.settle()
-        if speed != 0.0 or heading != 0.0:
+        rolling = speed != 0.0 or heading != 0.0
+        # At rest, the first observation is of the parked chair (brakes on, at rest: what the
+        # unit reads when it is switched on), and the brakes are released after it, so the
+        # first step starts free; a rolling start is released before it is set rolling.
+        self.physics.settle(release=rolling)
+        if rolling:
             self.physics.set_rolling(speed, heading)
         self.sensors.reset(self.np_random)
         self.push_model.reset(self.np_random)
@@ -313,6 +320,8 @@ class WheelchairEnv(gym.Env):
         self._distance = self.terrain.distance_along(x)
         truth = self._truth_get(self._sensordata.tolist()) + self._push
         self._obs, info = self._obs_and_info(self.sensors.sample_values(self.data.time, truth))
+        if not rolling:
+            self.physics.set_parking_brake(False)
         return self._obs, info
 
     def step(self, action):

@@ -131,14 +131,16 @@ class ChairPhysics:
             self.data.eq_active[eq] = 1 if on else 0
         mujoco.mj_forward(self.model, self.data)
 
-    def settle(self, seconds: float = SETTLE_TIME_S) -> None:
-        """Step with brakes on and no torque for ``seconds``, then release and zero the clock."""
+    def settle(self, seconds: float = SETTLE_TIME_S, release: bool = True) -> None:
+        """Step with brakes on and no torque for ``seconds``, zero the clock, and release the
+        brakes (``release=False``: leave them on, the chair parked at rest)."""
         d = self.data
         d.ctrl[:] = 0.0
         self.set_parking_brake(True)
         mujoco.mj_step(self.model, d, nstep=max(1, round(seconds / self.model.opt.timestep)))
-        self.set_parking_brake(False)
         d.time = 0.0
+        if release:
+            self.set_parking_brake(False)
         mujoco.mj_forward(self.model, d)
 
     def set_rolling(self, speed_m_s: float, heading_rad: float) -> None:

@@ -35,7 +35,8 @@ def _start_text(spec: TaskSpec) -> str:
     return f"""
     ## Starting State
     The chair stands on the terrain at path coordinate 0, settled 0.3 s with brakes on, then
-    released (the env's start). From the seed (``env.np_random``), uniform, half-widths scaled
+    released (the env's start: with no rolling start the first observation is of the parked
+    chair, released after it). From the seed (``env.np_random``), uniform, half-widths scaled
     by ``reset_noise_scale``: rider mass {n.mass_kg:g} ± {r.rider_mass_kg:g} kg (inertia ∝
     mass), rider CoM {n.com_forward_m:g} ± {r.rider_com_forward_m:g} m ahead of and
     {n.com_height_m:g} ± {r.rider_com_height_m:g} m above the axle;{stroke} rolling at ±
