@@ -20,7 +20,14 @@ import time
 from collections.abc import Sequence
 
 from scenarios.eval_policies import BASELINES
-from scenarios.evaluation import MAX_SEED, EvaluationResult, run_units
+from scenarios.evaluation import (
+    MAX_EPISODE_STEPS,
+    MAX_EPISODES,
+    MAX_JOBS,
+    MAX_SEED,
+    EvaluationResult,
+    run_units,
+)
 from scenarios.leaderboard import rows, to_markdown, write_leaderboard
 from scenarios.paths import check_output_dir
 from wheelchair_env.errors import ConfigError, check_choice, check_int
@@ -35,14 +42,6 @@ short enough for a laptop (the full default bench is ~5 min on one core)."""
 
 DEFAULT_OUT = "out/bench"
 """Default output folder."""
-
-
-MAX_EPISODES = 10**6
-"""Most episodes per (task, policy): far beyond any useful bench, a guard against typos."""
-MAX_JOBS = 256
-"""Most worker processes (``scenarios.evaluation.run_units`` allows as many)."""
-MAX_EPISODE_STEPS = 10**7
-"""Longest episode, steps (≈ 2.8 h at 1 kHz): a guard against typos, tasks are ≤ 30 s."""
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:

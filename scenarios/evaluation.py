@@ -39,6 +39,10 @@ MAX_SEED = 2**63 - 1
 seed in a signed 64-bit column of ``episodes.csv``."""
 MAX_JOBS = 256
 """Most worker processes: far beyond the cores of any machine this runs on, a typo guard."""
+MAX_EPISODES = 10**6
+"""Most episodes per (task, policy): far beyond any useful evaluation, a guard against typos."""
+MAX_EPISODE_STEPS = 10**7
+"""Longest episode, steps (≈ 2.8 h at 1 kHz): a guard against typos, tasks are ≤ 30 s."""
 
 SUMMARY_METRICS: tuple[str, ...] = ("rider_work_j", "motor_work_j", "rollback_m",
                                     "distance_m", "max_speed_m_s", "abs_heading_drift_rad")
@@ -286,11 +290,11 @@ def evaluate(policy: Any, env_id: str, episodes: int = 10, seed: int = 0, *,
         The per-episode results; ``.summary()`` gives return mean ± std, success and tip
         rates and the mean metrics (rider work, roll-back, drift ...).
     """
-    check_int("episodes", episodes, 1, 10**6)
+    check_int("episodes", episodes, 1, MAX_EPISODES)
     check_int("seed", seed, 0, MAX_SEED - int(episodes) + 1)  # episode i uses seed + i
     check_int("jobs", jobs, 1, MAX_JOBS)
     if max_episode_steps is not None:
-        check_int("max_episode_steps", max_episode_steps, 1, 10**9)
+        check_int("max_episode_steps", max_episode_steps, 1, MAX_EPISODE_STEPS)
     if name is not None and not isinstance(name, str):
         raise ConfigError("name", name, "a string or None")
     kwargs = dict(env_kwargs or {})

@@ -47,7 +47,7 @@ from scenarios.metrics import METRIC_NAMES
 from scenarios.params import apply_params, parse_value
 from scenarios.pool import process_pool
 from scenarios.scenario import Scenario
-from wheelchair_env.errors import ConfigError
+from wheelchair_env.errors import ConfigError, check_int
 
 RESULTS_FILE = "results.csv"
 SWEEP_FILE = "sweep.json"
@@ -140,9 +140,7 @@ def check_grid(grid: Sequence[tuple[str, Sequence[str]]],
 
 def check_base_seed(seed: Any) -> int:
     """``seed`` if it is an integer in [0, :data:`MAX_SEED`], else ConfigError on ``--seed``."""
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
-        raise ConfigError("--seed", seed, f"an integer from 0 to {MAX_SEED}")
-    return seed
+    return check_int("--seed", seed, 0, MAX_SEED)
 
 
 def parse_grid(specs: Sequence[str]) -> list[tuple[str, list[str]]]:

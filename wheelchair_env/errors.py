@@ -56,10 +56,11 @@ def check_number(field: str, value: Any, low: float, high: float, unit: str = ""
 
 
 def check_int(field: str, value: Any, low: int, high: int) -> int:
-    """``value`` if it is an integer (not a bool) in [low, high]; else :class:`ConfigError`."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+    """``value`` if it is an integer (not a bool) in [low, high]; else :class:`ConfigError`
+    saying "an integer from low to high"."""
+    if (isinstance(value, bool) or not isinstance(value, numbers.Integral)
+            or not low <= value <= high):
         raise ConfigError(field, value, f"an integer from {low} to {high}")
-    check_range(field, value, low, high)
     return int(value)
 
 

@@ -140,8 +140,9 @@ class ChairPhysics:
         mujoco.mj_step(self.model, d, nstep=max(1, round(seconds / self.model.opt.timestep)))
         d.time = 0.0
         if release:
-            self.set_parking_brake(False)
-        mujoco.mj_forward(self.model, d)
+            self.set_parking_brake(False)  # forwards the released state
+        else:
+            mujoco.mj_forward(self.model, d)
 
     def set_rolling(self, speed_m_s: float, heading_rad: float) -> None:
         """Turn the chair by ``heading_rad`` about the surface normal at the axle (+ left) and
