@@ -2,27 +2,40 @@
 
 Prints, per control period at 1 kHz: bare ``mujoco.mj_step`` (n_substeps calls), one ``act()``
 of each controller, and the closed loop (``env.step`` + paper controller as a policy), each also
-as a ratio to bare physics. Targets (issue 3): act() of ``paper`` ≤ 5 µs, closed loop (env + full
-controller) ≤ 2× bare physics.
+as a ratio to bare physics. Targets (issue 3): closed loop (env + full controller) ≤ 2× bare
+physics; the issue's reference cost of a numpy steady-state Kalman step is ≈ 0.4×.
+
+The bare physics of each line is the very physics steps that line's run took: every run is done
+twice from ``reset(seed=0)`` with a fresh controller (the same run, bit for bit), the first
+timed, the second with its controls recorded, which bare ``mj_step`` then replays from the same
+start state (``benchmarks/bare_replay.py``, checked to end where the env did). A step's physics
+cost depends on the state (≈ 14 to 27 µs here), so a bare loop on some other state would not
+measure the same work. ``act()`` is timed on the observation of the env-alone run's end and
+divided by that run's bare step.
 
 The env is timed twice: through ``gym.make``'s wrappers (what a Gymnasium user calls) and
 unwrapped (``env.unwrapped.step``: the env and the controller alone, the ratio issue 3 asks
 for); the difference of the two lines is the wrappers' overhead per step.
 
-Timing: the minimum over ``--repeats`` batches of ``--calls`` calls each (other processes on a
-shared machine only ever add time, so the minimum is the best estimate of the cost itself).
+Timing: the minimum over ``--repeats`` runs of ``--steps`` steps (other processes on a shared
+machine only ever add time, so the minimum is the best estimate of the cost itself), and the
+median of the per-run ratios.
 
-Run: ``.venv/bin/python benchmarks/controller_step.py [--calls N] [--repeats R]``
+Run: ``python -m benchmarks.controller_step [--steps N] [--repeats R]``
 """
 
 from __future__ import annotations
 
 import argparse
+import statistics
 import time
+from collections.abc import Callable
 
 import gymnasium as gym
 import mujoco
+import numpy as np
 
+from benchmarks.bare_replay import record_controls, replay_seconds
 from controllers import as_policy, make_controller
 
 
@@ -37,50 +50,78 @@ def _per_call(fn, n: int, repeats: int) -> float:
     return best
 
 
+def _loop(env: gym.Env, stepper, policy: Callable | None) -> Callable[[], None]:
+    """One closed-loop step of ``stepper`` (the env or its unwrapped env) from reset(seed=0)."""
+    state = {"obs": env.reset(seed=0)[0]}
+    step = stepper.step
+    if policy is None:
+        zero = np.zeros(2)
+
+        def loop() -> None:
+            step(zero)
+    else:
+        def loop() -> None:
+            state["obs"], *_ = step(policy(state["obs"]))
+    return loop
+
+
+def _run(env: gym.Env, stepper, make_policy: Callable[[], Callable] | None, steps: int,
+         repeats: int) -> tuple[float, float, float]:
+    """(env step, s; bare step on the same physics, s; median of the paired ratios)."""
+    u = env.unwrapped
+    env_times, bare_times = [], []
+    for _ in range(repeats):
+        loop = _loop(env, stepper, make_policy() if make_policy else None)
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            loop()
+        env_times.append((time.perf_counter() - t0) / steps)
+        loop = _loop(env, stepper, make_policy() if make_policy else None)
+        start = mujoco.MjData(u.model)
+        mujoco.mj_copyData(start, u.model, u.data)
+        controls = record_controls(u.data, loop, steps)
+        bare = replay_seconds(u.model, start, controls, u.n_substeps, u.data.qpos)
+        bare_times.append(bare / steps)
+    median = statistics.median(e / b for e, b in zip(env_times, bare_times, strict=True))
+    return min(env_times), min(bare_times), median
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--calls", type=int, default=500, help="calls per batch")
-    parser.add_argument("--repeats", type=int, default=30, help="batches (minimum kept)")
+    parser.add_argument("--steps", type=int, default=3000, help="env steps per run")
+    parser.add_argument("--repeats", type=int, default=5, help="runs (minimum kept)")
     args = parser.parse_args()
-    n, rep = args.calls, args.repeats
-    slow = max(1, n // 5), max(1, rep // 3)  # filterpy: fewer calls are enough
+    n, rep = args.steps, args.repeats
+    slow = max(1, n // 5), max(1, rep // 2)  # filterpy: fewer steps are enough
     env = gym.make("WheelchairSlope-v0", terrain="flat", push="default", control_hz=1000.0)
     u = env.unwrapped
-    obs, _ = env.reset(seed=0)
-    for _ in range(300):  # rolling, casters aligned: a typical state
-        obs, *_ = env.step((0.1, 0.1))
-    model, data = u.model, u.data
-    nsub = u.n_substeps
-    bare = _per_call(lambda: mujoco.mj_step(model, data, nstep=nsub), n, rep)
-    print(f"{f'bare mj_step × {nsub} per 1 ms period':36s}: {bare * 1e6:8.1f} µs  (1.00×)")
+    print(f"step kernel: {'compiled' if u.step_kernel_in_use else 'Python path (not built)'}")
 
-    for name, params in (("none", {}), ("conventional", {}), ("paper", {}),
-                         ("paper", {"mode": "time_varying"})):
-        ctrl = make_controller(name, u.chair, u.control_dt, **params)
-        ctrl.act(obs)
-        t = _per_call(lambda c=ctrl: c.act(obs), *(slow if params else (n, rep)))
-        label = name + (" (filterpy)" if params else "")
-        print(f"act() {label:30s}: {t * 1e6:8.1f} µs  ({t / bare:5.2f}×)")
-
+    rows = []
     for label, params, stepper in (
             ("env.step alone (gym.make wrappers)", None, env),
             ("env.step alone (unwrapped)", None, u),
             ("env + paper (gym.make wrappers)", {}, env),
             ("env + paper (unwrapped: issue 3)", {}, u),
             ("env + paper (filterpy, wrappers)", {"mode": "time_varying"}, env)):
-        obs, _ = env.reset(seed=0)
-        step = stepper.step
-        if params is None:
-            def loop(step=step):
-                step((0.0, 0.0))
-        else:
-            policy = as_policy(make_controller("paper", **params), u.chair, u.control_dt)
-            state = {"obs": obs}
-
-            def loop(policy=policy, state=state, step=step):
-                state["obs"], *_ = step(policy(state["obs"]))
-        t = _per_call(loop, *(slow if params else (n, rep)))
-        print(f"{label:36s}: {t * 1e6:8.1f} µs  ({t / bare:5.2f}×)")
+        make = (None if params is None else
+                lambda p=params: as_policy(make_controller("paper", **p), u.chair, u.control_dt))
+        t, bare, median = _run(env, stepper, make, *(slow if params else (n, rep)))
+        rows.append((label, t, bare, median))
+    bare = rows[1][2]  # the env-alone run's bare step: act()'s denominator
+    obs = u.step(np.zeros(2))[0]  # the env-alone runs' state, one step on
+    print(f"{'bare mj_step (env-alone run)':36s}: {bare * 1e6:8.1f} µs  (1.00×)")
+    for name, params in (("none", {}), ("conventional", {}), ("paper", {}),
+                         ("paper", {"mode": "time_varying"})):
+        ctrl = make_controller(name, **params)
+        ctrl.reset(u.chair, u.control_dt)
+        ctrl.act(obs)
+        t = _per_call(lambda c=ctrl: c.act(obs), *((200, 10) if params else (1000, 20)))
+        label = name + (" (filterpy)" if params else "")
+        print(f"act() {label:30s}: {t * 1e6:8.1f} µs  ({t / bare:5.2f}×)")
+    for label, t, bare_t, median in rows:
+        print(f"{label:36s}: {t * 1e6:8.1f} µs  ({t / bare_t:5.2f}× its bare {bare_t * 1e6:.1f}"
+              f" µs; median of paired ratios {median:.2f}×)")
     env.close()
 
 

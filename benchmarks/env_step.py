@@ -1,67 +1,85 @@
 """Benchmark: env steps per second and the ratio of ``env.step`` to bare ``mujoco.mj_step``.
 
-Same model, same number of physics steps (1 kHz control = 1 physics step per env step), all
-sensors and noise on, the default push. The bare loop steps a copy of the env's MjData from
-the same state, so contacts and speeds are alike. Gymnasium's InvertedPendulum-v5 spends about
-1.34× its bare physics time per step; the target here is at most 1.5×.
+Same model, the same physics steps (1 kHz control = 1 physics step per env step), all sensors
+and noise on, the default push. Each repeat resets the env with the same seed (so every repeat
+is the same run), warms it up (the chair rolling, casters aligned), times ``--steps`` env
+steps, then replays the controls that run applied on bare ``mj_step`` from the same start
+state (``benchmarks/bare_replay.py``: the replay is checked to end where the env did). Printed:
+the ratio of the fastest env run to the fastest replay, and the median of the per-repeat
+ratios. Gymnasium's InvertedPendulum-v5 spends
+about 1.34× its bare physics time per step; the target here is at most 1.5×.
 
-Run: ``python benchmarks/env_step.py [--steps N] [--repeats R]``.
+Also printed: whether the compiled step kernel (``wheelchair_env/_step_kernel.c``) was in use;
+without it (no C compiler at install) the env runs its Python path, same numbers, slower.
+
+Run: ``python -m benchmarks.env_step [--steps N] [--repeats R] [--terrain NAME]
+[--seed S] [--python-path]``.
 
 Wall-clock times on a shared machine are noisy (min over repeats helps). Instruction counts are
 repeatable under load: run a script that resets, warms up and then steps N times under
 ``PYTHONHASHSEED=0 valgrind --tool=callgrind`` for N = 0 and N = 20000 in separate processes and
-divide the difference by N; ``callgrind_annotate --inclusive=yes`` gives ``mj_step``'s own share.
+divide the difference by N; ``callgrind_annotate --inclusive=yes`` gives ``mj_step1`` and
+``mj_step2``'s own share.
 """
 
 from __future__ import annotations
 
 import argparse
+import statistics
 import time
 
 import mujoco
 import numpy as np
 
+from benchmarks.bare_replay import record_controls, replay_seconds
 from wheelchair_env.env import WheelchairEnv
 
-
-def _time_env(env: WheelchairEnv, steps: int) -> float:
-    action = np.array([0.1, 0.1])
-    step = env.step
-    start = time.perf_counter()
-    for _ in range(steps):
-        step(action)
-    return time.perf_counter() - start
+WARM_UP_STEPS = 200
+"""Env steps before timing: the chair rolling under the default push, casters aligned."""
 
 
-def _time_bare(model: mujoco.MjModel, data: mujoco.MjData, steps: int) -> float:
-    data.ctrl[:2] = 0.1
-    start = time.perf_counter()
-    for _ in range(steps):
-        mujoco.mj_step(model, data)
-    return time.perf_counter() - start
+def _start(env: WheelchairEnv, seed: int, action: np.ndarray) -> mujoco.MjData:
+    """Reset with ``seed``, warm up, and return a copy of the state timing starts from."""
+    env.reset(seed=seed)
+    for _ in range(WARM_UP_STEPS):
+        env.step(action)
+    snapshot = mujoco.MjData(env.model)
+    mujoco.mj_copyData(snapshot, env.model, env.data)
+    return snapshot
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--steps", type=int, default=5000)
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--terrain", default="flat")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--python-path", action="store_true",
+                        help="run the env's Python path instead of the compiled step kernel")
     args = parser.parse_args()
     env = WheelchairEnv(terrain=args.terrain)
+    if args.python_path:
+        env.step_kernel_in_use = False
+    action = np.array([0.1, 0.1])
     env_times, bare_times = [], []
-    for r in range(args.repeats):
-        env.reset(seed=r)
-        for _ in range(200):  # warm up, casters aligned, chair rolling
-            env.step(np.array([0.1, 0.1]))
-        snapshot = mujoco.MjData(env.model)
-        mujoco.mj_copyData(snapshot, env.model, env.data)
-        env_times.append(_time_env(env, args.steps))
-        bare_times.append(_time_bare(env.model, snapshot, args.steps))
-    t_env = min(env_times) / args.steps
-    t_bare = min(bare_times) / args.steps
-    print(f"terrain {args.terrain}: env.step {t_env * 1e6:.1f} µs "
-          f"({1.0 / t_env:,.0f} steps/s), bare mj_step {t_bare * 1e6:.1f} µs")
-    print(f"ratio env.step / mj_step = {t_env / t_bare:.2f}  (target ≤ 1.5)")
+    for _ in range(args.repeats):
+        _start(env, args.seed, action)
+        step = env.step
+        t0 = time.perf_counter()
+        for _ in range(args.steps):
+            step(action)
+        env_times.append((time.perf_counter() - t0) / args.steps)
+        start = _start(env, args.seed, action)  # the same run again, its controls recorded
+        controls = record_controls(env.data, lambda: env.step(action), args.steps)
+        bare = replay_seconds(env.model, start, controls, env.n_substeps, env.data.qpos)
+        bare_times.append(bare / args.steps)
+    t_env, t_bare = min(env_times), min(bare_times)
+    median = statistics.median(e / b for e, b in zip(env_times, bare_times, strict=True))
+    kernel = "compiled step kernel" if env.step_kernel_in_use else "Python path (no kernel)"
+    print(f"terrain {args.terrain}, {kernel}: env.step {t_env * 1e6:.1f} µs "
+          f"({1.0 / t_env:,.0f} steps/s), bare mj_step {t_bare * 1e6:.1f} µs on the same steps")
+    print(f"ratio env.step / mj_step = {t_env / t_bare:.2f} (fastest of {args.repeats}), "
+          f"median of paired ratios {median:.2f}  (target ≤ 1.5)")
 
 
 if __name__ == "__main__":

@@ -24,6 +24,11 @@ from wheelchair_env.sensors import SensorConfig, SensorSuite, make_sensor_config
 from wheelchair_env.terrain import Terrain, make_terrain
 from wheelchair_env.terrain_profile import Piece, rotation
 
+try:  # the compiled outputs of a step (setup.py); without a C compiler, the Python path
+    from wheelchair_env._step_kernel import Kernel as _StepKernel
+except ImportError:  # pragma: no cover - depends on the install
+    _StepKernel = None
+
 TIP_MARGIN_RAD = 0.35
 """The chair counts as tipped once θp exceeds θtip by this much, rad (20°): far inside region C,
 where neither rider nor motor can bring the CoM back in front of the axle; the handles or head
@@ -224,9 +229,12 @@ class WheelchairEnv(gym.Env):
         truth = [*range(ph.encoder.start, ph.encoder.stop), *range(ph.gyro.start, ph.gyro.stop),
                  *range(ph.accel.start, ph.accel.stop)]
         self._truth_get = operator.itemgetter(*truth)  # encoder, gyro, accel; push appended
+        self._use_kernel = True  # the compiled step kernel where built (step_kernel_in_use)
         self._bind_views()
         self._piece: Piece | None = None  # terrain piece under the axle at the last step
         self._piece_cos = 1.0  # cos(its slope)
+        # the kernel's copy of it: x0, x1, s_ref, x_ref, cos, surface normal, slope for info
+        self._piece_args: tuple[float, ...] | None = None
         self._obs: dict[str, np.ndarray] = {}
         self._push: tuple[float, float] = (0.0, 0.0)  # rider's hand-rim torque, N·m
         self._action: tuple[float, float] = (0.0, 0.0)  # applied motor command, fraction
@@ -256,6 +264,40 @@ class WheelchairEnv(gym.Env):
         self._frame_xmat = d.xmat[ph.frame_id]
         self._frame_xpos = d.xpos[ph.frame_id]
         self._root_vel = d.qvel[ph.root_dof:ph.root_dof + 3]
+        self._kernel = self._make_kernel() if self._use_kernel else None
+
+    def _make_kernel(self) -> Any:
+        """The compiled step kernel on this env's live views and constants, or None where
+        it was not built (the Python path then does the same work)."""
+        if _StepKernel is None:
+            return None
+        ph = self.physics
+        truth = [*range(ph.encoder.start, ph.encoder.stop),
+                 *range(ph.gyro.start, ph.gyro.stop), *range(ph.accel.start, ph.accel.stop)]
+        indices = (*truth, self._gyro_y, *self._wheel_speed_ids, *self._caster_ids,
+                   *self._fall_ids)
+        step, sq, lo, hi = self.sensors.plain_constants()
+        rc = self.reward_config
+        constants = (self._theta_tip, self._k, self._peak, TIP_MARGIN_RAD, rc.progress_weight,
+                     rc.effort_weight, rc.tip_penalty, self.control_dt, step, *sq)
+        return _StepKernel(self._sensordata, self._frame_xmat, self._frame_xpos,
+                           self._root_vel, indices, constants, lo, hi)
+
+    @property
+    def step_kernel_in_use(self) -> bool:
+        """True when fault-free steps build their outputs in the compiled kernel
+        (``wheelchair_env/_step_kernel.c``), False on the Python path. Same numbers either
+        way, bit for bit; only the cost differs. Set it False to run the Python path (the
+        reference) on this env; True where the kernel was not built raises ``RuntimeError``."""
+        return self._kernel is not None
+
+    @step_kernel_in_use.setter
+    def step_kernel_in_use(self, on: bool) -> None:
+        if on and _StepKernel is None:
+            raise RuntimeError("the step kernel was not built (no C compiler at install); "
+                               "the Python path is in use")
+        self._use_kernel = bool(on)
+        self._kernel = self._make_kernel() if on else None
 
     def _warnings_fired(self) -> bool:
         """True when MuJoCo has raised a warning since the last reset of ``data``."""
@@ -314,6 +356,7 @@ class WheelchairEnv(gym.Env):
         self._action = (0.0, 0.0)
         self._piece = None
         self._piece_cos = 1.0
+        self._piece_args = None
         self._steps = 0
         self._off_terrain = False
         x = float(self.physics.axle_position()[0])
@@ -374,7 +417,24 @@ class WheelchairEnv(gym.Env):
             error = self._warning_name()
         else:
             d.time = t1
-        # Frame angles as in ChairPhysics.frame_angles, from the live view of the frame's xmat.
+        sens = self.sensors
+        kernel = self._kernel
+        if kernel is not None and error is None and sens.plain_sampling:
+            block, row = sens.noise_slot()
+            out = kernel.step(t1, p0, p1, a0, a1, block, row, self._distance,
+                              self._piece_args)
+            if out is not None:
+                self._obs, reward, tipped, info, self._distance = out
+                if self._off_terrain:
+                    info["off_terrain"] = True
+                if self.render_mode == "human":
+                    self.render()
+                return self._obs, reward, tipped, self._off_terrain, info
+            noise = None if block is None else tuple(block[row].tolist())  # the same noise
+        else:
+            noise = False  # the Python path draws its own
+        # The Python path (the kernel's reference): frame angles as in
+        # ChairPhysics.frame_angles, from the live view of the frame's xmat.
         r = self._frame_xmat.tolist()
         pitch = _atan2(r[6], _hypot(r[0], r[3]))
         s = self._sensordata.tolist()
@@ -384,7 +444,9 @@ class WheelchairEnv(gym.Env):
                       or s[f0] > 0 or s[f1] > 0 or s[f2] > 0 or s[f3] > 0)
         else:
             tipped = False
-        m = self.sensors.sample_values(t1, self._truth_get(s) + push)
+        truth = self._truth_get(s) + push
+        m = (sens.sample_values(t1, truth) if noise is False
+             else sens.sample_with(noise, truth))  # the noise the kernel was given
         obs, reward, info = self._outputs(m, s, t1, r, pitch, tipped, error)
         self._obs = obs
         if self.render_mode == "human":
@@ -446,6 +508,8 @@ class WheelchairEnv(gym.Env):
         self._peak = summary.peak_motor_torque_nm
         self._theta_tip = summary.theta_tip_rad
         self._k = summary.k_rad_s
+        if self._use_kernel:
+            self._kernel = self._make_kernel()
 
     def set_parking_brake(self, on: bool) -> None:
         """Engage or release both parking brakes (wheels held relative to the frame)."""
@@ -487,6 +551,9 @@ class WheelchairEnv(gym.Env):
             piece = self._piece = self._piece_near(x)
             self._piece_cos = _cos(piece.slope)
             self._piece_normal = tuple(rotation(piece.slope, piece.cross)[:, 2].tolist())
+            self._piece_args = (piece.x0, piece.x1, piece.s_ref, piece.x_ref, self._piece_cos,
+                                *self._piece_normal,
+                                piece.slope if not self._off_terrain else math.nan)
         distance = piece.s_ref + (x - piece.x_ref) / self._piece_cos
         slope = piece.slope if not self._off_terrain else math.nan
         # frame angles as in ChairPhysics.frame_angles
@@ -565,6 +632,7 @@ class WheelchairEnv(gym.Env):
         state["_viewer"] = None
         # memoryviews (into data, not picklable): rebound by __setstate__
         state["_warning_words"] = state["_no_warning_words"] = state["_ctrl"] = None
+        state["_kernel"] = None
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:

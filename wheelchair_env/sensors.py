@@ -327,7 +327,8 @@ class SensorSuite:
         # Noise block of the plain path: rows of the 8 additive noises of slots 2:10 (gyro
         # white noise + bias b[k], accelerometer, push rim), the bias of each row (+ one after),
         # and the next row to use (NOISE_BLOCK: draw a new block).
-        self._rows: list[tuple[float, ...]] = []
+        self._rows: list[tuple[float, ...]] | None = None  # the block as tuples, when asked for
+        self._block: np.ndarray | None = None  # the block, (NOISE_BLOCK, 8)
         self._bias_rows: np.ndarray | None = None
         self._k = NOISE_BLOCK
         # Saturation test of the plain path: squared full scales per channel (the bounds are
@@ -379,7 +380,8 @@ class SensorSuite:
         if self._init_bias_std > 0.0:
             self._offset[:3] = self._init_bias_std * rng.standard_normal(3)
         self._bias = self._offset[:3].tolist() if self._n_base else [0.0, 0.0, 0.0]
-        self._rows = []
+        self._rows = None
+        self._block = None
         self._bias_rows = None
         self._k = NOISE_BLOCK
         self._held = [None] * len(self._stuck)
@@ -469,6 +471,12 @@ class SensorSuite:
         return {"encoder": y[_ENC], "gyro": y[_GYRO], "accelerometer": y[_ACC],
                 "pushrim_torque": y[_PUSH]}
 
+    @property
+    def plain_sampling(self) -> bool:
+        """True when samples come from the fault-free float path (:meth:`noise_row` and
+        :meth:`sample_with`): no faults configured, and reset with a generator."""
+        return self._plain and self._rng is not None
+
     def sample_values(self, t: float, v: Sequence[float]) -> tuple[float, ...]:
         """One sample as 10 Python floats, from the truth as 10 Python floats (same layout).
 
@@ -480,15 +488,50 @@ class SensorSuite:
         if not self._plain or self._rng is None:
             return tuple(self.measure_vector(t, np.array(v, dtype=np.float64))
                          ["encoder"].base.tolist())
+        return self.sample_with(self.noise_row(), v)
+
+    def plain_constants(self) -> tuple[float, tuple[float, ...], list[float], list[float]]:
+        """What :meth:`sample_with` uses besides its arguments: the encoder step (rad, 0 for
+        none), the squared full scales of encoder, gyro, accelerometer and push rim, and the
+        10 readings' lower and upper bounds (the env's compiled step kernel copies them)."""
+        return float(self._step or 0.0), self._sq, list(self._lo_list), list(self._hi_list)
+
+    def noise_row(self) -> tuple[float, ...] | None:
+        """The 8 additive noises of the next fault-free sample (gyro white noise + bias b[k]
+        x3, accelerometer x3, push rim x2), consumed; None when nothing is drawn (ideal).
+        For :attr:`plain_sampling` only."""
+        if not self._n_base:
+            return None
+        k = self._k
+        if k == NOISE_BLOCK:
+            self._draw_block()
+            k = 0
+        self._k = k + 1
+        rows = self._rows
+        if rows is None:  # tuples of floats: left alone by the gc
+            rows = self._rows = list(map(tuple, self._block.tolist()))
+        return rows[k]
+
+    def noise_slot(self) -> tuple[np.ndarray | None, int]:
+        """Like :meth:`noise_row`, as (the block, a C-contiguous (NOISE_BLOCK, 8) float64
+        array, and the row to use), consumed; (None, 0) when nothing is drawn. The env's
+        compiled step kernel reads the row in place: no Python floats are made for it."""
+        if not self._n_base:
+            return None, 0
+        k = self._k
+        if k == NOISE_BLOCK:
+            self._draw_block()
+            k = 0
+        self._k = k + 1
+        return self._block, k
+
+    def sample_with(self, noise: tuple[float, ...] | None,
+                    v: Sequence[float]) -> tuple[float, ...]:
+        """The fault-free sample from the truth ``v`` (10 floats) and a :meth:`noise_row`:
+        noise added, encoders quantised, readings past full scale clipped."""
         e0, e1, g0, g1, g2, c0, c1, c2, p0, p1 = v
-        if self._n_base:
-            k = self._k
-            if k == NOISE_BLOCK:
-                self._draw_block()
-                k = 0
-            self._k = k + 1
-            # gyro white noise + bias b[k], accelerometer, push rim
-            n0, n1, n2, n3, n4, n5, n6, n7 = self._rows[k]
+        if noise is not None:
+            n0, n1, n2, n3, n4, n5, n6, n7 = noise
             g0 += n0
             g1 += n1
             g2 += n2
@@ -536,7 +579,8 @@ class SensorSuite:
             bias[1:] = bias[0]
         noise[:, :3] += bias[:NOISE_BLOCK]
         noise[:, 3:] += 0.0
-        self._rows = list(map(tuple, noise.tolist()))  # tuples of floats: left alone by the gc
+        self._block = np.ascontiguousarray(noise)
+        self._rows = None  # made from the block if the Python path needs them
         self._bias_rows = bias
         self._bias = bias[NOISE_BLOCK].tolist()
         self._k = 0
