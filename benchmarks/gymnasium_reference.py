@@ -30,6 +30,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
+from benchmarks.bare_replay import record_controls, replay_seconds
 from wheelchair_env.env import WheelchairEnv
 
 #: (label, env id, make kwargs): Gymnasium's reference envs, light to heavy.
@@ -51,19 +52,18 @@ def _segments(env, steps: int, seed: int) -> tuple[float, float]:
 
     From each reset the env steps until it terminates (a zero action lets the pendulum fall
     within 23-47 steps and the hopper too; stepping a terminated env measures a state no user
-    steps in) or the budget is used; the bare loop then steps a copy of the reset's state for
-    the same physics steps with the same controls, which is the same trajectory. Resets are
-    not timed.
+    steps in) or the budget is used. The segment is then run again from the same seed with its
+    controls recorded (this env's push varies them), and bare ``mj_step`` replays them from a
+    copy of the reset's state (``benchmarks/bare_replay.py``, checked to end where the env
+    did): the same physics steps. Resets and the recording run are not timed.
     """
     action = np.zeros(env.action_space.shape, dtype=env.action_space.dtype)
     n_phys = _physics_steps(env)
-    step, model, mj_step = env.step, env.model, mujoco.mj_step
+    step, model = env.step, env.model
     t_env = t_bare = 0.0
     done = 0
     while done < steps:
         env.reset(seed=seed + done)
-        snapshot = mujoco.MjData(model)
-        mujoco.mj_copyData(snapshot, model, env.data)
         n = 0
         t0 = time.perf_counter()
         while n < steps - done:
@@ -72,11 +72,11 @@ def _segments(env, steps: int, seed: int) -> tuple[float, float]:
             if terminated or truncated:
                 break
         t_env += time.perf_counter() - t0
-        snapshot.ctrl[:] = env.data.ctrl
-        t0 = time.perf_counter()
-        for _ in range(n * n_phys):
-            mj_step(model, snapshot)
-        t_bare += time.perf_counter() - t0
+        env.reset(seed=seed + done)
+        start = mujoco.MjData(model)
+        mujoco.mj_copyData(start, model, env.data)
+        controls = record_controls(env.data, lambda: step(action), n)
+        t_bare += replay_seconds(model, start, controls, n_phys, env.data.qpos)
         done += n
     return t_env, t_bare
 
