@@ -171,3 +171,122 @@ def test_kernel_refuses_bad_arguments_with_an_error_not_a_crash():
         kernel_type(sd, xmat, xpos, vel, indices[:-1], constants, lo, hi)
     with pytest.raises(ValueError, match="constants"):
         kernel_type(sd, xmat, xpos, vel, indices, constants[:-1], lo, hi)
+
+
+def _random_rotation(rng: np.random.Generator) -> np.ndarray:
+    q = rng.normal(size=4)
+    w, x, y, z = q / np.linalg.norm(q)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+@pytest.mark.parametrize("sensors", ["default", "ideal"])
+def test_kernel_equals_the_python_path_on_random_states(sensors):
+    """Asserts bit-identical outputs of the kernel and the Python path (``_python_outputs``)
+    on 3000 random states written into the live MjData views: random frame rotations,
+    positions within the terrain piece and velocities; readings from tiny to far past full
+    scale (saturation), encoders at ±0.0; each fall contact and each caster contact on or off
+    alone; random pushes and actions. Physical or not, both paths must compute the same."""
+    env = WheelchairEnv(terrain="ramp", sensors=sensors)
+    env.reset(seed=0)
+    env.step(np.zeros(2))  # a terrain piece is cached
+    ph = env.physics
+    d = env.data
+    sd = d.sensordata
+    rng = np.random.default_rng(11)
+    truth = [*range(ph.encoder.start, ph.encoder.stop), *range(ph.gyro.start, ph.gyro.stop),
+             *range(ph.accel.start, ph.accel.stop)]
+    contacts = [*ph.caster_contact, *ph.fall_contact]
+    piece = env._piece
+    for i in range(3000):
+        d.xmat[ph.frame_id] = _random_rotation(rng).ravel()
+        d.xpos[ph.frame_id] = (rng.uniform(max(piece.x0, -5.0), min(piece.x1, 5.0) - 1e-9),
+                               rng.normal(), rng.normal())
+        d.qvel[ph.root_dof:ph.root_dof + 3] = rng.normal(scale=3.0, size=3)
+        scale = 10.0 ** rng.uniform(-3, 3)  # up to far beyond every full scale
+        sd[truth] = rng.normal(scale=scale, size=len(truth))
+        if i % 7 == 0:
+            sd[truth[:2]] = (-0.0, 0.0)
+        sd[ph.wheel_speed] = rng.normal(scale=10.0, size=2)
+        sd[contacts] = 0.0
+        on = contacts[i % len(contacts)]
+        sd[on] = rng.uniform(0.5, 2.0) if i % 3 else 0.0  # one contact at a time, or none
+        if i % 5 == 0:
+            sd[ph.caster_contact] = 1.0  # both casters down
+        p0, p1 = rng.normal(scale=20.0, size=2)
+        a0, a1 = rng.uniform(-1.0, 1.0, size=2)
+        env._action = (a0, a1)
+        block, row = env.sensors.noise_slot()
+        noise = None if block is None else tuple(block[row].tolist())
+        t = (i + 1) * env.control_dt
+        before = env._distance
+        obs, reward, tipped, info, distance = env._kernel.step(
+            t, p0, p1, a0, a1, block, row, before, env._piece_args)
+        ref_obs, ref_reward, ref_tipped, ref_info = env._python_outputs(t, p0, p1, noise, None)
+        assert env._piece is piece
+        _assert_same_outputs((obs, reward, tipped, False, info),
+                             (ref_obs, ref_reward, ref_tipped, False, ref_info), i)
+        assert distance == env._distance
+        env._distance = before  # the next state is drawn from the same start
+
+
+def test_kernel_outputs_hold_no_extra_references():
+    """Asserts that the seven arrays of a kernel step share one buffer that nothing else
+    holds (a leaked reference would keep every step's buffer alive)."""
+    import sys
+
+    env = WheelchairEnv()
+    env.reset(seed=0)
+    obs, _, _, _, info = env.step(np.zeros(2))
+    arrays = [*obs.values(), info["wheel_speed_rad_s"], info["push_torque_nm"],
+              info["motor_torque_nm"]]
+    base = arrays[0].base
+    assert all(a.base is base for a in arrays) and base.size == 16
+    del obs, info
+    assert sys.getrefcount(base) == 2 + len(arrays)  # the views, `base`, the call's argument
+
+
+def test_kernel_follows_a_new_reward_config_and_sensor_suite():
+    """Asserts that replacing ``reward_config`` or ``sensors`` (the kernel copies their
+    constants) gives the Python path's numbers, and integer weights give float terms."""
+    from wheelchair_env.reward import RewardConfig
+    from wheelchair_env.sensors import SensorSuite
+
+    fast, slow = _pair(terrain="ramp")
+    for e in (fast, slow):
+        e.reward_config = RewardConfig(progress_weight=3, effort_weight=0, tip_penalty=7)
+        e.sensors = SensorSuite(SensorConfig(encoder_counts_per_rev=16), e.control_dt)
+    _run_both(fast, slow, 800, seed=6)
+    info = fast.step(np.zeros(2))[4]
+    assert type(info["reward_tip"]) is float and type(info["reward_rider_effort"]) is float
+    assert np.unique(np.round(fast.step(np.zeros(2))[0]["encoder"] / (2 * np.pi / 16), 9)
+                     % 1.0).tolist() == [0.0]  # the new suite's quantisation
+
+
+def test_kernel_refuses_uninitialised_use_and_keeps_its_state_on_a_failed_reinit():
+    """Asserts that a kernel never initialised raises instead of reading NULL, that a
+    failed re-initialisation leaves a working kernel as it was, and that byte-swapped or
+    misaligned arrays are refused."""
+    env = WheelchairEnv()
+    env.reset(seed=0)
+    env.step(np.zeros(2))
+    kernel_type = env_module._StepKernel
+    args = (0.002, 0.0, 0.0, 0.0, 0.0, None, 0, env._distance, env._piece_args)
+    with pytest.raises(RuntimeError, match="initialised"):
+        kernel_type.__new__(kernel_type).step(*args)
+    kernel = env._make_kernel()
+    before = kernel.step(*args)
+    sd, xmat, xpos, vel = env._sensordata, env._frame_xmat, env._frame_xpos, env._root_vel
+    indices, constants = tuple(range(17)), (0.0,) * 13
+    with pytest.raises(ValueError, match="frame_xmat"):
+        kernel.__init__(sd, xpos, xpos, vel, indices, constants, [-1.0] * 10, [1.0] * 10)
+    after = kernel.step(*args)
+    _assert_same_outputs((*before[:3], False, before[3]), (*after[:3], False, after[3]), 0)
+    with pytest.raises(ValueError, match="native-order"):
+        kernel_type(sd.astype(">f8"), xmat, xpos, vel, indices, constants, [0.0] * 10,
+                    [1.0] * 10)
+    raw = np.zeros(8 * 9 + 1, dtype=np.uint8)[1:].view(np.float64)  # misaligned by 1 byte
+    with pytest.raises(ValueError, match="aligned"):
+        kernel_type(sd, raw, xpos, vel, indices, constants, [0.0] * 10, [1.0] * 10)

@@ -5,14 +5,17 @@
  * follows (≈ 25 µs). This module does that work from the live MjData arrays and returns the
  * same objects. It is optional: without it (no compiler at install time) the env runs the
  * Python path, which stays the reference; the two agree bit for bit (tests/test_step_kernel.py):
- * the same IEEE operations in the same order, compiled without floating-point contraction
- * (-ffp-contract=off: no fused multiply-add), libm's atan2/sqrt/floor (what Python's math
- * calls) and Python's own math.hypot.
+ * the same IEEE operations in the same order, compiled without floating-point contraction or
+ * fast-math (setup.py: no fused multiply-add), libm's atan2 (what Python's math calls), IEEE
+ * sqrt and floor (with math.floor's +0.0 for -0.0) and Python's own math.hypot.
  *
  * It never touches MuJoCo's structs: it reads numpy views of MjData (sensordata, the frame's
  * xmat row and xpos, the root's linear qvel) that the env passes in, so it does not depend on
  * MuJoCo's ABI. Anything unusual (terrain piece left, encoder reading not finite) returns None
- * before any state changes, and the env takes the Python path for that step.
+ * before any state changes, and the env takes the Python path for that step. Arrays are
+ * checked (dtype, byte order, alignment, contiguity, length) and indices bounded when the
+ * kernel is built; a failed (re)build leaves it as it was. Module state is static (one
+ * interpreter; the GIL is held throughout).
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -72,10 +75,11 @@ static PyArrayObject *float_vector(PyObject *obj, Py_ssize_t n, const char *name
         return NULL;
     }
     PyArrayObject *a = (PyArrayObject *)obj;
-    if (PyArray_TYPE(a) != NPY_DOUBLE || PyArray_NDIM(a) != 1 || !PyArray_IS_C_CONTIGUOUS(a)
+    if (PyArray_TYPE(a) != NPY_DOUBLE || !PyArray_ISNOTSWAPPED(a) || !PyArray_ISALIGNED(a)
+        || PyArray_NDIM(a) != 1 || !PyArray_IS_C_CONTIGUOUS(a)
         || (n >= 0 && PyArray_DIM(a, 0) != n)) {
         PyErr_Format(PyExc_ValueError,
-                     "%s must be a C-contiguous float64 vector%s", name,
+                     "%s must be an aligned, native-order, C-contiguous float64 vector%s", name,
                      n >= 0 ? " of the expected length" : "");
         return NULL;
     }
@@ -129,56 +133,67 @@ static int Kernel_init(Kernel *self, PyObject *args, PyObject *kwds) {
     if (!PyArg_ParseTuple(args, "OOOOOOOO", &sd, &xmat, &xpos, &vel, &indices, &constants,
                           &lo, &hi))
         return -1;
-    Py_CLEAR(self->sensordata);
-    Py_CLEAR(self->xmat);
-    Py_CLEAR(self->xpos);
-    Py_CLEAR(self->root_vel);
-    if ((self->sensordata = float_vector(sd, -1, "sensordata")) == NULL
-        || (self->xmat = float_vector(xmat, 9, "frame_xmat")) == NULL
-        || (self->xpos = float_vector(xpos, 3, "frame_xpos")) == NULL
-        || (self->root_vel = float_vector(vel, 3, "root_vel")) == NULL)
-        return -1;
-    Py_ssize_t n = PyArray_DIM(self->sensordata, 0);
-    self->n_sensordata = n;
+    /* everything is read and checked into a copy first: a failed (re)initialisation leaves
+     * the kernel as it was */
+    Kernel k = *self;
+    k.sensordata = k.xmat = k.xpos = k.root_vel = NULL;
+    if ((k.sensordata = float_vector(sd, -1, "sensordata")) == NULL
+        || (k.xmat = float_vector(xmat, 9, "frame_xmat")) == NULL
+        || (k.xpos = float_vector(xpos, 3, "frame_xpos")) == NULL
+        || (k.root_vel = float_vector(vel, 3, "root_vel")) == NULL)
+        goto fail;
+    Py_ssize_t n = PyArray_DIM(k.sensordata, 0);
+    k.n_sensordata = n;
 
     PyObject *idx = PySequence_Fast(indices, "indices");
-    if (idx == NULL) return -1;
+    if (idx == NULL) goto fail;
     if (PySequence_Fast_GET_SIZE(idx) != 17) {
         PyErr_SetString(PyExc_ValueError, "indices must have 17 items");
         Py_DECREF(idx);
-        return -1;
+        goto fail;
     }
     int *slots[17];
-    for (int i = 0; i < N_TRUTH; i++) slots[i] = &self->truth[i];
-    slots[8] = &self->gyro_y;
-    slots[9] = &self->wheel_speed[0];
-    slots[10] = &self->wheel_speed[1];
-    slots[11] = &self->caster[0];
-    slots[12] = &self->caster[1];
-    for (int i = 0; i < 4; i++) slots[13 + i] = &self->fall[i];
+    for (int i = 0; i < N_TRUTH; i++) slots[i] = &k.truth[i];
+    slots[8] = &k.gyro_y;
+    slots[9] = &k.wheel_speed[0];
+    slots[10] = &k.wheel_speed[1];
+    slots[11] = &k.caster[0];
+    slots[12] = &k.caster[1];
+    for (int i = 0; i < 4; i++) slots[13 + i] = &k.fall[i];
     for (int i = 0; i < 17; i++) {
         if (read_index(idx, i, n, slots[i]) < 0) {
             Py_DECREF(idx);
-            return -1;
+            goto fail;
         }
     }
     Py_DECREF(idx);
 
     double c[13];
-    if (read_doubles(constants, c, 13, "constants") < 0) return -1;
-    self->theta_tip = c[0];
-    self->k = c[1];
-    self->peak = c[2];
-    self->tip_margin = c[3];
-    self->progress_weight = c[4];
-    self->effort_weight = c[5];
-    self->tip_penalty = c[6];
-    self->dt = c[7];
-    self->encoder_step = c[8];
-    for (int i = 0; i < 4; i++) self->sq[i] = c[9 + i];
-    if (read_doubles(lo, self->lo, N_READINGS, "lo") < 0) return -1;
-    if (read_doubles(hi, self->hi, N_READINGS, "hi") < 0) return -1;
+    if (read_doubles(constants, c, 13, "constants") < 0) goto fail;
+    k.theta_tip = c[0];
+    k.k = c[1];
+    k.peak = c[2];
+    k.tip_margin = c[3];
+    k.progress_weight = c[4];
+    k.effort_weight = c[5];
+    k.tip_penalty = c[6];
+    k.dt = c[7];
+    k.encoder_step = c[8];
+    for (int i = 0; i < 4; i++) k.sq[i] = c[9 + i];
+    if (read_doubles(lo, k.lo, N_READINGS, "lo") < 0) goto fail;
+    if (read_doubles(hi, k.hi, N_READINGS, "hi") < 0) goto fail;
+
+    PyArrayObject *old[4] = {self->sensordata, self->xmat, self->xpos, self->root_vel};
+    memcpy((char *)self + sizeof(PyObject), (char *)&k + sizeof(PyObject),
+           sizeof(Kernel) - sizeof(PyObject));
+    for (int i = 0; i < 4; i++) Py_XDECREF(old[i]);
     return 0;
+fail:
+    Py_XDECREF(k.sensordata);
+    Py_XDECREF(k.xmat);
+    Py_XDECREF(k.xpos);
+    Py_XDECREF(k.root_vel);
+    return -1;
 }
 
 static inline int set_key(PyObject *dict, int key, PyObject *value) {
@@ -222,6 +237,10 @@ static PyObject *Kernel_step(Kernel *self, PyObject *const *args, Py_ssize_t nar
         PyErr_SetString(PyExc_TypeError, "step takes 9 arguments");
         return NULL;
     }
+    if (self->sensordata == NULL) {
+        PyErr_SetString(PyExc_RuntimeError, "Kernel was not initialised");
+        return NULL;
+    }
     double t, p0, p1, a0, a1, prev_distance;
     if (!float_of(args[0], &t) || !float_of(args[1], &p0) || !float_of(args[2], &p1)
         || !float_of(args[3], &a0) || !float_of(args[4], &a1)
@@ -242,6 +261,7 @@ static PyObject *Kernel_step(Kernel *self, PyObject *const *args, Py_ssize_t nar
         if (row == -1 && PyErr_Occurred()) return NULL;
         PyArrayObject *block = (PyArrayObject *)noise;
         if (!PyArray_Check(noise) || PyArray_TYPE(block) != NPY_DOUBLE
+            || !PyArray_ISNOTSWAPPED(block) || !PyArray_ISALIGNED(block)
             || PyArray_NDIM(block) != 2 || !PyArray_IS_C_CONTIGUOUS(block)
             || PyArray_DIM(block, 1) != N_NOISE || row < 0 || row >= PyArray_DIM(block, 0)) {
             PyErr_SetString(PyExc_ValueError,
@@ -270,8 +290,9 @@ static PyObject *Kernel_step(Kernel *self, PyObject *const *args, Py_ssize_t nar
     double st = self->encoder_step;
     if (st != 0.0) {
         if (!isfinite(m[0]) || !isfinite(m[1])) Py_RETURN_NONE; /* Python's floor raises */
-        m[0] = floor(m[0] / st) * st;
-        m[1] = floor(m[1] / st) * st;
+        /* + 0.0: Python's math.floor returns an int, so floor(-0.0) reads +0.0 there */
+        m[0] = (floor(m[0] / st) + 0.0) * st;
+        m[1] = (floor(m[1] / st) + 0.0) * st;
     }
     if (!(m[0] * m[0] + m[1] * m[1] < self->sq[0]
           && m[2] * m[2] + m[3] * m[3] + m[4] * m[4] < self->sq[1]

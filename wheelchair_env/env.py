@@ -200,8 +200,6 @@ class WheelchairEnv(gym.Env):
         self.sensors = SensorSuite(self.sensor_config, self.control_dt)
         self.push_model = make_push(push)
         self.reward_config = reward if reward is not None else RewardConfig()
-        if not isinstance(self.reward_config, RewardConfig):
-            raise ConfigError("reward", reward, "a RewardConfig or None")
         self.render_mode = render_mode
         self.width, self.height = int(width), int(height)
         self._renderer: Any = None
@@ -276,12 +274,40 @@ class WheelchairEnv(gym.Env):
                  *range(ph.gyro.start, ph.gyro.stop), *range(ph.accel.start, ph.accel.stop)]
         indices = (*truth, self._gyro_y, *self._wheel_speed_ids, *self._caster_ids,
                    *self._fall_ids)
-        step, sq, lo, hi = self.sensors.plain_constants()
-        rc = self.reward_config
+        step, sq, lo, hi = self._sensors.plain_constants()
+        rc = self._reward_config
         constants = (self._theta_tip, self._k, self._peak, TIP_MARGIN_RAD, rc.progress_weight,
                      rc.effort_weight, rc.tip_penalty, self.control_dt, step, *sq)
         return _StepKernel(self._sensordata, self._frame_xmat, self._frame_xpos,
                            self._root_vel, indices, constants, lo, hi)
+
+    @property
+    def reward_config(self) -> RewardConfig:
+        """The reward's weights; replace it with another :class:`RewardConfig` to change
+        them (the step kernel's copy follows)."""
+        return self._reward_config
+
+    @reward_config.setter
+    def reward_config(self, reward: RewardConfig) -> None:
+        if not isinstance(reward, RewardConfig):
+            raise ConfigError("reward", reward, "a RewardConfig or None")
+        self._reward_config = reward
+        if getattr(self, "_use_kernel", False):
+            self._kernel = self._make_kernel()
+
+    @property
+    def sensors(self) -> SensorSuite:
+        """The sensor model; replace it with another :class:`SensorSuite` (of this control
+        period) to change it, then :meth:`reset` (the step kernel's copy follows)."""
+        return self._sensors
+
+    @sensors.setter
+    def sensors(self, suite: SensorSuite) -> None:
+        if not isinstance(suite, SensorSuite):
+            raise ConfigError("sensors", suite, "a SensorSuite")
+        self._sensors = suite
+        if getattr(self, "_use_kernel", False):
+            self._kernel = self._make_kernel()
 
     @property
     def step_kernel_in_use(self) -> bool:
@@ -391,7 +417,7 @@ class WheelchairEnv(gym.Env):
             p0 = lim if p0 > lim else (-lim if p0 < -lim else p0)
             p1 = lim if p1 > lim else (-lim if p1 < -lim else p1)
         self._action = (a0, a1)
-        self._push = push = (p0, p1)
+        self._push = (p0, p1)
         ctrl = self._ctrl
         ctrl[0] = a0
         ctrl[1] = a1
@@ -417,7 +443,7 @@ class WheelchairEnv(gym.Env):
             error = self._warning_name()
         else:
             d.time = t1
-        sens = self.sensors
+        sens = self._sensors
         kernel = self._kernel
         if kernel is not None and error is None and sens.plain_sampling:
             block, row = sens.noise_slot()
@@ -433,8 +459,23 @@ class WheelchairEnv(gym.Env):
             noise = None if block is None else tuple(block[row].tolist())  # the same noise
         else:
             noise = False  # the Python path draws its own
-        # The Python path (the kernel's reference): frame angles as in
-        # ChairPhysics.frame_angles, from the live view of the frame's xmat.
+        obs, reward, tipped, info = self._python_outputs(t1, p0, p1, noise, error)
+        self._obs = obs
+        if self.render_mode == "human":
+            self.render()
+        return obs, reward, tipped or error is not None, self._off_terrain, info
+
+    def _python_outputs(self, t1: float, p0: float, p1: float,
+                        noise: tuple[float, ...] | bool | None, error: str | None
+                        ) -> tuple[dict[str, np.ndarray], float, bool, dict[str, Any]]:
+        """The Python path of a step's outputs after the physics (the kernel's reference):
+        (observation, reward, tipped, info) at time ``t1``, s, with the push ``p0, p1``, N·m,
+        that was applied; ``noise`` is the sensors' noise row the kernel was given (None:
+        ideal), or False to draw one here. Reads ``self._action``."""
+        # Python floats, as the kernel reads them (a model returning numpy float32 scalars
+        # would otherwise turn the arithmetic below into float32)
+        self._push = push = (float(p0), float(p1))
+        # frame angles as in ChairPhysics.frame_angles, from the live view of the frame's xmat
         r = self._frame_xmat.tolist()
         pitch = _atan2(r[6], _hypot(r[0], r[3]))
         s = self._sensordata.tolist()
@@ -445,13 +486,11 @@ class WheelchairEnv(gym.Env):
         else:
             tipped = False
         truth = self._truth_get(s) + push
+        sens = self._sensors
         m = (sens.sample_values(t1, truth) if noise is False
              else sens.sample_with(noise, truth))  # the noise the kernel was given
         obs, reward, info = self._outputs(m, s, t1, r, pitch, tipped, error)
-        self._obs = obs
-        if self.render_mode == "human":
-            self.render()
-        return obs, reward, tipped or error is not None, self._off_terrain, info
+        return obs, reward, tipped, info
 
     def render(self):
         if self.render_mode is None:
@@ -576,7 +615,7 @@ class WheelchairEnv(gym.Env):
         rider_power = (w0 if w0 > 0.0 else 0.0) + (w1 if w1 > 0.0 else 0.0)
         # phase_plane.classify_region(phi, rate, k), inlined
         region = "C" if rate > -self._k * phi else ("A" if rate < 0.0 else "B")
-        rc = self.reward_config
+        rc = self._reward_config
         peak = self._peak
         a0, a1 = self._action
         c0, c1 = self._caster_ids
@@ -636,6 +675,8 @@ class WheelchairEnv(gym.Env):
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
+        state.setdefault("_use_kernel", True)  # pickled before the step kernel existed
+        state.setdefault("_piece_args", None)
         self.__dict__.update(state)
         # MjData unpickles as a copy: rebind the views that point into it.
         self.data = self.physics.data

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from wheelchair_env.errors import check_range
+from wheelchair_env.errors import check_number
 
 
 @dataclass(frozen=True)
@@ -26,6 +26,7 @@ class RewardConfig:
     tip_penalty: float = 100.0
 
     def __post_init__(self) -> None:
-        check_range("reward.progress_weight", self.progress_weight, 0.0, 1e3)
-        check_range("reward.effort_weight", self.effort_weight, 0.0, 1e3)
-        check_range("reward.tip_penalty", self.tip_penalty, 0.0, 1e6)
+        for name, high in (("progress_weight", 1e3), ("effort_weight", 1e3),
+                           ("tip_penalty", 1e6)):
+            value = check_number(f"reward.{name}", getattr(self, name), 0.0, high)
+            object.__setattr__(self, name, value)  # a float: integer weights gave int terms
