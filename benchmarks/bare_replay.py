@@ -18,6 +18,13 @@ import mujoco
 import numpy as np
 
 
+def snapshot(model: mujoco.MjModel, data: mujoco.MjData) -> mujoco.MjData:
+    """A copy of ``data``: the start state of a replay (the env goes on mutating its own)."""
+    copy = mujoco.MjData(model)
+    mujoco.mj_copyData(copy, model, data)
+    return copy
+
+
 def record_controls(data: mujoco.MjData, step: Callable[[], object], n: int) -> np.ndarray:
     """``data.ctrl`` after each of ``n`` calls of ``step`` (one env step each), (n, nu)."""
     out = np.empty((n, data.ctrl.size))
@@ -36,8 +43,7 @@ def replay_seconds(model: mujoco.MjModel, start: mujoco.MjData, controls: np.nda
         RuntimeError: the replay did not end at ``end_qpos`` (the env's final positions): it
             took other physics steps, and the ratio would compare different work.
     """
-    data = mujoco.MjData(model)
-    mujoco.mj_copyData(data, model, start)
+    data = snapshot(model, start)
     ctrl = data.ctrl
     rows = list(controls)
     step = mujoco.mj_step

@@ -32,10 +32,9 @@ import time
 from collections.abc import Callable
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 
-from benchmarks.bare_replay import record_controls, replay_seconds
+from benchmarks.bare_replay import record_controls, replay_seconds, snapshot
 from controllers import as_policy, make_controller
 
 
@@ -77,8 +76,7 @@ def _run(env: gym.Env, stepper, make_policy: Callable[[], Callable] | None, step
             loop()
         env_times.append((time.perf_counter() - t0) / steps)
         loop = _loop(env, stepper, make_policy() if make_policy else None)
-        start = mujoco.MjData(u.model)
-        mujoco.mj_copyData(start, u.model, u.data)
+        start = snapshot(u.model, u.data)
         controls = record_controls(u.data, loop, steps)
         bare = replay_seconds(u.model, start, controls, u.n_substeps, u.data.qpos)
         bare_times.append(bare / steps)

@@ -31,7 +31,7 @@ import time
 import mujoco
 import numpy as np
 
-from benchmarks.bare_replay import record_controls, replay_seconds
+from benchmarks.bare_replay import record_controls, replay_seconds, snapshot
 from wheelchair_env.env import WheelchairEnv
 
 WARM_UP_STEPS = 200
@@ -43,9 +43,7 @@ def _start(env: WheelchairEnv, seed: int, action: np.ndarray) -> mujoco.MjData:
     env.reset(seed=seed)
     for _ in range(WARM_UP_STEPS):
         env.step(action)
-    snapshot = mujoco.MjData(env.model)
-    mujoco.mj_copyData(snapshot, env.model, env.data)
-    return snapshot
+    return snapshot(env.model, env.data)
 
 
 def main() -> None:

@@ -27,10 +27,9 @@ import sys
 import time
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 
-from benchmarks.bare_replay import record_controls, replay_seconds
+from benchmarks.bare_replay import record_controls, replay_seconds, snapshot
 from wheelchair_env.env import WheelchairEnv
 
 #: (label, env id, make kwargs): Gymnasium's reference envs, light to heavy.
@@ -73,8 +72,7 @@ def _segments(env, steps: int, seed: int) -> tuple[float, float]:
                 break
         t_env += time.perf_counter() - t0
         env.reset(seed=seed + done)
-        start = mujoco.MjData(model)
-        mujoco.mj_copyData(start, model, env.data)
+        start = snapshot(model, env.data)
         controls = record_controls(env.data, lambda: step(action), n)
         t_bare += replay_seconds(model, start, controls, n_phys, env.data.qpos)
         done += n

@@ -59,6 +59,12 @@ MAX_INITIAL_SPEED_M_S = 3.0
 """Largest rolling-start speed, m/s: above a running pace, beyond any manual chair in use."""
 
 
+def _truth_ids(ph: ChairPhysics) -> tuple[int, ...]:
+    """Indices into sensordata of the true encoder (2), gyro (3) and accelerometer (3)."""
+    return (*range(ph.encoder.start, ph.encoder.stop), *range(ph.gyro.start, ph.gyro.stop),
+            *range(ph.accel.start, ph.accel.stop))
+
+
 def start_options(options: Mapping[str, Any] | None) -> tuple[float, float]:
     """(speed, m/s; heading, rad) of a rolling start from ``reset``'s options, validated.
 
@@ -224,9 +230,9 @@ class WheelchairEnv(gym.Env):
         self._wheel_speed_ids = (ph.wheel_speed.start, ph.wheel_speed.start + 1)
         self._caster_ids = tuple(ph.caster_contact)
         self._fall_ids = ph.fall_contact
-        truth = [*range(ph.encoder.start, ph.encoder.stop), *range(ph.gyro.start, ph.gyro.stop),
-                 *range(ph.accel.start, ph.accel.stop)]
-        self._truth_get = operator.itemgetter(*truth)  # encoder, gyro, accel; push appended
+        self._truth_ids = _truth_ids(ph)
+        # encoder, gyro, accel; push appended
+        self._truth_get = operator.itemgetter(*self._truth_ids)
         self._use_kernel = True  # the compiled step kernel where built (step_kernel_in_use)
         self._bind_views()
         self._piece: Piece | None = None  # terrain piece under the axle at the last step
@@ -262,17 +268,19 @@ class WheelchairEnv(gym.Env):
         self._frame_xmat = d.xmat[ph.frame_id]
         self._frame_xpos = d.xpos[ph.frame_id]
         self._root_vel = d.qvel[ph.root_dof:ph.root_dof + 3]
-        self._kernel = self._make_kernel() if self._use_kernel else None
+        self._rebuild_kernel()
+
+    def _rebuild_kernel(self) -> None:
+        """Build the step kernel anew on the current views and constants (it copies them),
+        or leave it None where the Python path was chosen; called whenever one changes."""
+        self._kernel = self._make_kernel() if getattr(self, "_use_kernel", False) else None
 
     def _make_kernel(self) -> Any:
         """The compiled step kernel on this env's live views and constants, or None where
         it was not built (the Python path then does the same work)."""
         if _StepKernel is None:
             return None
-        ph = self.physics
-        truth = [*range(ph.encoder.start, ph.encoder.stop),
-                 *range(ph.gyro.start, ph.gyro.stop), *range(ph.accel.start, ph.accel.stop)]
-        indices = (*truth, self._gyro_y, *self._wheel_speed_ids, *self._caster_ids,
+        indices = (*self._truth_ids, self._gyro_y, *self._wheel_speed_ids, *self._caster_ids,
                    *self._fall_ids)
         step, sq, lo, hi = self._sensors.plain_constants()
         rc = self._reward_config
@@ -292,8 +300,7 @@ class WheelchairEnv(gym.Env):
         if not isinstance(reward, RewardConfig):
             raise ConfigError("reward", reward, "a RewardConfig or None")
         self._reward_config = reward
-        if getattr(self, "_use_kernel", False):
-            self._kernel = self._make_kernel()
+        self._rebuild_kernel()
 
     @property
     def sensors(self) -> SensorSuite:
@@ -306,8 +313,7 @@ class WheelchairEnv(gym.Env):
         if not isinstance(suite, SensorSuite):
             raise ConfigError("sensors", suite, "a SensorSuite")
         self._sensors = suite
-        if getattr(self, "_use_kernel", False):
-            self._kernel = self._make_kernel()
+        self._rebuild_kernel()
 
     @property
     def step_kernel_in_use(self) -> bool:
@@ -323,7 +329,7 @@ class WheelchairEnv(gym.Env):
             raise RuntimeError("the step kernel was not built (no C compiler at install); "
                                "the Python path is in use")
         self._use_kernel = bool(on)
-        self._kernel = self._make_kernel() if on else None
+        self._rebuild_kernel()
 
     def _warnings_fired(self) -> bool:
         """True when MuJoCo has raised a warning since the last reset of ``data``."""
@@ -416,8 +422,7 @@ class WheelchairEnv(gym.Env):
                                  f"t = {t} s; they must be finite")
             p0 = lim if p0 > lim else (-lim if p0 < -lim else p0)
             p1 = lim if p1 > lim else (-lim if p1 < -lim else p1)
-        self._action = (a0, a1)
-        self._push = (p0, p1)
+        self._action = (a0, a1)  # the Python path's _outputs reads it; _push it sets itself
         ctrl = self._ctrl
         ctrl[0] = a0
         ctrl[1] = a1
@@ -547,8 +552,7 @@ class WheelchairEnv(gym.Env):
         self._peak = summary.peak_motor_torque_nm
         self._theta_tip = summary.theta_tip_rad
         self._k = summary.k_rad_s
-        if self._use_kernel:
-            self._kernel = self._make_kernel()
+        self._rebuild_kernel()
 
     def set_parking_brake(self, on: bool) -> None:
         """Engage or release both parking brakes (wheels held relative to the frame)."""
@@ -677,6 +681,8 @@ class WheelchairEnv(gym.Env):
     def __setstate__(self, state: dict[str, Any]) -> None:
         state.setdefault("_use_kernel", True)  # pickled before the step kernel existed
         state.setdefault("_piece_args", None)
+        if "_truth_ids" not in state:
+            state["_truth_ids"] = _truth_ids(state["physics"])
         self.__dict__.update(state)
         # MjData unpickles as a copy: rebind the views that point into it.
         self.data = self.physics.data

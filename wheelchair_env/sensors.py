@@ -500,16 +500,12 @@ class SensorSuite:
         """The 8 additive noises of the next fault-free sample (gyro white noise + bias b[k]
         x3, accelerometer x3, push rim x2), consumed; None when nothing is drawn (ideal).
         For :attr:`plain_sampling` only."""
-        if not self._n_base:
+        block, k = self.noise_slot()
+        if block is None:
             return None
-        k = self._k
-        if k == NOISE_BLOCK:
-            self._draw_block()
-            k = 0
-        self._k = k + 1
         rows = self._rows
         if rows is None:  # tuples of floats: left alone by the gc
-            rows = self._rows = list(map(tuple, self._block.tolist()))
+            rows = self._rows = list(map(tuple, block.tolist()))
         return rows[k]
 
     def noise_slot(self) -> tuple[np.ndarray | None, int]:
