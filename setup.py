@@ -1,9 +1,11 @@
-"""Build of the optional C step kernel (everything else is declared in pyproject.toml).
+"""Build of the two optional C kernels (everything else is declared in pyproject.toml).
 
-``wheelchair_env/_step_kernel.c`` computes the env's per-step outputs; it is ``optional``:
-where no C compiler is available the install goes on without it and the env runs its Python
-path, which gives the same numbers bit for bit. Compiled without floating-point contraction
-(no fused multiply-add) and without fast-math, so that its arithmetic is the Python path's.
+``wheelchair_env/_step_kernel.c`` computes the env's per-step outputs and
+``controllers/_paper_kernel.c`` one step of the paper's controller. Both are ``optional``:
+where no C compiler is available the install goes on without them and the env and the
+controller run their Python paths, which give the same numbers bit for bit. Compiled without
+floating-point contraction (no fused multiply-add) and without fast-math, so that their
+arithmetic is the Python paths'.
 """
 
 import numpy
@@ -31,7 +33,13 @@ setup(
             ["wheelchair_env/_step_kernel.c"],
             include_dirs=[numpy.get_include()],
             optional=True,
-        )
+        ),
+        Extension(
+            "controllers._paper_kernel",
+            ["controllers/_paper_kernel.c"],
+            include_dirs=[numpy.get_include()],
+            optional=True,
+        ),
     ],
     cmdclass={"build_ext": BuildExt},
 )

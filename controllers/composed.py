@@ -115,7 +115,7 @@ class PaperController(Controller):
         self.observer = observer
         self.assistance = assistance
         self.compensators = tuple(compensators)
-        self.gate_compensators = gate_compensators
+        self._gate = gate_compensators
         if speed is None:
             speed = ObserverSpeed() if observer is not None else EncoderSpeed()
         self.speed = speed
@@ -132,6 +132,8 @@ class PaperController(Controller):
         self._peak = 0.0
         self._prev = (0.0, 0.0)
         self._last = ()
+        self._kernel = None  # the compiled step (controllers.compiled), built at reset
+        self._use_kernel = True
 
     def reset(self, chair, dt: float) -> None:
         """Reset every part for ``chair`` at period ``dt`` (s)."""
@@ -148,6 +150,60 @@ class PaperController(Controller):
         self._v = float("nan")
         self._prev = (0.0, 0.0)
         self._last = ()
+        self._rebuild_kernel()
+
+    @property
+    def gate_compensators(self) -> bool:
+        """Whether each wheel's forward compensation is scaled by the safety factor (module
+        docstring); setting it takes effect at the next step."""
+        return self._gate
+
+    @gate_compensators.setter
+    def gate_compensators(self, on: bool) -> None:
+        self._gate = on
+        self._rebuild_kernel()
+
+    @property
+    def kernel_in_use(self) -> bool:
+        """True when :meth:`torques` runs the compiled step (:mod:`controllers.compiled`), with
+        the Python path for any step it hands back; False on the Python path alone. Same
+        numbers bit for bit either way. Set False to run the Python path; setting True raises
+        RuntimeError where the kernel was not built or does not cover this set-up."""
+        return self._kernel is not None
+
+    @kernel_in_use.setter
+    def kernel_in_use(self, on: bool) -> None:
+        if not isinstance(on, bool):
+            raise ConfigError("kernel_in_use", on, "True or False")
+        self._use_kernel = on
+        self._rebuild_kernel()
+        if on and self._kernel is None:
+            from controllers import compiled
+
+            raise RuntimeError("the controller kernel cannot run: "
+                               + (compiled.unsupported(self) or "not reset yet"))
+
+    def _rebuild_kernel(self) -> None:
+        """Build the compiled step for the current set-up (None where it does not cover it,
+        when switched off, or before the first reset)."""
+        self._kernel = None
+        if self._use_kernel and self._chair is not None:
+            from controllers import compiled
+
+            self._kernel = compiled.build(self)
+
+    def __getstate__(self) -> dict:
+        """Pickle without the kernel (a C object); :meth:`__setstate__` builds it again."""
+        state = self.__dict__.copy()
+        state["_kernel"] = None
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        state.setdefault("_use_kernel", True)
+        if "gate_compensators" in state:  # pickled before gate_compensators was a property
+            state["_gate"] = state.pop("gate_compensators")
+        self.__dict__.update(state)
+        self._rebuild_kernel()
 
     def act(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
         """Motor torques (left, right), N·m, + forward, as a float64 array (:meth:`torques`)."""
@@ -157,8 +213,14 @@ class PaperController(Controller):
         """Motor torques (left, right), N·m, + forward, as Python floats.
 
         Hot path on plain floats: no per-step dataclass, dict or array; :attr:`record` builds
-        the snapshot from what is kept here only when it is read.
+        the snapshot from what is kept here only when it is read. With the compiled step
+        (:attr:`kernel_in_use`) this runs in C; a step it hands back runs below.
         """
+        kernel = self._kernel
+        if kernel is not None:
+            out = kernel(observation)
+            if out is not None:
+                return out
         w, el, er, a, pl, pr, push_missing = read_signals(observation)
         est = self.observer
         if est is not None:
@@ -177,7 +239,7 @@ class PaperController(Controller):
             sl += t[0]
             sr += t[1]
         gl = gr = 1.0  # anti-tip gate
-        if self.gate_compensators and (sl > 0.0 or sr > 0.0):
+        if self._gate and (sl > 0.0 or sr > 0.0):
             gate_law = self.gate_law
             if gate_law is None:
                 s = pa.safety

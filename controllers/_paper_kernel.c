@@ -1,0 +1,894 @@
+/* One step of the paper's controller (PaperController.torques) in C.
+ *
+ * With the env's step kernel (wheelchair_env/_step_kernel.c) the closed loop's largest cost
+ * was the controller's Python: about 53k instructions per act() on plain floats, against
+ * 124k for a whole physics step. This module does the same arithmetic in C.
+ *
+ * It keeps no state of its own. The parts' Python objects stay the one place where the
+ * controller's state lives: each call reads that state from the parts' instance dicts, works
+ * on C doubles, and writes back exactly what the Python path writes (estimates, lags, nominal
+ * models, the controller's _prev/_v/_last for `record`). So reading or changing a part between
+ * steps, pickling, and switching to the Python path at any step all behave as before.
+ *
+ * Anything unusual returns None *before* anything is written, and PaperController takes the
+ * Python path for that step, from the same state: a reading that is not finite (the missing-
+ * channel rules), a part that has not started (the first step), a state value that is not a
+ * float, an observation that is not a dict of float64 vectors, a part's setup that changed
+ * since the kernel was built (its configuration objects are checked by identity), or a part
+ * whose instance dict gained an entry (a method replaced on the instance). The configuration
+ * (gains, coefficients, limits) is read once, when the kernel is built at the controller's
+ * reset, by controllers/compiled.py, which also decides which set-ups the kernel covers.
+ *
+ * Bit for bit the Python path's numbers (tests/test_paper_kernel.py): the same IEEE operations
+ * in the same order, compiled without floating-point contraction or fast-math (setup.py: no
+ * fused multiply-add), libm's exp (what Python's math.exp calls), fabs and copysign.
+ * Module state is static (one interpreter; the GIL is held throughout).
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <math.h>
+#include <string.h>
+
+#define NPY_NO_DEPRECATED_API NPY_1_7_API_VERSION
+#include <numpy/arrayobject.h>
+
+/* ---- interned keys ------------------------------------------------------------------- */
+enum {
+    K_GYRO, K_ENCODER, K_ACCEL, K_PUSHRIM,                             /* observation */
+    K_PREV, K_V, K_LAST,                                               /* controller */
+    K_OMEGA_P, K_OMEGA_F, K_THETA_P, K_THETA_F, K_D_P, K_D_F,          /* observer */
+    K_OMEGA_DIFF, K_THETA_DIFF, K_D_DIFF, K_STARTED, K_VALID, K_MEAN_GAIN,
+    K_YL, K_YR, K_TL, K_TR, K_ALPHA, K_SAFETY, K_SPEED_FACTOR, K_LAG,  /* assistance */
+    K_THETA_TIP,                                                       /* ratio laws */
+    K_THETA_PREV, K_W, K_PERIODS, K_A, K_RADIUS,                       /* speed sources */
+    K_WN, K_THN, K_E_PREV, K_R_PREV, K_U, K_W_HAT, K_K_TERM, K_E_BEFORE, K_D_TERM,
+    K_D_BEFORE, K_PN, K_TH_HAT,                                        /* compensators */
+    N_KEYS
+};
+
+static const char *KEY_NAMES[N_KEYS] = {
+    "gyro", "encoder", "accelerometer", "pushrim_torque",
+    "_prev", "_v", "_last",
+    "omega_p", "omega_f", "theta_p", "theta_f", "d_p", "d_f",
+    "omega_diff", "theta_diff", "d_diff", "_started", "_valid", "_mean_gain",
+    "_yl", "_yr", "_tl", "_tr", "alpha", "safety", "speed_factor", "_lag",
+    "theta_tip",
+    "_theta_prev", "_w", "_periods", "_a", "_radius",
+    "_wn", "_thn", "_e_prev", "_r_prev", "_u", "_w_hat", "_k_term", "_e_before", "_d_term",
+    "_d_before", "_pn", "_th_hat"};
+
+static PyObject *keys[N_KEYS];
+
+/* the parts, in this order; a part the controller does not have is NULL */
+enum { P_CTRL, P_OBS, P_ASSIST, P_LAW, P_GATE, P_SPEED, P_COMP0, P_COMP1, N_PARTS };
+static const char *PART_NAMES[N_PARTS] = {"controller", "observer", "assistance", "law",
+                                          "gate_law", "speed", "compensator 0",
+                                          "compensator 1"};
+
+enum { LAW_CONSTANT, LAW_PHASE_PLANE };
+enum { SPEED_OBSERVER, SPEED_ENCODER };
+enum { COMP_GRAVITY, COMP_LATERAL };
+
+typedef struct {
+    int kind, speed_cut, anti_windup;
+    double pn[4];                    /* (a, c, gω, gθ) of the nominal model */
+    double bd, jd, kd, lim, peak;    /* gravity: lim = |u| limit, peak = per wheel */
+    double d_pole, d_span, d_gain;   /* gravity: the Jd·s term */
+    double deadband;                 /* lateral */
+} Comp;
+
+typedef struct {
+    PyObject_HEAD
+    PyObject *dict[N_PARTS];         /* the parts' instance dicts (owned) */
+    /* per part, the entry of its dict that holds a configuration object its reset replaces
+     * (the observer's gains, the lags, θtip, the speed source's constant, the nominal
+     * models), and that object, owned: checked by identity at every step, since a part
+     * reset on its own (another chair or period) has other constants; -1/NULL where none */
+    int marker_key[N_PARTS];
+    PyObject *marker[N_PARTS];
+    Py_ssize_t size[N_PARTS];        /* each dict's size when built */
+    PyObject *nan, *all_valid;       /* the Python path's NaN and _ALL_VALID objects (owned) */
+    int has_observer, law, has_gate_law, has_limit, speed, gate_on, monotone, has_safety;
+    int n_comp;
+    double mean_coef[15], mean_gain[18], diff_coef[6], diff_gain[3];
+    double lag[5];
+    double law_theta_tip, law_beta, law_alpha_max, const_alpha, top;
+    double gate_theta_tip, gate_beta;
+    double limit_lo, limit_hi;
+    double radius, enc_a, enc_dt;
+    double peak;
+    Comp comp[2];
+} PaperKernel;
+
+static void clear(PaperKernel *self) {
+    for (int i = 0; i < N_PARTS; i++) {
+        Py_CLEAR(self->dict[i]);
+        Py_CLEAR(self->marker[i]);
+    }
+    Py_CLEAR(self->nan);
+    Py_CLEAR(self->all_valid);
+}
+
+/* The controller's dict holds the kernel and the kernel holds that dict: a cycle, so the
+ * type takes part in garbage collection. */
+static int PaperKernel_traverse(PaperKernel *self, visitproc visit, void *arg) {
+    for (int i = 0; i < N_PARTS; i++) {
+        Py_VISIT(self->dict[i]);
+        Py_VISIT(self->marker[i]);
+    }
+    Py_VISIT(self->nan);
+    Py_VISIT(self->all_valid);
+    return 0;
+}
+
+static int PaperKernel_clear(PaperKernel *self) {
+    clear(self);
+    return 0;
+}
+
+static void PaperKernel_dealloc(PaperKernel *self) {
+    PyObject_GC_UnTrack(self);
+    clear(self);
+    Py_TYPE(self)->tp_free((PyObject *)self);
+}
+
+/* ---- configuration (read once) -------------------------------------------------------- */
+static int cfg_item(PyObject *cfg, const char *name, PyObject **out) {
+    *out = PyDict_GetItemString(cfg, name); /* borrowed */
+    if (*out == NULL) {
+        PyErr_Format(PyExc_KeyError, "kernel configuration lacks %s", name);
+        return -1;
+    }
+    return 0;
+}
+
+static int cfg_double(PyObject *cfg, const char *name, double *out) {
+    PyObject *v;
+    if (cfg_item(cfg, name, &v) < 0) return -1;
+    if (!PyFloat_CheckExact(v)) {
+        PyErr_Format(PyExc_TypeError, "kernel configuration %s must be a float", name);
+        return -1;
+    }
+    *out = PyFloat_AS_DOUBLE(v);
+    return 0;
+}
+
+static int cfg_int(PyObject *cfg, const char *name, int *out) {
+    PyObject *v;
+    if (cfg_item(cfg, name, &v) < 0) return -1;
+    long x = PyLong_AsLong(v);
+    if (x == -1 && PyErr_Occurred()) return -1;
+    *out = (int)x;
+    return 0;
+}
+
+static int cfg_doubles(PyObject *cfg, const char *name, double *out, Py_ssize_t n) {
+    PyObject *v;
+    if (cfg_item(cfg, name, &v) < 0) return -1;
+    if (!PyTuple_CheckExact(v) || PyTuple_GET_SIZE(v) != n) {
+        PyErr_Format(PyExc_ValueError, "kernel configuration %s must be a tuple of %zd floats",
+                     name, n);
+        return -1;
+    }
+    for (Py_ssize_t i = 0; i < n; i++) {
+        PyObject *x = PyTuple_GET_ITEM(v, i);
+        if (!PyFloat_CheckExact(x)) {
+            PyErr_Format(PyExc_TypeError, "kernel configuration %s[%zd] must be a float", name,
+                         i);
+            return -1;
+        }
+        out[i] = PyFloat_AS_DOUBLE(x);
+    }
+    return 0;
+}
+
+static int read_comp(PyObject *cfg, int i, Comp *c) {
+    char name[32];
+#define CFG(field) (snprintf(name, sizeof name, "comp%d_%s", i, #field), name)
+    if (cfg_int(cfg, CFG(kind), &c->kind) < 0 || cfg_int(cfg, CFG(speed_cut), &c->speed_cut) < 0
+        || cfg_int(cfg, CFG(anti_windup), &c->anti_windup) < 0
+        || cfg_doubles(cfg, CFG(pn), c->pn, 4) < 0 || cfg_double(cfg, CFG(bd), &c->bd) < 0
+        || cfg_double(cfg, CFG(kd), &c->kd) < 0 || cfg_double(cfg, CFG(peak), &c->peak) < 0)
+        return -1;
+    if (c->kind == COMP_GRAVITY) {
+        if (cfg_double(cfg, CFG(jd), &c->jd) < 0 || cfg_double(cfg, CFG(lim), &c->lim) < 0
+            || cfg_double(cfg, CFG(d_pole), &c->d_pole) < 0
+            || cfg_double(cfg, CFG(d_span), &c->d_span) < 0
+            || cfg_double(cfg, CFG(d_gain), &c->d_gain) < 0)
+            return -1;
+    } else if (c->kind == COMP_LATERAL) {
+        if (cfg_double(cfg, CFG(deadband), &c->deadband) < 0) return -1;
+    } else {
+        PyErr_Format(PyExc_ValueError, "compensator %d: unknown kind %d", i, c->kind);
+        return -1;
+    }
+#undef CFG
+    return 0;
+}
+
+/* PaperKernel(parts, config, nan, all_valid)
+ *   parts: 8 objects or None, in the order of PART_NAMES (their __dict__s are used);
+ *   config: a dict of the constants (controllers/compiled.py writes it);
+ *   nan, all_valid: the objects the Python path stores for an unknown speed and all channels
+ *   valid. A failed (re)build leaves the kernel as it was. */
+static int PaperKernel_init(PaperKernel *self, PyObject *args, PyObject *kwds) {
+    PyObject *parts, *cfg, *nan, *all_valid;
+    if (kwds != NULL && PyDict_GET_SIZE(kwds) > 0) {
+        PyErr_SetString(PyExc_TypeError, "PaperKernel takes positional arguments only");
+        return -1;
+    }
+    if (!PyArg_ParseTuple(args, "O!O!O!O!", &PyTuple_Type, &parts, &PyDict_Type, &cfg,
+                          &PyFloat_Type, &nan, &PyLong_Type, &all_valid))
+        return -1;
+    if (PyTuple_GET_SIZE(parts) != N_PARTS) {
+        PyErr_Format(PyExc_ValueError, "parts must have %d items", N_PARTS);
+        return -1;
+    }
+    PaperKernel k;
+    memset(&k, 0, sizeof k);
+    if (cfg_int(cfg, "has_observer", &k.has_observer) < 0 || cfg_int(cfg, "law", &k.law) < 0
+        || cfg_int(cfg, "has_gate_law", &k.has_gate_law) < 0
+        || cfg_int(cfg, "has_limit", &k.has_limit) < 0 || cfg_int(cfg, "speed", &k.speed) < 0
+        || cfg_int(cfg, "gate_on", &k.gate_on) < 0 || cfg_int(cfg, "monotone", &k.monotone) < 0
+        || cfg_int(cfg, "has_safety", &k.has_safety) < 0
+        || cfg_int(cfg, "n_comp", &k.n_comp) < 0 || cfg_doubles(cfg, "lag", k.lag, 5) < 0
+        || cfg_double(cfg, "peak", &k.peak) < 0 || cfg_double(cfg, "top", &k.top) < 0)
+        return -1;
+    if (k.n_comp < 0 || k.n_comp > 2 || (k.n_comp > 0 && !k.has_observer)) {
+        PyErr_SetString(PyExc_ValueError, "n_comp must be 0 (or up to 2 with an observer)");
+        return -1;
+    }
+    if (k.has_observer
+        && (cfg_doubles(cfg, "mean_coef", k.mean_coef, 15) < 0
+            || cfg_doubles(cfg, "mean_gain", k.mean_gain, 18) < 0
+            || cfg_doubles(cfg, "diff_coef", k.diff_coef, 6) < 0
+            || cfg_doubles(cfg, "diff_gain", k.diff_gain, 3) < 0))
+        return -1;
+    if (k.law == LAW_PHASE_PLANE) {
+        if (cfg_double(cfg, "law_theta_tip", &k.law_theta_tip) < 0
+            || cfg_double(cfg, "law_beta", &k.law_beta) < 0
+            || cfg_double(cfg, "law_alpha_max", &k.law_alpha_max) < 0)
+            return -1;
+    } else if (k.law == LAW_CONSTANT) {
+        if (cfg_double(cfg, "const_alpha", &k.const_alpha) < 0) return -1;
+    } else {
+        PyErr_Format(PyExc_ValueError, "unknown law %d", k.law);
+        return -1;
+    }
+    if (k.has_gate_law && (cfg_double(cfg, "gate_theta_tip", &k.gate_theta_tip) < 0
+                           || cfg_double(cfg, "gate_beta", &k.gate_beta) < 0))
+        return -1;
+    if (k.has_limit) {
+        if (cfg_double(cfg, "limit_lo", &k.limit_lo) < 0
+            || cfg_double(cfg, "limit_hi", &k.limit_hi) < 0 || cfg_int(cfg, "speed", &k.speed) < 0
+            || cfg_double(cfg, "radius", &k.radius) < 0)
+            return -1;
+        if (k.speed == SPEED_ENCODER) {
+            if (cfg_double(cfg, "enc_a", &k.enc_a) < 0 || cfg_double(cfg, "enc_dt", &k.enc_dt) < 0)
+                return -1;
+        } else if (k.speed != SPEED_OBSERVER || !k.has_observer) {
+            PyErr_SetString(PyExc_ValueError, "speed must be the encoder's, or the observer's "
+                                              "with an observer");
+            return -1;
+        }
+    }
+    for (int i = 0; i < k.n_comp; i++)
+        if (read_comp(cfg, i, &k.comp[i]) < 0) return -1;
+
+    /* the parts that must be present */
+    int need[N_PARTS] = {1, k.has_observer, 1, k.law == LAW_PHASE_PLANE, k.has_gate_law,
+                         k.has_limit, k.n_comp > 0, k.n_comp > 1};
+    for (int i = 0; i < N_PARTS; i++) {
+        PyObject *part = PyTuple_GET_ITEM(parts, i);
+        if (!need[i]) continue;
+        if (part == Py_None) {
+            PyErr_Format(PyExc_ValueError, "the %s is needed by this configuration",
+                         PART_NAMES[i]);
+            goto fail;
+        }
+        PyObject *d = PyObject_GenericGetDict(part, NULL);
+        if (d == NULL) goto fail;
+        if (!PyDict_CheckExact(d)) {
+            Py_DECREF(d);
+            PyErr_Format(PyExc_TypeError, "the %s's __dict__ is not a dict", PART_NAMES[i]);
+            goto fail;
+        }
+        k.dict[i] = d;
+        k.size[i] = PyDict_GET_SIZE(d);
+    }
+    int speed_key = k.speed == SPEED_ENCODER ? K_A : K_RADIUS;
+    int marker_key[N_PARTS] = {-1, K_MEAN_GAIN, K_LAG, K_THETA_TIP, K_THETA_TIP, speed_key,
+                               K_PN, K_PN};
+    for (int i = 0; i < N_PARTS; i++) {
+        k.marker_key[i] = -1;
+        if (k.dict[i] == NULL || marker_key[i] < 0) continue;
+        PyObject *m = PyDict_GetItemWithError(k.dict[i], keys[marker_key[i]]);
+        if (m == NULL) {
+            if (!PyErr_Occurred())
+                PyErr_Format(PyExc_ValueError, "the %s has no %s (not reset?)", PART_NAMES[i],
+                             KEY_NAMES[marker_key[i]]);
+            goto fail;
+        }
+        k.marker_key[i] = marker_key[i];
+        k.marker[i] = Py_NewRef(m);
+    }
+    k.nan = Py_NewRef(nan);
+    k.all_valid = Py_NewRef(all_valid);
+
+    clear(self);
+    memcpy((char *)self + sizeof(PyObject), (char *)&k + sizeof(PyObject),
+           sizeof(PaperKernel) - sizeof(PyObject));
+    return 0;
+fail:
+    for (int i = 0; i < N_PARTS; i++) {
+        Py_XDECREF(k.dict[i]);
+        Py_XDECREF(k.marker[i]);
+    }
+    return -1;
+}
+
+/* ---- per-step helpers ----------------------------------------------------------------- */
+#define BAIL 1 /* take the Python path (no exception set) */
+
+/* A float state value: 0, BAIL (missing, not an exact float) or -1 (error). */
+static inline int get(PyObject *d, int key, double *out) {
+    PyObject *v = PyDict_GetItemWithError(d, keys[key]);
+    if (v == NULL) return PyErr_Occurred() ? -1 : BAIL;
+    if (!PyFloat_CheckExact(v)) return BAIL;
+    *out = PyFloat_AS_DOUBLE(v);
+    return 0;
+}
+
+/* BAIL unless d[key] is True (a part that has started). */
+static inline int started(PyObject *d) {
+    PyObject *v = PyDict_GetItemWithError(d, keys[K_STARTED]);
+    if (v == NULL) return PyErr_Occurred() ? -1 : BAIL;
+    return v == Py_True ? 0 : BAIL;
+}
+
+static inline int put(PyObject *d, int key, double value) {
+    PyObject *v = PyFloat_FromDouble(value);
+    if (v == NULL) return -1;
+    int rc = PyDict_SetItem(d, keys[key], v);
+    Py_DECREF(v);
+    return rc;
+}
+
+static inline int put_obj(PyObject *d, int key, PyObject *v) {
+    return PyDict_SetItem(d, keys[key], v);
+}
+
+/* the observation's vector `key`: float64, 1-d, length n (any stride); BAIL otherwise */
+static inline int vector(PyObject *obs, int key, Py_ssize_t n, char **data, npy_intp *stride) {
+    PyObject *v = PyDict_GetItemWithError(obs, keys[key]);
+    if (v == NULL) return PyErr_Occurred() ? -1 : BAIL;
+    if (!PyArray_Check(v)) return BAIL;
+    PyArrayObject *a = (PyArrayObject *)v;
+    if (PyArray_TYPE(a) != NPY_DOUBLE || !PyArray_ISNOTSWAPPED(a) || !PyArray_ISALIGNED(a)
+        || PyArray_NDIM(a) != 1 || PyArray_DIM(a, 0) != n)
+        return BAIL;
+    *data = PyArray_BYTES(a);
+    *stride = PyArray_STRIDE(a, 0);
+    return 0;
+}
+#define AT(data, stride, i) (*(double *)((data) + (i) * (stride)))
+
+static inline double clip(double x, double peak) {
+    return x > peak ? peak : (x < -peak ? -peak : x);
+}
+
+/* phase_plane.alpha_law(φ, ωp, 1.0, β) */
+static inline double safety_law(double phi, double omega_p, double beta) {
+    if (!(phi < 0.0 && omega_p - omega_p == 0.0)) return 0.0;
+    if (omega_p <= 0.0) return 1.0;
+    return 1.0 * exp(beta * omega_p / phi);
+}
+
+/* composed._delivered */
+static inline double delivered(double total, double assist, double comp, double peak) {
+    if (comp == 0.0) return 1.0;
+    double a = clip(assist, peak);
+    double f = (total - a) / comp;
+    return f < 0.0 ? 0.0 : (f > 1.0 ? 1.0 : f);
+}
+
+/* the state of a compensator, as GravityCompensator / LateralCompensator keep it */
+typedef struct {
+    double wn, thn, e_prev, r_prev, u, w_hat, k_term, e_before, d_term, d_before, th_hat;
+} CompState;
+
+static int load_comp(PyObject *d, const Comp *c, CompState *s) {
+    int rc;
+    if ((rc = started(d)) || (rc = get(d, K_WN, &s->wn)) || (rc = get(d, K_THN, &s->thn))
+        || (rc = get(d, K_R_PREV, &s->r_prev)) || (rc = get(d, K_U, &s->u))
+        || (rc = get(d, K_W_HAT, &s->w_hat)))
+        return rc;
+    if (c->kind == COMP_GRAVITY) {
+        if ((rc = get(d, K_E_PREV, &s->e_prev)) || (rc = get(d, K_K_TERM, &s->k_term))
+            || (rc = get(d, K_E_BEFORE, &s->e_before)) || (rc = get(d, K_D_TERM, &s->d_term))
+            || (rc = get(d, K_D_BEFORE, &s->d_before)))
+            return rc;
+    } else if ((rc = get(d, K_TH_HAT, &s->th_hat))) {
+        return rc;
+    }
+    return 0;
+}
+
+static int store_comp(PyObject *d, const Comp *c, const CompState *s) {
+    if (put(d, K_WN, s->wn) < 0 || put(d, K_THN, s->thn) < 0 || put(d, K_R_PREV, s->r_prev) < 0
+        || put(d, K_U, s->u) < 0 || put(d, K_W_HAT, s->w_hat) < 0)
+        return -1;
+    if (c->kind == COMP_GRAVITY)
+        return (put(d, K_E_PREV, s->e_prev) < 0 || put(d, K_K_TERM, s->k_term) < 0
+                || put(d, K_E_BEFORE, s->e_before) < 0 || put(d, K_D_TERM, s->d_term) < 0
+                || put(d, K_D_BEFORE, s->d_before) < 0) ? -1 : 0;
+    return put(d, K_TH_HAT, s->th_hat);
+}
+
+/* GravityCompensator._back_calculate */
+static inline void back_calculate(const Comp *c, CompState *s, double u_applied) {
+    double g = c->d_gain;
+    double gain = c->bd + g;
+    if (gain <= 0.0 || !isfinite(s->w_hat)) return;
+    double d_rest = c->d_pole * s->d_before - g * s->e_before;
+    double e = (u_applied - s->k_term - d_rest) / gain;
+    s->e_prev = e;
+    s->d_term = d_rest + g * e;
+    s->wn = s->w_hat + e;
+}
+
+/* GravityCompensator.torque (direct form) → u; the torque per wheel is (u/2, u/2) */
+static inline void gravity_torque(const Comp *c, CompState *s, double omega_hat,
+                                  double theta_hat, double pl, double pr, double al, double ar,
+                                  double *tl, double *tr) {
+    double lim = c->lim;
+    double r = pl + pr + s->r_prev;
+    double peak = c->peak;
+    al = clip(al, peak);
+    ar = clip(ar, peak);
+    s->r_prev = al + ar;
+    double wn = s->wn;
+    s->wn = c->pn[0] * wn + c->pn[2] * r;
+    s->thn = s->thn + c->pn[1] * wn + c->pn[3] * r;
+    double e = s->wn - omega_hat;
+    double e_prev = s->e_before = s->e_prev;
+    double d_prev = s->d_before = s->d_term;
+    double d_term = s->d_term = c->d_pole * d_prev + c->jd * ((e - e_prev) / c->d_span);
+    s->e_prev = e;
+    s->w_hat = omega_hat;
+    double kd = c->kd;
+    double k_term = s->k_term = kd > 0.0 ? kd * (s->thn - theta_hat) : 0.0;
+    double u = c->bd * e + d_term + k_term;
+    if (!(-lim < u && u < lim)) {
+        if (u - u != 0.0) {
+            u = 0.0;
+            if (s->d_term - s->d_term != 0.0) s->d_term = 0.0;
+        } else if (u > lim || u < -lim) {
+            u = u > lim ? lim : -lim;
+            back_calculate(c, s, u);
+        }
+    }
+    s->u = u;
+    double half = 0.5 * u;
+    *tl = half;
+    *tr = half;
+}
+
+/* GravityCompensator.applied */
+static inline void gravity_applied(const Comp *c, CompState *s, double left, double right) {
+    double u_applied = left + right;
+    if (u_applied != s->u && c->anti_windup) {
+        back_calculate(c, s, u_applied);
+        s->u = u_applied;
+    }
+}
+
+static inline void lateral_rescale(CompState *s, double lam) {
+    s->wn = s->w_hat + lam * (s->wn - s->w_hat);
+    s->thn = s->th_hat + lam * (s->thn - s->th_hat);
+}
+
+/* LateralCompensator.torque → (u, −u) */
+static inline void lateral_torque(const Comp *c, CompState *s, double w_hat, double th_hat,
+                                  double pl, double pr, double al, double ar, double *tl,
+                                  double *tr) {
+    double db = c->deadband;
+    double p = 0.5 * (pl - pr);
+    int steering = p > db || p < -db || !c->anti_windup;
+    double r = steering ? p + s->r_prev : 0.0;
+    r = r > db ? r - db : (r < -db ? r + db : 0.0);
+    double wn = s->wn;
+    double thn = s->thn + c->pn[1] * wn + c->pn[3] * r;
+    wn = c->pn[0] * wn + c->pn[2] * r;
+    s->wn = wn;
+    s->thn = thn;
+    s->w_hat = w_hat;
+    s->th_hat = th_hat;
+    s->r_prev = 0.5 * (al - ar);
+    double u = c->kd * (thn - th_hat) + c->bd * (wn - w_hat);
+    if (u != u) {
+        s->u = 0.0;
+        *tl = *tr = 0.0;
+        return;
+    }
+    double peak = c->peak;
+    if (u > peak || u < -peak) {
+        double lam = peak / fabs(u);
+        lateral_rescale(s, lam);
+        u *= lam;
+    }
+    s->u = u;
+    *tl = u;
+    *tr = -u;
+}
+
+/* LateralCompensator.applied */
+static inline void lateral_applied(const Comp *c, CompState *s, double left, double right) {
+    double u = s->u;
+    if (u == 0.0 || !c->anti_windup) return;
+    double lam = 0.5 * (left - right) / u;
+    if (lam >= 1.0) return;
+    lam = lam > 0.0 ? lam : 0.0;
+    lateral_rescale(s, lam);
+    s->u = lam * u;
+}
+
+/* ---- the step ------------------------------------------------------------------------- */
+static PyObject *pair(double a, double b) {
+    PyObject *x = PyFloat_FromDouble(a), *y = PyFloat_FromDouble(b);
+    if (x == NULL || y == NULL) {
+        Py_XDECREF(x);
+        Py_XDECREF(y);
+        return NULL;
+    }
+    PyObject *t = PyTuple_New(2);
+    if (t == NULL) {
+        Py_DECREF(x);
+        Py_DECREF(y);
+        return NULL;
+    }
+    PyTuple_SET_ITEM(t, 0, x);
+    PyTuple_SET_ITEM(t, 1, y);
+    return t;
+}
+
+#define TRY(expr)                                                                            \
+    do {                                                                                     \
+        int rc_ = (expr);                                                                    \
+        if (rc_ < 0) return NULL;                                                            \
+        if (rc_ > 0) Py_RETURN_NONE;                                                         \
+    } while (0)
+
+/* kernel(observation) -> (left, right) motor torques, N·m, or None: take the Python path. */
+static PyObject *PaperKernel_call(PaperKernel *self, PyObject *args, PyObject *kwds) {
+    PyObject *observation;
+    if (kwds != NULL && PyDict_GET_SIZE(kwds) > 0) {
+        PyErr_SetString(PyExc_TypeError, "PaperKernel takes the observation only");
+        return NULL;
+    }
+    if (!PyArg_ParseTuple(args, "O", &observation)) return NULL;
+    if (self->dict[P_CTRL] == NULL) {
+        PyErr_SetString(PyExc_RuntimeError, "PaperKernel was never initialised");
+        return NULL;
+    }
+    if (!PyDict_CheckExact(observation)) Py_RETURN_NONE;
+    /* unchanged set-up: every part's dict as large as when built, its constants the same */
+    for (int i = 0; i < N_PARTS; i++) {
+        PyObject *d = self->dict[i];
+        if (d == NULL) continue;
+        if (PyDict_GET_SIZE(d) != self->size[i]) Py_RETURN_NONE;
+        if (self->marker[i] != NULL) {
+            PyObject *m = PyDict_GetItemWithError(d, keys[self->marker_key[i]]);
+            if (m != self->marker[i]) {
+                if (m == NULL && PyErr_Occurred()) return NULL;
+                Py_RETURN_NONE;
+            }
+        }
+    }
+
+    /* measurements.read_signals (finite readings only) */
+    char *g_, *e_, *a_, *p_;
+    npy_intp gs, es, as, ps;
+    TRY(vector(observation, K_GYRO, 3, &g_, &gs));
+    TRY(vector(observation, K_ENCODER, 2, &e_, &es));
+    TRY(vector(observation, K_ACCEL, 3, &a_, &as));
+    TRY(vector(observation, K_PUSHRIM, 2, &p_, &ps));
+    double w = -AT(g_, gs, 1), el = AT(e_, es, 0), er = AT(e_, es, 1), acc = AT(a_, as, 0);
+    double pl = AT(p_, ps, 0), pr = AT(p_, ps, 1);
+    double s = w + el + er + acc;
+    if (s - s != 0.0) Py_RETURN_NONE;
+    s = pl + pr;
+    if (s - s != 0.0) Py_RETURN_NONE;
+
+    PyObject *dc = self->dict[P_CTRL], *dobs = self->dict[P_OBS], *da = self->dict[P_ASSIST];
+    /* the observer: KalmanObserver.step_values, steady-state, every channel valid */
+    double wp = 0, wf = 0, tp = 0, tf = 0, dp = 0, df = 0, wd = 0, thd = 0, dd = 0;
+    if (self->has_observer) {
+        PyObject *prev = PyDict_GetItemWithError(dc, keys[K_PREV]);
+        if (prev == NULL) {
+            if (PyErr_Occurred()) return NULL;
+            Py_RETURN_NONE;
+        }
+        if (!PyTuple_CheckExact(prev) || PyTuple_GET_SIZE(prev) != 2
+            || !PyFloat_CheckExact(PyTuple_GET_ITEM(prev, 0))
+            || !PyFloat_CheckExact(PyTuple_GET_ITEM(prev, 1)))
+            Py_RETURN_NONE;
+        double tl = pl + PyFloat_AS_DOUBLE(PyTuple_GET_ITEM(prev, 0));
+        double tr = pr + PyFloat_AS_DOUBLE(PyTuple_GET_ITEM(prev, 1));
+        TRY(started(dobs));
+        TRY(get(dobs, K_OMEGA_P, &wp));
+        TRY(get(dobs, K_OMEGA_F, &wf));
+        TRY(get(dobs, K_THETA_P, &tp));
+        TRY(get(dobs, K_THETA_F, &tf));
+        TRY(get(dobs, K_D_P, &dp));
+        TRY(get(dobs, K_D_F, &df));
+        TRY(get(dobs, K_OMEGA_DIFF, &wd));
+        TRY(get(dobs, K_THETA_DIFF, &thd));
+        TRY(get(dobs, K_D_DIFF, &dd));
+        double u = tl + tr, ud = 0.5 * (tl - tr);
+        double enc_mean = 0.5 * (el + er), enc_diff = 0.5 * (el - er);
+        const double *c = self->mean_coef;
+        tp = c[4] * wp + tp + c[5] * dp;
+        tf = c[6] * wf + tf + c[7] * df + c[9] * u;
+        wp = c[0] * wp + c[1] * dp;
+        wf = c[2] * wf + c[3] * df + c[8] * u;
+        double n0 = w - wp;
+        double n1 = enc_mean - (c[10] * tp + tf);
+        double n2 = acc - (c[11] * wf + c[12] * tp + c[13] * df + c[14] * u);
+        s = w + enc_mean + acc;
+        if (!(s - s == 0.0)) Py_RETURN_NONE; /* a channel read as missing: the Python path */
+        const double *k = self->mean_gain;
+        wp = wp + k[0] * n0 + k[1] * n1 + k[2] * n2;
+        wf = wf + k[3] * n0 + k[4] * n1 + k[5] * n2;
+        tp = tp + k[6] * n0 + k[7] * n1 + k[8] * n2;
+        tf = tf + k[9] * n0 + k[10] * n1 + k[11] * n2;
+        dp = dp + k[12] * n0 + k[13] * n1 + k[14] * n2;
+        df = df + k[15] * n0 + k[16] * n1 + k[17] * n2;
+        const double *e = self->diff_coef;
+        double th = e[2] * wd + thd + e[3] * dd + e[5] * ud;
+        wd = e[0] * wd + e[1] * dd + e[4] * ud;
+        double n = enc_diff - th;
+        if (!(enc_diff - enc_diff == 0.0)) Py_RETURN_NONE;
+        const double *kd = self->diff_gain;
+        wd = wd + kd[0] * n;
+        thd = th + kd[1] * n;
+        dd = dd + kd[2] * n;
+    }
+
+    /* the speed source */
+    double v = NAN, enc_theta = 0.0, enc_w = 0.0;
+    int enc_first = 0;
+    PyObject *dsp = self->dict[P_SPEED];
+    if (self->has_limit) {
+        if (self->speed == SPEED_OBSERVER) {
+            v = self->radius * wf;
+        } else { /* EncoderSpeed.update */
+            double theta = 0.5 * (el + er);
+            if (theta - theta != 0.0) Py_RETURN_NONE;
+            double prev;
+            TRY(get(dsp, K_THETA_PREV, &prev));
+            TRY(get(dsp, K_W, &enc_w));
+            PyObject *np_ = PyDict_GetItemWithError(dsp, keys[K_PERIODS]);
+            if (np_ == NULL) {
+                if (PyErr_Occurred()) return NULL;
+                Py_RETURN_NONE;
+            }
+            if (!PyLong_CheckExact(np_)) Py_RETURN_NONE;
+            long periods = PyLong_AsLong(np_);
+            if (periods == -1 && PyErr_Occurred()) return NULL;
+            if (periods < 1 || periods > (1L << 52)) Py_RETURN_NONE;
+            enc_theta = theta;
+            if (prev != prev) {
+                enc_w = 0.0;
+                enc_first = 1;
+            } else {
+                double raw = (theta - prev) / ((double)periods * self->enc_dt);
+                double a = self->enc_a;
+                enc_w = a * enc_w + (1.0 - a) * raw;
+            }
+            v = self->radius * enc_w;
+        }
+    }
+    (void)enc_first;
+
+    /* the assistance: PowerAssist.torque */
+    double yl, yr, ptl, ptr;
+    TRY(get(da, K_YL, &yl));
+    TRY(get(da, K_YR, &yr));
+    TRY(get(da, K_TL, &ptl));
+    TRY(get(da, K_TR, &ptr));
+    const double *lag = self->lag; /* deadband, a_rise, b_rise, a_fall, b_fall */
+    double db = lag[0];
+    int rise_l = (pl > db || pl < -db) && pl * (pl - yl) > 0.0;
+    int rise_r = (pr > db || pr < -db) && pr * (pr - yr) > 0.0;
+    yl = rise_l ? lag[1] * yl + lag[2] * pl : lag[3] * yl + lag[4] * pl;
+    yr = rise_r ? lag[1] * yr + lag[2] * pr : lag[3] * yr + lag[4] * pr;
+    double alpha, law_safety = 0.0;
+    if (self->law == LAW_CONSTANT) {
+        alpha = self->const_alpha;
+    } else {
+        law_safety = self->has_observer
+                         ? safety_law(tp - self->law_theta_tip, wp, self->law_beta)
+                         : 0.0;
+        alpha = self->has_observer ? self->law_alpha_max * law_safety : 0.0;
+    }
+    double pa_safety = self->has_safety ? law_safety
+                                        : (self->top > 0.0 ? alpha / self->top : 1.0);
+    double al = alpha * yl, ar = alpha * yr, g = 1.0;
+    if (self->has_limit) { /* AssistSpeedLimit.factor */
+        double speed = fabs(v), lo = self->limit_lo, hi = self->limit_hi;
+        g = speed <= lo ? 1.0 : (speed < hi ? (hi - speed) / (hi - lo) : 0.0);
+        if (g < 1.0) {
+            if (!(al * v < 0.0)) al *= g;
+            if (!(ar * v < 0.0)) ar *= g;
+        }
+    }
+    if (self->monotone) {
+        if (!rise_l && fabs(al) > fabs(ptl)) al = copysign(ptl, al);
+        if (!rise_r && fabs(ar) > fabs(ptr)) ar = copysign(ptr, ar);
+    }
+
+    /* the compensators */
+    CompState cs[2];
+    double ct[2][2];
+    double sl = 0.0, sr = 0.0;
+    for (int i = 0; i < self->n_comp; i++) {
+        const Comp *c = &self->comp[i];
+        TRY(load_comp(self->dict[P_COMP0 + i], c, &cs[i]));
+        if (c->kind == COMP_GRAVITY)
+            gravity_torque(c, &cs[i], wf, tf, pl, pr, al, ar, &ct[i][0], &ct[i][1]);
+        else
+            lateral_torque(c, &cs[i], wd, thd, pl, pr, al, ar, &ct[i][0], &ct[i][1]);
+        sl += ct[i][0];
+        sr += ct[i][1];
+    }
+    double gl = 1.0, gr = 1.0, gate_safety = 0.0;
+    int gate_evaluated = 0;
+    if (self->gate_on && (sl > 0.0 || sr > 0.0)) {
+        double sf;
+        if (!self->has_gate_law) {
+            sf = pa_safety;
+        } else {
+            gate_safety = safety_law(tp - self->gate_theta_tip, wp, self->gate_beta);
+            gate_evaluated = 1;
+            sf = gate_safety;
+        }
+        gl = sl > 0.0 ? sf : 1.0;
+        gr = sr > 0.0 ? sf : 1.0;
+    }
+    double hl = 1.0, hr = 1.0;
+    if (self->has_limit && g < 1.0) {
+        if (!(sl * v < 0.0)) hl = g;
+        if (!(sr * v < 0.0)) hr = g;
+    }
+    double ul = al + gl * hl * sl, ur = ar + gr * hr * sr;
+    double peak = self->peak;
+    double cl = clip(ul, peak), cr = clip(ur, peak);
+    int saturated = cl != ul || cr != ur;
+    double ml = 1.0, mr = 1.0;
+    if (saturated) {
+        ml = delivered(cl, al, gl * hl * sl, peak);
+        mr = delivered(cr, ar, gr * hr * sr, peak);
+        hl *= ml;
+        hr *= mr;
+    }
+    if (hl != 1.0 || hr != 1.0) { /* tell the compensators what the motors deliver */
+        int motor_cut = saturated && (ml != 1.0 || mr != 1.0);
+        for (int i = 0; i < self->n_comp; i++) {
+            const Comp *c = &self->comp[i];
+            double l, r;
+            if (c->speed_cut) {
+                l = hl * ct[i][0];
+                r = hr * ct[i][1];
+            } else if (motor_cut) {
+                l = ml * ct[i][0];
+                r = mr * ct[i][1];
+            } else {
+                continue;
+            }
+            if (c->kind == COMP_GRAVITY)
+                gravity_applied(c, &cs[i], l, r);
+            else
+                lateral_applied(c, &cs[i], l, r);
+        }
+    }
+
+    /* write back what the Python path writes (nothing was written before this point) */
+    if (self->has_observer
+        && (put(dobs, K_OMEGA_P, wp) < 0 || put(dobs, K_OMEGA_F, wf) < 0
+            || put(dobs, K_THETA_P, tp) < 0 || put(dobs, K_THETA_F, tf) < 0
+            || put(dobs, K_D_P, dp) < 0 || put(dobs, K_D_F, df) < 0
+            || put_obj(dobs, K_VALID, self->all_valid) < 0 || put(dobs, K_OMEGA_DIFF, wd) < 0
+            || put(dobs, K_THETA_DIFF, thd) < 0 || put(dobs, K_D_DIFF, dd) < 0))
+        return NULL;
+    if (self->has_limit && self->speed == SPEED_ENCODER) {
+        PyObject *one = PyLong_FromLong(1);
+        if (one == NULL) return NULL;
+        int rc = put_obj(dsp, K_PERIODS, one);
+        Py_DECREF(one);
+        if (rc < 0 || put(dsp, K_THETA_PREV, enc_theta) < 0 || put(dsp, K_W, enc_w) < 0)
+            return NULL;
+    }
+    if (self->has_limit) {
+        if (put(dc, K_V, v) < 0) return NULL;
+    } else if (put_obj(dc, K_V, self->nan) < 0) {
+        return NULL;
+    }
+    if (put(da, K_YL, yl) < 0 || put(da, K_YR, yr) < 0 || put(da, K_ALPHA, alpha) < 0)
+        return NULL;
+    if (self->law == LAW_PHASE_PLANE && put(self->dict[P_LAW], K_SAFETY, law_safety) < 0)
+        return NULL;
+    if (put(da, K_SAFETY, pa_safety) < 0) return NULL;
+    if (self->has_limit && put(da, K_SPEED_FACTOR, g) < 0) return NULL;
+    if (put(da, K_TL, al) < 0 || put(da, K_TR, ar) < 0) return NULL;
+    for (int i = 0; i < self->n_comp; i++)
+        if (store_comp(self->dict[P_COMP0 + i], &self->comp[i], &cs[i]) < 0) return NULL;
+    if (gate_evaluated && put(self->dict[P_GATE], K_SAFETY, gate_safety) < 0) return NULL;
+
+    /* _prev = out = (cl, cr); _last = (push_missing, assist, comps, gl, hl, gr, hr, saturated) */
+    PyObject *out = pair(cl, cr);
+    PyObject *assist = pair(al, ar);
+    PyObject *comps = PyList_New(self->n_comp);
+    PyObject *last = PyTuple_New(8);
+    if (out == NULL || assist == NULL || comps == NULL || last == NULL) goto fail;
+    for (int i = 0; i < self->n_comp; i++) {
+        PyObject *t = pair(ct[i][0], ct[i][1]);
+        if (t == NULL) goto fail;
+        PyList_SET_ITEM(comps, i, t);
+    }
+    PyObject *items[8] = {Py_NewRef(Py_False), assist, comps, PyFloat_FromDouble(gl),
+                          PyFloat_FromDouble(hl), PyFloat_FromDouble(gr),
+                          PyFloat_FromDouble(hr), Py_NewRef(saturated ? Py_True : Py_False)};
+    assist = comps = NULL; /* now in items */
+    int ok = 1;
+    for (int i = 0; i < 8; i++) {
+        if (items[i] == NULL) ok = 0;
+        PyTuple_SET_ITEM(last, i, items[i] != NULL ? items[i] : Py_NewRef(Py_None));
+    }
+    if (!ok || put_obj(dc, K_LAST, last) < 0 || put_obj(dc, K_PREV, out) < 0) goto fail;
+    Py_DECREF(last);
+    return out;
+fail:
+    Py_XDECREF(out);
+    Py_XDECREF(assist);
+    Py_XDECREF(comps);
+    Py_XDECREF(last);
+    return NULL;
+}
+
+static PyTypeObject PaperKernelType = {
+    PyVarObject_HEAD_INIT(NULL, 0)
+    .tp_name = "controllers._paper_kernel.PaperKernel",
+    .tp_doc = "PaperController.torques in C on the parts' own state (see the module docstring).",
+    .tp_basicsize = sizeof(PaperKernel),
+    .tp_flags = Py_TPFLAGS_DEFAULT | Py_TPFLAGS_HAVE_GC,
+    .tp_new = PyType_GenericNew,
+    .tp_init = (initproc)PaperKernel_init,
+    .tp_dealloc = (destructor)PaperKernel_dealloc,
+    .tp_traverse = (traverseproc)PaperKernel_traverse,
+    .tp_clear = (inquiry)PaperKernel_clear,
+    .tp_call = (ternaryfunc)PaperKernel_call,
+};
+
+static struct PyModuleDef module = {
+    PyModuleDef_HEAD_INIT,
+    .m_name = "_paper_kernel",
+    .m_doc = "The paper controller's step in C (optional; the Python path is the reference).",
+    .m_size = -1,
+};
+
+PyMODINIT_FUNC PyInit__paper_kernel(void) {
+    import_array();
+    if (PyType_Ready(&PaperKernelType) < 0) return NULL;
+    for (int i = 0; i < N_KEYS; i++)
+        if ((keys[i] = PyUnicode_InternFromString(KEY_NAMES[i])) == NULL) return NULL;
+    PyObject *m = PyModule_Create(&module);
+    if (m == NULL) return NULL;
+    Py_INCREF(&PaperKernelType);
+    if (PyModule_AddObject(m, "PaperKernel", (PyObject *)&PaperKernelType) < 0) {
+        Py_DECREF(&PaperKernelType);
+        Py_DECREF(m);
+        return NULL;
+    }
+    return m;
+}

@@ -1,0 +1,231 @@
+"""The compiled step of :class:`~controllers.composed.PaperController` (``_paper_kernel.c``).
+
+The kernel does one :meth:`PaperController.torques` in C, bit for bit like the Python path, on
+the parts' own state (it reads their attributes and writes them back, so the Python objects
+stay the controller's only state). It is optional: without a C compiler at install
+(``setup.py``) there is none, and every step runs the Python path, which stays the reference.
+
+:func:`build` decides which set-ups the kernel covers, and reads their constants once (at the
+controller's reset):
+
+* the observer: :class:`~controllers.observer.KalmanObserver` in the steady-state mode, or none;
+* the assistance: :class:`~controllers.assistance.PowerAssist` with a
+  :class:`~controllers.assistance.ConstantRatio` or a
+  :class:`~controllers.assistance.PhasePlaneRatio`, with or without an
+  :class:`~controllers.assistance.AssistSpeedLimit` read from an
+  :class:`~controllers.speed.ObserverSpeed` or an :class:`~controllers.speed.EncoderSpeed`;
+* up to two compensators, each a :class:`~controllers.gravity.GravityCompensator` in the
+  direct form or a :class:`~controllers.lateral.LateralCompensator`; the gate law none or a
+  :class:`~controllers.assistance.PhasePlaneRatio`.
+
+These are the exact classes (a subclass may change any method), with none of the methods the
+kernel stands for replaced, on the class or the instance, and every constant a float. Anything
+else (the time-varying filter, the disturbance form, a user's compensator) runs the Python
+path. So does any step the kernel hands back: a reading that is not finite, the first step,
+a part reset on its own or given a new attribute (``_paper_kernel.c``).
+"""
+
+from __future__ import annotations
+
+import inspect
+
+from controllers import composed as _composed
+from controllers import observer as _observer
+from controllers.assistance import AssistSpeedLimit, ConstantRatio, PhasePlaneRatio, PowerAssist
+from controllers.gravity import GravityCompensator
+from controllers.lateral import LateralCompensator
+from controllers.observer import KalmanObserver
+from controllers.speed import EncoderSpeed, ObserverSpeed
+
+try:
+    from controllers._paper_kernel import PaperKernel
+except ImportError:  # built without a C compiler: the Python path runs every step
+    PaperKernel = None
+
+#: Whether the kernel was built at install.
+AVAILABLE: bool = PaperKernel is not None
+
+# Kinds, as _paper_kernel.c numbers them.
+_LAW = {ConstantRatio: 0, PhasePlaneRatio: 1}
+_SPEED = {ObserverSpeed: 0, EncoderSpeed: 1}
+_COMP = {GravityCompensator: 0, LateralCompensator: 1}
+
+#: The methods the kernel stands for, per class, as they were when this module was imported:
+#: a part whose class now has another one (monkeypatched) runs the Python path.
+_METHODS = {
+    KalmanObserver: ("step_values", "step"),
+    PowerAssist: ("torque",),
+    ConstantRatio: ("ratio", "max_ratio"),
+    PhasePlaneRatio: ("ratio",),
+    AssistSpeedLimit: ("factor",),
+    ObserverSpeed: ("update",),
+    EncoderSpeed: ("update",),
+    GravityCompensator: ("torque", "applied", "_back_calculate"),
+    LateralCompensator: ("torque", "applied", "_rescale"),
+    _composed.PaperController: ("torques",),
+}
+_ORIGINAL = {cls: {name: inspect.getattr_static(cls, name) for name in names}
+             for cls, names in _METHODS.items()}
+
+
+def _replaced(part) -> str:
+    """Why ``part`` has a method the kernel would bypass, or ''."""
+    cls = type(part)
+    for name, original in _ORIGINAL.get(cls, {}).items():
+        if inspect.getattr_static(cls, name) is not original:
+            return f"{cls.__name__}.{name} was replaced"
+    inst = getattr(part, "__dict__", {})
+    for name in inst:
+        for base in cls.__mro__:
+            attr = base.__dict__.get(name)
+            if attr is not None and (callable(attr) or isinstance(attr, property)):
+                return f"{cls.__name__} instance has its own {name}"
+    return ""
+
+
+class _UnsupportedError(Exception):
+    """A set-up the kernel does not cover (the message says why)."""
+
+
+def _float(value, what: str) -> float:
+    if type(value) is not float:
+        raise _UnsupportedError(f"{what} is {value!r}, not a float")
+    return value
+
+
+def _floats(values, what: str, n: int) -> tuple[float, ...]:
+    if type(values) is not tuple or len(values) != n:
+        raise _UnsupportedError(f"{what} is not a tuple of {n} floats")
+    for i, v in enumerate(values):
+        _float(v, f"{what}[{i}]")
+    return values
+
+
+def _check(part, classes) -> None:
+    if type(part) not in classes:
+        raise _UnsupportedError(f"{type(part).__name__} is not one of "
+                           + ", ".join(c.__name__ for c in classes))
+    why = _replaced(part)
+    if why:
+        raise _UnsupportedError(why)
+
+
+def _configuration(ctrl) -> tuple[tuple, dict]:
+    """(parts, config) for :class:`PaperKernel`, or raise :class:`_UnsupportedError`."""
+    if type(ctrl) is not _composed.PaperController:
+        raise _UnsupportedError(f"{type(ctrl).__name__} is not PaperController")
+    why = _replaced(ctrl)
+    if why:
+        raise _UnsupportedError(why)
+    if ctrl._chair is None:
+        raise _UnsupportedError("the controller was not reset")
+    cfg: dict = {"peak": _float(ctrl._peak, "peak motor torque")}
+    if type(ctrl.gate_compensators) is not bool:
+        raise _UnsupportedError("gate_compensators is not a bool")
+    cfg["gate_on"] = int(ctrl.gate_compensators)
+
+    obs = ctrl.observer
+    cfg["has_observer"] = int(obs is not None)
+    if obs is not None:
+        _check(obs, (KalmanObserver,))
+        if obs._mean_coef is None:
+            raise _UnsupportedError("the observer's time-varying filter (filterpy)")
+        cfg["mean_coef"] = _floats(obs._mean_coef, "observer coefficients", 15)
+        cfg["mean_gain"] = _floats(obs._mean_gain, "observer gain", 18)
+        cfg["diff_coef"] = _floats(obs._diff_coef, "differential coefficients", 6)
+        cfg["diff_gain"] = _floats(obs._diff_gain, "differential gain", 3)
+
+    pa = ctrl.assistance
+    _check(pa, (PowerAssist,))
+    law = pa.law
+    _check(law, tuple(_LAW))
+    cfg["law"] = _LAW[type(law)]
+    cfg["lag"] = _floats(pa._lag, "lag coefficients", 5)
+    cfg["monotone"] = int(pa._monotone is True)
+    if type(pa._monotone) is not bool or pa._has_safety is not hasattr(law, "safety"):
+        raise _UnsupportedError("the assistance's flags changed")
+    cfg["has_safety"] = int(pa._has_safety)
+    cfg["top"] = _float(pa._top, "the law's largest ratio")
+    if type(law) is PhasePlaneRatio:
+        cfg["law_theta_tip"] = _float(law.theta_tip, "θtip")
+        cfg["law_beta"] = _float(law._beta, "β")
+        cfg["law_alpha_max"] = _float(law._alpha_max, "α_max")
+    else:
+        cfg["const_alpha"] = _float(law.alpha, "α")
+    gate_law = ctrl.gate_law
+    cfg["has_gate_law"] = int(gate_law is not None)
+    if gate_law is not None:
+        _check(gate_law, (PhasePlaneRatio,))
+        cfg["gate_theta_tip"] = _float(gate_law.theta_tip, "gate θtip")
+        cfg["gate_beta"] = _float(gate_law._beta, "gate β")
+
+    limit = pa.speed_limit
+    if ctrl._limited is not (limit is not None):
+        raise _UnsupportedError("the speed limit changed after construction")
+    cfg["has_limit"] = int(limit is not None)
+    speed = ctrl.speed
+    cfg["speed"] = 0
+    if limit is not None:
+        _check(limit, (AssistSpeedLimit,))
+        cfg["limit_lo"] = _float(limit.full_assist_below_m_s, "full_assist_below_m_s")
+        cfg["limit_hi"] = _float(limit.no_assist_above_m_s, "no_assist_above_m_s")
+        _check(speed, tuple(_SPEED))
+        cfg["speed"] = _SPEED[type(speed)]
+        if type(speed) is ObserverSpeed and obs is None:
+            raise _UnsupportedError("ObserverSpeed without an observer")
+        cfg["radius"] = _float(speed._radius, "wheel radius")
+        if type(speed) is EncoderSpeed:
+            cfg["enc_a"] = _float(speed._a, "encoder filter pole")
+            cfg["enc_dt"] = _float(speed._dt, "encoder filter period")
+
+    comps = ctrl.compensators
+    if len(comps) > 2:
+        raise _UnsupportedError("more than two compensators")
+    cfg["n_comp"] = len(comps)
+    for i, c in enumerate(comps):
+        _check(c, tuple(_COMP))
+        key = f"comp{i}_"
+        cfg[key + "kind"] = _COMP[type(c)]
+        cfg[key + "speed_cut"] = int(ctrl._speed_cut[i] is not False)
+        if ctrl._applied[i] is None:
+            raise _UnsupportedError(f"compensator {i} has no applied hook")
+        cfg[key + "pn"] = _floats(c._pn, f"compensator {i} nominal model", 4)
+        cfg[key + "bd"] = _float(c._bd, f"compensator {i} damping")
+        cfg[key + "kd"] = _float(c._kd, f"compensator {i} stiffness")
+        cfg[key + "peak"] = _float(c._peak, f"compensator {i} peak")
+        if type(c) is GravityCompensator:
+            if not c._direct:
+                raise _UnsupportedError("the gravity compensator's disturbance form")
+            cfg[key + "anti_windup"] = int(c.params.anti_windup)
+            cfg[key + "jd"] = _float(c._jd, "Jd")
+            cfg[key + "lim"] = _float(c._limit, "gravity limit")
+            cfg[key + "d_pole"] = _float(c._d_pole, "derivative pole")
+            cfg[key + "d_span"] = _float(c._d_span, "derivative span")
+            cfg[key + "d_gain"] = _float(c._d_gain, "derivative gain")
+        else:
+            cfg[key + "anti_windup"] = int(c.anti_windup)
+            cfg[key + "deadband"] = _float(c._deadband, "lateral deadband")
+    parts = (ctrl, obs, pa, law, gate_law, speed, *comps, *(None,) * (2 - len(comps)))
+    return parts, cfg
+
+
+def unsupported(ctrl) -> str:
+    """Why the kernel cannot run ``ctrl`` (a reset PaperController), or '' when it can."""
+    if not AVAILABLE:
+        return "the controller kernel was not built (no C compiler at install)"
+    try:
+        _configuration(ctrl)
+    except _UnsupportedError as err:
+        return str(err)
+    return ""
+
+
+def build(ctrl):
+    """A :class:`PaperKernel` for ``ctrl`` (reset), or None where it does not cover its set-up."""
+    if not AVAILABLE:
+        return None
+    try:
+        parts, cfg = _configuration(ctrl)
+    except _UnsupportedError:
+        return None
+    return PaperKernel(parts, cfg, _composed._NAN, _observer._ALL_VALID)

@@ -1,0 +1,373 @@
+"""The compiled step of the paper's controller (``controllers/_paper_kernel.c``) against Python.
+
+The kernel runs :meth:`PaperController.torques` in C on the parts' own state. Every test here
+runs a controller on the kernel beside the same controller on the Python path and asks for
+the same torques and the same state in every part, bit for bit, after every step; each also
+counts the steps the kernel itself ran (a kernel that handed every step back to Python would
+pass the comparison trivially).
+
+The kernel is optional at install (``setup.py``); these tests skip where it was not built,
+unless ``WHEELCHAIR_TESTBED_REQUIRE_KERNEL=1`` (``make test`` sets it).
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import gc
+import math
+import os
+import pickle
+import struct
+import sys
+import weakref
+
+import numpy as np
+import pytest
+
+from controllers import compiled
+from controllers.factory import make_controller
+from controllers.gravity import GravityCompensator
+from wheelchair_env.env import WheelchairEnv
+from wheelchair_env.faults import Dropout, gyro_noise_burst
+from wheelchair_env.push import PushStrokes
+from wheelchair_env.sensors import SensorConfig
+
+if not compiled.AVAILABLE and os.environ.get("WHEELCHAIR_TESTBED_REQUIRE_KERNEL") == "1":
+    raise RuntimeError("the controller kernel was not built, and "
+                       "WHEELCHAIR_TESTBED_REQUIRE_KERNEL=1")
+pytestmark = pytest.mark.skipif(not compiled.AVAILABLE,
+                                reason="the controller kernel was not built")
+
+
+def _bits(v):
+    """A comparable form of a state value: floats by their bits (NaN and -0.0 included)."""
+    if type(v) is float:
+        return struct.pack("<d", v)
+    if type(v) in (tuple, list):
+        return type(v).__name__, tuple(_bits(x) for x in v)
+    if v is None or type(v) in (bool, int, str):
+        return type(v).__name__, v
+    return "object", type(v).__name__  # configuration (filters, params): not stepped state
+
+
+def _parts(ctrl) -> dict:
+    pa = ctrl.assistance
+    parts = {"controller": ctrl, "observer": ctrl.observer, "assistance": pa,
+             "law": pa.law, "gate_law": ctrl.gate_law, "speed": ctrl.speed}
+    parts.update({f"compensator {i}": c for i, c in enumerate(ctrl.compensators)})
+    return {k: p for k, p in parts.items() if p is not None}
+
+
+def _state(ctrl) -> dict:
+    """Every attribute of every part (the controller's kernel and its switch left out)."""
+    return {name: {k: _bits(v) for k, v in vars(p).items() if k not in ("_kernel", "_use_kernel")}
+            for name, p in _parts(ctrl).items()}
+
+
+def _assert_same(fast, slow, where) -> None:
+    sf, ss = _state(fast), _state(slow)
+    for name in ss:
+        for key in ss[name]:
+            assert sf[name][key] == ss[name][key], (where, name, key)
+        assert list(sf[name]) == list(ss[name]), (where, name)
+    assert _bits(dataclasses.astuple(fast.record)) == _bits(dataclasses.astuple(slow.record)), \
+        where
+
+
+class _Counting:
+    """Wraps a kernel and counts the steps it ran itself (not handed back)."""
+
+    def __init__(self, kernel) -> None:
+        self.kernel, self.calls, self.ran = kernel, 0, 0
+
+    def __call__(self, observation):
+        self.calls += 1
+        out = self.kernel(observation)
+        self.ran += out is not None
+        return out
+
+
+def _pair(name: str, chair, dt: float, **params):
+    """(controller on the kernel with a counter, the same on the Python path), both reset."""
+    fast = make_controller(name, chair, dt, **params)
+    slow = make_controller(name, chair, dt, **params)
+    slow.kernel_in_use = False
+    assert fast.kernel_in_use and not slow.kernel_in_use
+    counter = fast._kernel = _Counting(fast._kernel)
+    return fast, slow, counter
+
+
+def _closed_loop(name: str, steps: int, seed: int = 0, options=None, params=None,
+                 **env_kwargs) -> tuple[_Counting, dict]:
+    """Run the env with the kernel's controller in the loop and the Python one beside it,
+    comparing torques and state after every step. Returns the counter and a tally of the
+    branches the Python controller took (from its record and its parts)."""
+    env = WheelchairEnv(**env_kwargs)
+    fast, slow, counter = _pair(name, env.chair, env.control_dt, **(params or {}))
+    peak = env.chair.peak_motor_torque_nm
+    obs, _ = env.reset(seed=seed, options=options)
+    tally = dict.fromkeys(("saturated", "gate", "speed_taper", "speed_zero", "gravity_clamp",
+                           "lateral_clamp"), 0)
+    for i in range(steps):
+        tf, ts = fast.torques(obs), slow.torques(obs)
+        assert _bits(tf) == _bits(ts), i
+        _assert_same(fast, slow, i)
+        rec = slow.record
+        tally["saturated"] += rec.saturated
+        tally["gate"] += min(rec.gate) < 1.0
+        tally["speed_taper"] += 0.0 < rec.speed_factor < 1.0
+        tally["speed_zero"] += rec.speed_factor == 0.0
+        for c in slow.compensators:
+            if isinstance(c, GravityCompensator):
+                tally["gravity_clamp"] += abs(c._u) == c._limit
+            else:
+                tally["lateral_clamp"] += abs(c._u) == c._peak
+        obs, _, term, trunc, _ = env.step(np.array(ts) / peak)
+        if term or trunc:
+            break
+    env.close()
+    return counter, tally
+
+
+STRONG = {"push": PushStrokes(peak_torque_nm=30.0)}
+
+
+@pytest.mark.parametrize(("name", "params", "env_kwargs", "options"), [
+    ("paper", {}, {"terrain": "flat"}, None),
+    ("paper", {}, {"terrain": "ramp", **STRONG}, None),
+    ("paper", {}, {"terrain": "step", **STRONG, "control_hz": 500.0}, None),
+    ("paper", {}, {"terrain": "cross_slope"}, None),
+    ("paper", {}, {"terrain": "ramp", "terrain_params": {"angle_deg": -4.8}},
+     {"initial_speed_m_s": 1.0}),
+    ("paper", {"law": "constant", "beta": 0.5}, {"terrain": "ramp", **STRONG}, None),
+    ("paper", {"stiffness_nm_rad": 20.0, "derivative_filter_s": 0.01,
+               "encoder_form": "paper"}, {"terrain": "ramp", "push": None}, None),
+    ("paper", {"anti_windup": False, "gate_compensators": False, "monotone_fade": False},
+     {"terrain": "step", **STRONG}, None),
+    ("paper", {"speed_limit": False, "lateral": False}, {"terrain": "course"}, None),
+    ("paper", {"gravity": False}, {"terrain": "cross_slope", **STRONG}, None),
+    ("conventional", {}, {"terrain": "flat"}, None),
+    ("conventional", {"alpha": 2.0}, {"terrain": "ramp", **STRONG}, None),
+    ("none", {}, {"terrain": "ramp"}, None),
+])
+def test_closed_loop_is_the_python_path_bit_for_bit(name, params, env_kwargs, options):
+    """Asserts the same torques and the same state in every part after every step of a 2.5 s
+    closed loop, for each named controller and set-ups that reach saturation (30 N·m strokes),
+    the speed taper (descent, flat with α = 3), the anti-windup (the curb), the gate (lifts),
+    Kd and the derivative filter, the constant-α gate law, and the encoder speed source; and
+    that the kernel ran all but the steps it must hand back (the first: the observer starts)."""
+    counter, _ = _closed_loop(name, 2500, params=params, options=options, **env_kwargs)
+    assert counter.calls > 100
+    assert counter.ran >= counter.calls - 1, (counter.ran, counter.calls)
+
+
+def test_the_runs_reach_the_branches_the_kernel_writes_out():
+    """Asserts that the closed loops above are not all on the easy path: over the strong-push
+    ramp, the curb and the flat run the Python controller saturated the motors, gated the
+    compensation, tapered and cut the assistance at the speed limit and clamped the gravity
+    compensation (so each of those branches was compared bit for bit)."""
+    total: dict[str, int] = {}
+    for kwargs, params, options in (
+            ({"terrain": "ramp", **STRONG}, {}, None),
+            ({"terrain": "step", **STRONG, "control_hz": 500.0}, {}, None),
+            ({"terrain": "flat"}, {}, {"initial_speed_m_s": 1.6}),
+    ):
+        counter, tally = _closed_loop("paper", 2500, params=params, options=options, **kwargs)
+        assert counter.ran >= counter.calls - 1
+        for k, v in tally.items():
+            total[k] = total.get(k, 0) + v
+    for k in ("saturated", "gate", "speed_taper", "speed_zero", "gravity_clamp"):
+        assert total[k] > 0, (k, total)
+
+
+def test_faults_hand_steps_back_and_resume():
+    """Asserts that a dropout (NaN gyro and encoder for 0.2 s) and the gyro noise burst give the
+    Python path's numbers: the kernel hands back the NaN steps (the missing-channel rules run
+    in Python) and runs the others, from the state those steps left."""
+    faults = (gyro_noise_burst(start_s=0.3), Dropout("gyro", 0.5, end_s=0.7),
+              Dropout("encoder", 1.0, end_s=1.1, index=0), Dropout("pushrim_torque", 1.3,
+                                                                   end_s=1.35))
+    counter, _ = _closed_loop("paper", 2000, terrain="ramp", sensors=SensorConfig(faults=faults),
+                              **STRONG)
+    handed_back = counter.calls - counter.ran
+    assert 340 <= handed_back <= 360, handed_back  # 200 + 100 + 50 NaN steps (+ the first)
+    assert counter.ran > 1500
+
+
+def _random_state(ctrl, rng) -> None:
+    """Write random state into every part (wide ranges: saturation, clamps, NaN estimates)."""
+    o = ctrl.observer
+    for k in ("omega_p", "omega_f", "theta_p", "theta_f", "d_p", "d_f", "omega_diff",
+              "theta_diff", "d_diff"):
+        setattr(o, k, float(rng.normal(0.0, rng.choice([0.01, 0.3, 3.0]))))
+    o.theta_p = float(rng.uniform(-0.3, 0.6))  # both sides of θtip
+    if rng.random() < 0.03:
+        setattr(o, rng.choice(["omega_p", "omega_f", "theta_f", "omega_diff"]), math.nan)
+    pa = ctrl.assistance
+    for k in ("_yl", "_yr", "_tl", "_tr"):
+        setattr(pa, k, float(rng.normal(0.0, 30.0)))
+    for c in ctrl.compensators:
+        for k, v in vars(c).items():
+            if type(v) is float and k.startswith(("_wn", "_thn", "_e_", "_r_prev", "_u", "_w_hat",
+                                                  "_k_term", "_d_term", "_d_before",
+                                                  "_th_hat")):
+                setattr(c, k, float(rng.normal(0.0, rng.choice([0.1, 2.0, 50.0]))))
+    ctrl._prev = (float(rng.normal(0.0, 30.0)), float(rng.normal(0.0, 30.0)))
+
+
+def _random_observation(rng) -> dict:
+    return {"encoder": rng.normal(0.0, 5.0, 2), "gyro": rng.normal(0.0, 1.0, 3),
+            "accelerometer": rng.normal(0.0, 3.0, 3),
+            "pushrim_torque": rng.normal(0.0, 25.0, 2) * (rng.random() < 0.8)}
+
+
+@pytest.mark.parametrize("params", [{}, {"law": "constant"}, {"stiffness_nm_rad": 50.0,
+                                                              "derivative_filter_s": 0.02},
+                                    {"anti_windup": False}])
+def test_random_states_match(params):
+    """Asserts the same torques and state as the Python path from 1500 random states and
+    observations each (both sides of the balance point, estimates up to tens of rad/s,
+    nominal models far from the estimates, NaN estimates), which reach every clamp and limit
+    more often than any run."""
+    env = WheelchairEnv()
+    base = make_controller("paper", env.chair, env.control_dt, **params)
+    base.torques(_random_observation(np.random.default_rng(0)))  # started
+    rng = np.random.default_rng(1)
+    ran = 0
+    for i in range(1500):
+        _random_state(base, rng)
+        fast, slow = copy.deepcopy(base), copy.deepcopy(base)
+        slow.kernel_in_use = False
+        assert fast.kernel_in_use
+        obs = _random_observation(rng)
+        before = _state(fast)
+        out = fast._kernel(obs)
+        if out is None:  # handed back: nothing written
+            assert _state(fast) == before, i
+            out = fast.torques(obs)
+        else:
+            ran += 1
+        assert _bits(out) == _bits(slow.torques(obs)), i
+        _assert_same(fast, slow, i)
+    assert ran > 1400
+
+
+def test_hands_back_unusual_steps_without_writing():
+    """Asserts that the kernel returns None and changes nothing for: a NaN or inf reading,
+    a float32 or wrongly shaped vector, a Mapping that is not a dict, a state value that is
+    not a float, a part reset on its own (other constants), and a method replaced on a part
+    after the kernel was built; and that the controller then takes the Python path."""
+    env = WheelchairEnv()
+    ctrl = make_controller("paper", env.chair, env.control_dt)
+    obs, _ = env.reset(seed=0)
+    ctrl.torques(obs)
+    kernel = ctrl._kernel
+    good = {k: np.array(v, dtype=float) for k, v in obs.items()}
+    assert kernel(good) is not None
+
+    def unchanged(o) -> None:
+        before = _state(ctrl)
+        assert kernel(o) is None
+        assert _state(ctrl) == before
+
+    for key, index, value in (("gyro", 1, math.nan), ("encoder", 0, math.inf),
+                              ("accelerometer", 0, -math.inf), ("pushrim_torque", 1, math.nan)):
+        bad = {k: v.copy() for k, v in good.items()}
+        bad[key][index] = value
+        unchanged(bad)
+    unchanged({**good, "gyro": good["gyro"].astype(np.float32)})
+    unchanged({**good, "encoder": good["encoder"][:1]})
+
+    class Obs(dict):
+        pass
+
+    unchanged(Obs(good))
+    ctrl.assistance._yl = 1  # an int: the Python path's arithmetic, not the kernel's
+    unchanged(good)
+    ctrl.assistance._yl = 0.0
+    assert kernel(good) is not None
+    ctrl.compensators[0].reset(env.chair, 0.002)  # a part reset alone: other constants
+    unchanged(good)
+    ctrl.reset(env.chair, env.control_dt)
+    ctrl.torques(good)
+    kernel = ctrl._kernel
+    assert kernel(good) is not None
+    calls = []
+    grav = ctrl.compensators[0]
+    original = grav.torque
+    grav.torque = lambda *a: calls.append(1) or original(*a)  # replaced on the instance
+    unchanged(good)
+    ctrl.torques(good)
+    assert calls == [1]  # the Python path ran it
+
+
+def test_set_ups_it_does_not_cover_run_the_python_path():
+    """Asserts that the time-varying filter, the disturbance form, a compensator or method
+    replaced before the reset and an int constant build no kernel (kernel_in_use False, the
+    reason given when it is asked for) while the default paper controller builds one."""
+    env = WheelchairEnv()
+    chair, dt = env.chair, env.control_dt
+    assert make_controller("paper", chair, dt).kernel_in_use
+    for params, reason in (({"mode": "time_varying"}, "time-varying"),
+                           ({"realisation": "disturbance"}, "disturbance form"),
+                           ({"law": "constant", "alpha_max": 2}, "not a float")):
+        ctrl = make_controller("paper", chair, dt, **params)
+        assert not ctrl.kernel_in_use
+        with pytest.raises(RuntimeError, match=reason):
+            ctrl.kernel_in_use = True
+    ctrl = make_controller("paper")
+    ctrl.compensators[0].torque = ctrl.compensators[0].torque
+    ctrl.reset(chair, dt)
+    assert not ctrl.kernel_in_use
+    assert "own torque" in compiled.unsupported(ctrl)
+    with pytest.raises(Exception, match="kernel_in_use"):
+        ctrl.kernel_in_use = "yes"
+
+
+def test_gate_setting_pickle_and_copies_keep_the_numbers():
+    """Asserts that switching gate_compensators between steps, pickling mid-run and deep
+    copies keep the kernel's numbers equal to the Python path's, with the kernel running."""
+    env = WheelchairEnv(terrain="ramp", **STRONG)
+    fast, slow, counter = _pair("paper", env.chair, env.control_dt)
+    peak = env.chair.peak_motor_torque_nm
+    obs, _ = env.reset(seed=2)
+    for i in range(1500):
+        if i in (300, 700):
+            fast.gate_compensators = slow.gate_compensators = not slow.gate_compensators
+            counter = fast._kernel = _Counting(fast._kernel)
+        if i == 1000:
+            fast = pickle.loads(pickle.dumps(fast))
+            assert fast.kernel_in_use
+            counter = fast._kernel = _Counting(fast._kernel)
+        t = fast.torques(obs)
+        assert _bits(t) == _bits(slow.torques(obs)), i
+        _assert_same(fast, slow, i)
+        obs, *_ = env.step(np.array(t) / peak)
+    assert counter.ran == counter.calls == 500
+
+
+def test_no_leaks():
+    """Asserts that a controller with its kernel is freed (the kernel holds the controller's
+    dict, which holds the kernel: a cycle the collector must see) and that 5000 steps leave
+    the allocated block count where it was (no reference leaked per step)."""
+    env = WheelchairEnv()
+    obs, _ = env.reset(seed=0)
+    ctrl = make_controller("paper", env.chair, env.control_dt)
+    ref = weakref.ref(ctrl)
+    for _ in range(10):
+        ctrl.torques(obs)
+    del ctrl
+    gc.collect()
+    assert ref() is None
+    ctrl = make_controller("paper", env.chair, env.control_dt)
+    ctrl.torques(obs)
+    torques = ctrl.torques
+    for _ in range(1000):
+        torques(obs)
+    gc.collect()
+    blocks = sys.getallocatedblocks()
+    for _ in range(5000):
+        torques(obs)
+    gc.collect()
+    assert sys.getallocatedblocks() - blocks < 50
