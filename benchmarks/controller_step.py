@@ -17,6 +17,10 @@ The env is timed twice: through ``gym.make``'s wrappers (what a Gymnasium user c
 unwrapped (``env.unwrapped.step``: the env and the controller alone, the ratio issue 3 asks
 for); the difference of the two lines is the wrappers' overhead per step.
 
+The paper controller runs its compiled step (``controllers/_paper_kernel.c``) where it was
+built; the lines marked "Python path" run the same controller with ``kernel_in_use = False``
+(the reference, and what runs without a C compiler).
+
 Timing: the minimum over ``--repeats`` runs of ``--steps`` steps (other processes on a shared
 machine only ever add time, so the minimum is the best estimate of the cost itself), and the
 median of the per-run ratios.
@@ -35,7 +39,7 @@ import gymnasium as gym
 import numpy as np
 
 from benchmarks.bare_replay import record_controls, replay_seconds, snapshot
-from controllers import as_policy, make_controller
+from controllers import as_policy, compiled, make_controller
 
 
 def _per_call(fn, n: int, repeats: int) -> float:
@@ -62,6 +66,16 @@ def _loop(env: gym.Env, stepper, policy: Callable | None) -> Callable[[], None]:
         def loop() -> None:
             state["obs"], *_ = step(policy(state["obs"]))
     return loop
+
+
+def _paper_policy(u, python: bool = False, **params) -> Callable:
+    """The paper controller as a policy for the unwrapped env ``u``; ``python``: with
+    ``kernel_in_use = False`` (the Python path)."""
+    ctrl = make_controller("paper", **params)
+    policy = as_policy(ctrl, u.chair, u.control_dt)
+    if python:
+        ctrl.kernel_in_use = False
+    return policy
 
 
 def _run(env: gym.Env, stepper, make_policy: Callable[[], Callable] | None, steps: int,
@@ -94,6 +108,8 @@ def main() -> None:
     env = gym.make("WheelchairSlope-v0", terrain="flat", push="default", control_hz=1000.0)
     u = env.unwrapped
     print(f"step kernel: {'compiled' if u.step_kernel_in_use else 'Python path (not built)'}")
+    print("controller kernel: "
+          + ("compiled" if compiled.AVAILABLE else "Python path (not built)"))
 
     rows = []
     for label, params, stepper in (
@@ -101,21 +117,26 @@ def main() -> None:
             ("env.step alone (unwrapped)", None, u),
             ("env + paper (gym.make wrappers)", {}, env),
             ("env + paper (unwrapped: issue 3)", {}, u),
+            ("env + paper (unwrapped, Python path)", {"python": True}, u),
             ("env + paper (filterpy, wrappers)", {"mode": "time_varying"}, env)):
-        make = (None if params is None else
-                lambda p=params: as_policy(make_controller("paper", **p), u.chair, u.control_dt))
-        t, bare, median = _run(env, stepper, make, *(slow if params else (n, rep)))
+        make = None if params is None else lambda p=params: _paper_policy(u, **p)
+        t, bare, median = _run(env, stepper, make, *(slow if "mode" in (params or {})
+                                                      else (n, rep)))
         rows.append((label, t, bare, median))
     bare = rows[1][2]  # the env-alone run's bare step: act()'s denominator
     obs = u.step(np.zeros(2))[0]  # the env-alone runs' state, one step on
     print(f"{'bare mj_step (env-alone run)':36s}: {bare * 1e6:8.1f} µs  (1.00×)")
     for name, params in (("none", {}), ("conventional", {}), ("paper", {}),
-                         ("paper", {"mode": "time_varying"})):
+                         ("paper", {"python": True}), ("paper", {"mode": "time_varying"})):
+        params = dict(params)
+        python = params.pop("python", False)
         ctrl = make_controller(name, **params)
         ctrl.reset(u.chair, u.control_dt)
+        if python:
+            ctrl.kernel_in_use = False
         ctrl.act(obs)
         t = _per_call(lambda c=ctrl: c.act(obs), *((200, 10) if params else (1000, 20)))
-        label = name + (" (filterpy)" if params else "")
+        label = name + (" (filterpy)" if params else " (Python path)" if python else "")
         print(f"act() {label:30s}: {t * 1e6:8.1f} µs  ({t / bare:5.2f}×)")
     for label, t, bare_t, median in rows:
         print(f"{label:36s}: {t * 1e6:8.1f} µs  ({t / bare_t:5.2f}× its bare {bare_t * 1e6:.1f}"

@@ -13,15 +13,22 @@
  * Anything unusual returns None *before* anything is written, and PaperController takes the
  * Python path for that step, from the same state: a reading that is not finite (the missing-
  * channel rules), a part that has not started (the first step), a state value that is not a
- * float, an observation that is not a dict of float64 vectors, a part's setup that changed
- * since the kernel was built (its configuration objects are checked by identity), or a part
- * whose instance dict gained an entry (a method replaced on the instance). The configuration
- * (gains, coefficients, limits) is read once, when the kernel is built at the controller's
- * reset, by controllers/compiled.py, which also decides which set-ups the kernel covers.
+ * float, an observation that is not a dict of float64 vectors, or any change to the set-up
+ * since the kernel was built. For that, each step walks every part's instance dict (the walk
+ * also collects the state values, so it costs less than looking them up): the same dict, the
+ * same keys in the same order, and every entry that is not stepped state the very object it
+ * was (a part reset on its own, a setting or a part replaced, an attribute added: all hand
+ * back), and each part's class still has the version tag it had (CPython gives a class a new
+ * one whenever an attribute of it or of a base changes: a method patched on the class). The
+ * configuration (gains, coefficients, limits) is read once, when the kernel is built at the
+ * controller's reset, by controllers/compiled.py, which also decides which set-ups the
+ * kernel covers.
  *
  * Bit for bit the Python path's numbers (tests/test_paper_kernel.py): the same IEEE operations
  * in the same order, compiled without floating-point contraction or fast-math (setup.py: no
- * fused multiply-add), libm's exp (what Python's math.exp calls), fabs and copysign.
+ * fused multiply-add), libm's exp (what Python's math.exp calls), fabs and copysign. (Which NaN
+ * an operation on two NaNs returns, sign and payload, follows the operand order each compiler
+ * chose; no finite value depends on it.)
  * Module state is static (one interpreter; the GIL is held throughout).
  */
 #define PY_SSIZE_T_CLEAN
@@ -43,6 +50,7 @@ enum {
     K_THETA_PREV, K_W, K_PERIODS, K_A, K_RADIUS,                       /* speed sources */
     K_WN, K_THN, K_E_PREV, K_R_PREV, K_U, K_W_HAT, K_K_TERM, K_E_BEFORE, K_D_TERM,
     K_D_BEFORE, K_PN, K_TH_HAT,                                        /* compensators */
+    K_KERNEL, K_USE_KERNEL,                                            /* controller */
     N_KEYS
 };
 
@@ -55,11 +63,11 @@ static const char *KEY_NAMES[N_KEYS] = {
     "theta_tip",
     "_theta_prev", "_w", "_periods", "_a", "_radius",
     "_wn", "_thn", "_e_prev", "_r_prev", "_u", "_w_hat", "_k_term", "_e_before", "_d_term",
-    "_d_before", "_pn", "_th_hat"};
+    "_d_before", "_pn", "_th_hat", "_kernel", "_use_kernel"};
 
 static PyObject *keys[N_KEYS];
 
-/* the parts, in this order; a part the controller does not have is NULL */
+/* the parts, in this order; a part the controller does not have is not walked */
 enum { P_CTRL, P_OBS, P_ASSIST, P_LAW, P_GATE, P_SPEED, P_COMP0, P_COMP1, N_PARTS };
 static const char *PART_NAMES[N_PARTS] = {"controller", "observer", "assistance", "law",
                                           "gate_law", "speed", "compensator 0",
@@ -69,6 +77,22 @@ enum { LAW_CONSTANT, LAW_PHASE_PLANE };
 enum { SPEED_OBSERVER, SPEED_ENCODER };
 enum { COMP_GRAVITY, COMP_LATERAL };
 
+/* The state entries of each kind of part: what a step reads or writes (the controller's own
+ * kernel and its switch are left alone). Every other entry of a part's dict is its
+ * configuration, checked by identity at every step. */
+static const int STATE_CTRL[] = {K_PREV, K_V, K_LAST, K_KERNEL, K_USE_KERNEL, -1};
+static const int STATE_OBS[] = {K_OMEGA_P, K_OMEGA_F, K_THETA_P, K_THETA_F, K_D_P, K_D_F,
+                                K_OMEGA_DIFF, K_THETA_DIFF, K_D_DIFF, K_STARTED, K_VALID, -1};
+static const int STATE_ASSIST[] = {K_YL, K_YR, K_TL, K_TR, K_ALPHA, K_SAFETY, K_SPEED_FACTOR,
+                                   -1};
+static const int STATE_LAW[] = {K_SAFETY, -1};
+static const int STATE_NONE[] = {-1};
+static const int STATE_ENCODER[] = {K_THETA_PREV, K_W, K_PERIODS, -1};
+static const int STATE_GRAVITY[] = {K_WN, K_THN, K_E_PREV, K_R_PREV, K_U, K_W_HAT, K_K_TERM,
+                                    K_E_BEFORE, K_D_TERM, K_D_BEFORE, K_STARTED, -1};
+static const int STATE_LATERAL[] = {K_WN, K_THN, K_R_PREV, K_U, K_W_HAT, K_TH_HAT, K_STARTED,
+                                    -1};
+
 typedef struct {
     int kind, speed_cut, anti_windup;
     double pn[4];                    /* (a, c, gω, gθ) of the nominal model */
@@ -77,16 +101,26 @@ typedef struct {
     double deadband;                 /* lateral */
 } Comp;
 
+/* One part: its instance dict as it was when the kernel was built, entry by entry. */
+typedef struct {
+    PyObject *obj, *dict;            /* owned; NULL where the part is absent */
+    Py_ssize_t n;                    /* entries */
+    PyObject **key;                  /* n keys, in the dict's order (owned) */
+    PyObject **value;                /* n configuration values (owned), NULL at state entries */
+    signed char *slot;               /* n: the K_ key of a state entry, -1 for configuration */
+    PyObject *cur[N_KEYS];           /* this step's state values (borrowed, by K_ key) */
+} Part;
+
+#define MAX_TYPES 12
+
 typedef struct {
     PyObject_HEAD
-    PyObject *dict[N_PARTS];         /* the parts' instance dicts (owned) */
-    /* per part, the entry of its dict that holds a configuration object its reset replaces
-     * (the observer's gains, the lags, θtip, the speed source's constant, the nominal
-     * models), and that object, owned: checked by identity at every step, since a part
-     * reset on its own (another chair or period) has other constants; -1/NULL where none */
-    int marker_key[N_PARTS];
-    PyObject *marker[N_PARTS];
-    Py_ssize_t size[N_PARTS];        /* each dict's size when built */
+    Part part[N_PARTS];
+    /* the classes whose methods the kernel stands for, with their version tags when built
+     * (CPython gives a class a new tag whenever an attribute of it or of a base changes) */
+    PyObject *types[MAX_TYPES];      /* owned */
+    unsigned int tag[MAX_TYPES];
+    int n_types;
     PyObject *nan, *all_valid;       /* the Python path's NaN and _ALL_VALID objects (owned) */
     int has_observer, law, has_gate_law, has_limit, speed, gate_on, monotone, has_safety;
     int n_comp;
@@ -100,11 +134,25 @@ typedef struct {
     Comp comp[2];
 } PaperKernel;
 
-static void clear(PaperKernel *self) {
-    for (int i = 0; i < N_PARTS; i++) {
-        Py_CLEAR(self->dict[i]);
-        Py_CLEAR(self->marker[i]);
+static void clear_part(Part *p) {
+    for (Py_ssize_t j = 0; j < p->n; j++) {
+        Py_XDECREF(p->key[j]);
+        Py_XDECREF(p->value[j]);
     }
+    PyMem_Free(p->key);
+    PyMem_Free(p->value);
+    PyMem_Free(p->slot);
+    p->key = p->value = NULL;
+    p->slot = NULL;
+    p->n = 0;
+    Py_CLEAR(p->obj);
+    Py_CLEAR(p->dict);
+}
+
+static void clear(PaperKernel *self) {
+    for (int i = 0; i < N_PARTS; i++) clear_part(&self->part[i]);
+    for (int i = 0; i < self->n_types; i++) Py_CLEAR(self->types[i]);
+    self->n_types = 0;
     Py_CLEAR(self->nan);
     Py_CLEAR(self->all_valid);
 }
@@ -113,9 +161,15 @@ static void clear(PaperKernel *self) {
  * type takes part in garbage collection. */
 static int PaperKernel_traverse(PaperKernel *self, visitproc visit, void *arg) {
     for (int i = 0; i < N_PARTS; i++) {
-        Py_VISIT(self->dict[i]);
-        Py_VISIT(self->marker[i]);
+        Part *p = &self->part[i];
+        Py_VISIT(p->obj);
+        Py_VISIT(p->dict);
+        for (Py_ssize_t j = 0; j < p->n; j++) {
+            Py_VISIT(p->key[j]);
+            Py_VISIT(p->value[j]);
+        }
     }
+    for (int i = 0; i < self->n_types; i++) Py_VISIT(self->types[i]);
     Py_VISIT(self->nan);
     Py_VISIT(self->all_valid);
     return 0;
@@ -130,6 +184,55 @@ static void PaperKernel_dealloc(PaperKernel *self) {
     PyObject_GC_UnTrack(self);
     clear(self);
     Py_TYPE(self)->tp_free((PyObject *)self);
+}
+
+/* Record `obj`'s dict entry by entry: the entries named in `state` (which must all be there)
+ * as state, every other as configuration. */
+static int setup_part(Part *p, PyObject *obj, const int *state, const char *name) {
+    PyObject *d = PyObject_GenericGetDict(obj, NULL);
+    if (d == NULL) return -1;
+    p->obj = Py_NewRef(obj);
+    p->dict = d;
+    if (!PyDict_CheckExact(d)) {
+        PyErr_Format(PyExc_TypeError, "the %s's __dict__ is not a dict", name);
+        return -1;
+    }
+    Py_ssize_t n = PyDict_GET_SIZE(d), pos = 0, j = 0;
+    p->key = PyMem_Calloc(n + 1, sizeof(PyObject *));
+    p->value = PyMem_Calloc(n + 1, sizeof(PyObject *));
+    p->slot = PyMem_Calloc(n + 1, 1);
+    if (p->key == NULL || p->value == NULL || p->slot == NULL) {
+        PyErr_NoMemory();
+        return -1;
+    }
+    p->n = n;
+    int seen[N_KEYS] = {0};
+    PyObject *key, *value;
+    while (PyDict_Next(d, &pos, &key, &value) && j < n) {
+        p->key[j] = Py_NewRef(key);
+        int s = -1;
+        for (const int *q = state; *q >= 0; q++) {
+            if (key == keys[*q]
+                || (PyUnicode_Check(key) && PyUnicode_Compare(key, keys[*q]) == 0)) {
+                s = *q;
+                break;
+            }
+        }
+        p->slot[j] = (signed char)s;
+        if (s < 0)
+            p->value[j] = Py_NewRef(value);
+        else
+            seen[s] = 1;
+        j++;
+    }
+    for (const int *q = state; *q >= 0; q++) {
+        if (!seen[*q]) {
+            PyErr_Format(PyExc_ValueError, "the %s has no %s (not reset?)", name,
+                         KEY_NAMES[*q]);
+            return -1;
+        }
+    }
+    return 0;
 }
 
 /* ---- configuration (read once) -------------------------------------------------------- */
@@ -206,22 +309,27 @@ static int read_comp(PyObject *cfg, int i, Comp *c) {
     return 0;
 }
 
-/* PaperKernel(parts, config, nan, all_valid)
- *   parts: 8 objects or None, in the order of PART_NAMES (their __dict__s are used);
+/* PaperKernel(parts, types, config, nan, all_valid)
+ *   parts: 8 objects or None, in the order of PART_NAMES (their __dict__s are walked);
+ *   types: the objects whose classes' version tags are checked at every step;
  *   config: a dict of the constants (controllers/compiled.py writes it);
  *   nan, all_valid: the objects the Python path stores for an unknown speed and all channels
  *   valid. A failed (re)build leaves the kernel as it was. */
 static int PaperKernel_init(PaperKernel *self, PyObject *args, PyObject *kwds) {
-    PyObject *parts, *cfg, *nan, *all_valid;
+    PyObject *parts, *types, *cfg, *nan, *all_valid;
     if (kwds != NULL && PyDict_GET_SIZE(kwds) > 0) {
         PyErr_SetString(PyExc_TypeError, "PaperKernel takes positional arguments only");
         return -1;
     }
-    if (!PyArg_ParseTuple(args, "O!O!O!O!", &PyTuple_Type, &parts, &PyDict_Type, &cfg,
-                          &PyFloat_Type, &nan, &PyLong_Type, &all_valid))
+    if (!PyArg_ParseTuple(args, "O!O!O!O!O!", &PyTuple_Type, &parts, &PyTuple_Type, &types,
+                          &PyDict_Type, &cfg, &PyFloat_Type, &nan, &PyLong_Type, &all_valid))
         return -1;
     if (PyTuple_GET_SIZE(parts) != N_PARTS) {
         PyErr_Format(PyExc_ValueError, "parts must have %d items", N_PARTS);
+        return -1;
+    }
+    if (PyTuple_GET_SIZE(types) > MAX_TYPES) {
+        PyErr_Format(PyExc_ValueError, "types must have at most %d items", MAX_TYPES);
         return -1;
     }
     PaperKernel k;
@@ -275,9 +383,14 @@ static int PaperKernel_init(PaperKernel *self, PyObject *args, PyObject *kwds) {
     for (int i = 0; i < k.n_comp; i++)
         if (read_comp(cfg, i, &k.comp[i]) < 0) return -1;
 
-    /* the parts that must be present */
+    /* the parts that must be present, and the state entries of each */
     int need[N_PARTS] = {1, k.has_observer, 1, k.law == LAW_PHASE_PLANE, k.has_gate_law,
                          k.has_limit, k.n_comp > 0, k.n_comp > 1};
+    const int *state[N_PARTS] = {
+        STATE_CTRL, STATE_OBS, STATE_ASSIST, STATE_LAW, STATE_LAW,
+        k.speed == SPEED_ENCODER ? STATE_ENCODER : STATE_NONE,
+        k.comp[0].kind == COMP_GRAVITY ? STATE_GRAVITY : STATE_LATERAL,
+        k.comp[1].kind == COMP_GRAVITY ? STATE_GRAVITY : STATE_LATERAL};
     for (int i = 0; i < N_PARTS; i++) {
         PyObject *part = PyTuple_GET_ITEM(parts, i);
         if (!need[i]) continue;
@@ -286,31 +399,28 @@ static int PaperKernel_init(PaperKernel *self, PyObject *args, PyObject *kwds) {
                          PART_NAMES[i]);
             goto fail;
         }
-        PyObject *d = PyObject_GenericGetDict(part, NULL);
-        if (d == NULL) goto fail;
-        if (!PyDict_CheckExact(d)) {
-            Py_DECREF(d);
-            PyErr_Format(PyExc_TypeError, "the %s's __dict__ is not a dict", PART_NAMES[i]);
-            goto fail;
+        for (int m = 0; m < i; m++) { /* one object as two parts: its state read twice */
+            if (k.part[m].obj == part) {
+                PyErr_Format(PyExc_ValueError, "the %s is also the %s", PART_NAMES[i],
+                             PART_NAMES[m]);
+                goto fail;
+            }
         }
-        k.dict[i] = d;
-        k.size[i] = PyDict_GET_SIZE(d);
+        if (setup_part(&k.part[i], part, state[i], PART_NAMES[i]) < 0) goto fail;
     }
-    int speed_key = k.speed == SPEED_ENCODER ? K_A : K_RADIUS;
-    int marker_key[N_PARTS] = {-1, K_MEAN_GAIN, K_LAG, K_THETA_TIP, K_THETA_TIP, speed_key,
-                               K_PN, K_PN};
-    for (int i = 0; i < N_PARTS; i++) {
-        k.marker_key[i] = -1;
-        if (k.dict[i] == NULL || marker_key[i] < 0) continue;
-        PyObject *m = PyDict_GetItemWithError(k.dict[i], keys[marker_key[i]]);
-        if (m == NULL) {
-            if (!PyErr_Occurred())
-                PyErr_Format(PyExc_ValueError, "the %s has no %s (not reset?)", PART_NAMES[i],
-                             KEY_NAMES[marker_key[i]]);
+    for (Py_ssize_t i = 0; i < PyTuple_GET_SIZE(types); i++) {
+        PyObject *obj = PyTuple_GET_ITEM(types, i);
+        /* an attribute lookup through the class gives it a version tag if it had none */
+        PyObject *cls = PyObject_GetAttrString(obj, "__class__");
+        if (cls == NULL) goto fail;
+        Py_DECREF(cls);
+        PyTypeObject *t = Py_TYPE(obj);
+        if (t->tp_version_tag == 0) {
+            PyErr_Format(PyExc_ValueError, "class %s has no version tag", t->tp_name);
             goto fail;
         }
-        k.marker_key[i] = marker_key[i];
-        k.marker[i] = Py_NewRef(m);
+        k.types[k.n_types] = Py_NewRef((PyObject *)t);
+        k.tag[k.n_types++] = t->tp_version_tag;
     }
     k.nan = Py_NewRef(nan);
     k.all_valid = Py_NewRef(all_valid);
@@ -320,30 +430,46 @@ static int PaperKernel_init(PaperKernel *self, PyObject *args, PyObject *kwds) {
            sizeof(PaperKernel) - sizeof(PyObject));
     return 0;
 fail:
-    for (int i = 0; i < N_PARTS; i++) {
-        Py_XDECREF(k.dict[i]);
-        Py_XDECREF(k.marker[i]);
-    }
+    clear(&k);
     return -1;
 }
 
 /* ---- per-step helpers ----------------------------------------------------------------- */
 #define BAIL 1 /* take the Python path (no exception set) */
 
-/* A float state value: 0, BAIL (missing, not an exact float) or -1 (error). */
-static inline int get(PyObject *d, int key, double *out) {
-    PyObject *v = PyDict_GetItemWithError(d, keys[key]);
-    if (v == NULL) return PyErr_Occurred() ? -1 : BAIL;
+/* A float state value: 0, or BAIL when it is not an exact float. */
+static inline int get(const Part *p, int key, double *out) {
+    PyObject *v = p->cur[key];
     if (!PyFloat_CheckExact(v)) return BAIL;
     *out = PyFloat_AS_DOUBLE(v);
     return 0;
 }
 
-/* BAIL unless d[key] is True (a part that has started). */
-static inline int started(PyObject *d) {
-    PyObject *v = PyDict_GetItemWithError(d, keys[K_STARTED]);
-    if (v == NULL) return PyErr_Occurred() ? -1 : BAIL;
-    return v == Py_True ? 0 : BAIL;
+/* BAIL unless the part has started (its _started is True). */
+static inline int started(const Part *p) { return p->cur[K_STARTED] == Py_True ? 0 : BAIL; }
+
+/* Walk the part's dict: BAIL unless it is the same dict with the same keys in the same order
+ * and every configuration entry the same object; the state entries into cur. */
+static inline int walk(Part *p) {
+    PyObject *d = p->dict;
+    if (PyDict_GET_SIZE(d) != p->n) return BAIL;
+    PyObject *now = PyObject_GenericGetDict(p->obj, NULL); /* __dict__ not replaced */
+    if (now == NULL) return -1;
+    Py_DECREF(now);
+    if (now != d) return BAIL;
+    Py_ssize_t pos = 0, j = 0;
+    PyObject *key, *value;
+    while (PyDict_Next(d, &pos, &key, &value)) {
+        if (j >= p->n || key != p->key[j]) return BAIL;
+        int s = p->slot[j];
+        if (s < 0) {
+            if (value != p->value[j]) return BAIL;
+        } else {
+            p->cur[s] = value;
+        }
+        j++;
+    }
+    return 0;
 }
 
 static inline int put(PyObject *d, int key, double value) {
@@ -362,7 +488,7 @@ static inline int put_obj(PyObject *d, int key, PyObject *v) {
 static inline int vector(PyObject *obs, int key, Py_ssize_t n, char **data, npy_intp *stride) {
     PyObject *v = PyDict_GetItemWithError(obs, keys[key]);
     if (v == NULL) return PyErr_Occurred() ? -1 : BAIL;
-    if (!PyArray_Check(v)) return BAIL;
+    if (!PyArray_CheckExact(v)) return BAIL; /* a subclass (masked array) may mean more */
     PyArrayObject *a = (PyArrayObject *)v;
     if (PyArray_TYPE(a) != NPY_DOUBLE || !PyArray_ISNOTSWAPPED(a) || !PyArray_ISALIGNED(a)
         || PyArray_NDIM(a) != 1 || PyArray_DIM(a, 0) != n)
@@ -397,7 +523,7 @@ typedef struct {
     double wn, thn, e_prev, r_prev, u, w_hat, k_term, e_before, d_term, d_before, th_hat;
 } CompState;
 
-static int load_comp(PyObject *d, const Comp *c, CompState *s) {
+static int load_comp(const Part *d, const Comp *c, CompState *s) {
     int rc;
     if ((rc = started(d)) || (rc = get(d, K_WN, &s->wn)) || (rc = get(d, K_THN, &s->thn))
         || (rc = get(d, K_R_PREV, &s->r_prev)) || (rc = get(d, K_U, &s->u))
@@ -414,7 +540,7 @@ static int load_comp(PyObject *d, const Comp *c, CompState *s) {
     return 0;
 }
 
-static int store_comp(PyObject *d, const Comp *c, const CompState *s) {
+static int store_comp(PyObject *d, const Comp *c, const CompState *s) { /* d: the dict */
     if (put(d, K_WN, s->wn) < 0 || put(d, K_THN, s->thn) < 0 || put(d, K_R_PREV, s->r_prev) < 0
         || put(d, K_U, s->u) < 0 || put(d, K_W_HAT, s->w_hat) < 0)
         return -1;
@@ -567,24 +693,16 @@ static PyObject *PaperKernel_call(PaperKernel *self, PyObject *args, PyObject *k
         return NULL;
     }
     if (!PyArg_ParseTuple(args, "O", &observation)) return NULL;
-    if (self->dict[P_CTRL] == NULL) {
+    if (self->part[P_CTRL].obj == NULL) {
         PyErr_SetString(PyExc_RuntimeError, "PaperKernel was never initialised");
         return NULL;
     }
     if (!PyDict_CheckExact(observation)) Py_RETURN_NONE;
-    /* unchanged set-up: every part's dict as large as when built, its constants the same */
-    for (int i = 0; i < N_PARTS; i++) {
-        PyObject *d = self->dict[i];
-        if (d == NULL) continue;
-        if (PyDict_GET_SIZE(d) != self->size[i]) Py_RETURN_NONE;
-        if (self->marker[i] != NULL) {
-            PyObject *m = PyDict_GetItemWithError(d, keys[self->marker_key[i]]);
-            if (m != self->marker[i]) {
-                if (m == NULL && PyErr_Occurred()) return NULL;
-                Py_RETURN_NONE;
-            }
-        }
-    }
+    /* an unchanged set-up: no class modified, every part's dict the same but for its state */
+    for (int i = 0; i < self->n_types; i++)
+        if (((PyTypeObject *)self->types[i])->tp_version_tag != self->tag[i]) Py_RETURN_NONE;
+    for (int i = 0; i < N_PARTS; i++)
+        if (self->part[i].obj != NULL) TRY(walk(&self->part[i]));
 
     /* measurements.read_signals (finite readings only) */
     char *g_, *e_, *a_, *p_;
@@ -600,31 +718,28 @@ static PyObject *PaperKernel_call(PaperKernel *self, PyObject *args, PyObject *k
     s = pl + pr;
     if (s - s != 0.0) Py_RETURN_NONE;
 
-    PyObject *dc = self->dict[P_CTRL], *dobs = self->dict[P_OBS], *da = self->dict[P_ASSIST];
+    const Part *pc = &self->part[P_CTRL], *po = &self->part[P_OBS], *pa = &self->part[P_ASSIST];
+    PyObject *dc = pc->dict, *dobs = po->dict, *da = pa->dict;
     /* the observer: KalmanObserver.step_values, steady-state, every channel valid */
     double wp = 0, wf = 0, tp = 0, tf = 0, dp = 0, df = 0, wd = 0, thd = 0, dd = 0;
     if (self->has_observer) {
-        PyObject *prev = PyDict_GetItemWithError(dc, keys[K_PREV]);
-        if (prev == NULL) {
-            if (PyErr_Occurred()) return NULL;
-            Py_RETURN_NONE;
-        }
+        PyObject *prev = pc->cur[K_PREV];
         if (!PyTuple_CheckExact(prev) || PyTuple_GET_SIZE(prev) != 2
             || !PyFloat_CheckExact(PyTuple_GET_ITEM(prev, 0))
             || !PyFloat_CheckExact(PyTuple_GET_ITEM(prev, 1)))
             Py_RETURN_NONE;
         double tl = pl + PyFloat_AS_DOUBLE(PyTuple_GET_ITEM(prev, 0));
         double tr = pr + PyFloat_AS_DOUBLE(PyTuple_GET_ITEM(prev, 1));
-        TRY(started(dobs));
-        TRY(get(dobs, K_OMEGA_P, &wp));
-        TRY(get(dobs, K_OMEGA_F, &wf));
-        TRY(get(dobs, K_THETA_P, &tp));
-        TRY(get(dobs, K_THETA_F, &tf));
-        TRY(get(dobs, K_D_P, &dp));
-        TRY(get(dobs, K_D_F, &df));
-        TRY(get(dobs, K_OMEGA_DIFF, &wd));
-        TRY(get(dobs, K_THETA_DIFF, &thd));
-        TRY(get(dobs, K_D_DIFF, &dd));
+        TRY(started(po));
+        TRY(get(po, K_OMEGA_P, &wp));
+        TRY(get(po, K_OMEGA_F, &wf));
+        TRY(get(po, K_THETA_P, &tp));
+        TRY(get(po, K_THETA_F, &tf));
+        TRY(get(po, K_D_P, &dp));
+        TRY(get(po, K_D_F, &df));
+        TRY(get(po, K_OMEGA_DIFF, &wd));
+        TRY(get(po, K_THETA_DIFF, &thd));
+        TRY(get(po, K_D_DIFF, &dd));
         double u = tl + tr, ud = 0.5 * (tl - tr);
         double enc_mean = 0.5 * (el + er), enc_diff = 0.5 * (el - er);
         const double *c = self->mean_coef;
@@ -658,7 +773,8 @@ static PyObject *PaperKernel_call(PaperKernel *self, PyObject *args, PyObject *k
     /* the speed source */
     double v = NAN, enc_theta = 0.0, enc_w = 0.0;
     int enc_first = 0;
-    PyObject *dsp = self->dict[P_SPEED];
+    const Part *ps_ = &self->part[P_SPEED];
+    PyObject *dsp = ps_->dict;
     if (self->has_limit) {
         if (self->speed == SPEED_OBSERVER) {
             v = self->radius * wf;
@@ -666,17 +782,15 @@ static PyObject *PaperKernel_call(PaperKernel *self, PyObject *args, PyObject *k
             double theta = 0.5 * (el + er);
             if (theta - theta != 0.0) Py_RETURN_NONE;
             double prev;
-            TRY(get(dsp, K_THETA_PREV, &prev));
-            TRY(get(dsp, K_W, &enc_w));
-            PyObject *np_ = PyDict_GetItemWithError(dsp, keys[K_PERIODS]);
-            if (np_ == NULL) {
-                if (PyErr_Occurred()) return NULL;
-                Py_RETURN_NONE;
-            }
+            TRY(get(ps_, K_THETA_PREV, &prev));
+            TRY(get(ps_, K_W, &enc_w));
+            PyObject *np_ = ps_->cur[K_PERIODS];
             if (!PyLong_CheckExact(np_)) Py_RETURN_NONE;
-            long periods = PyLong_AsLong(np_);
+            int overflow = 0;
+            long long periods = PyLong_AsLongLongAndOverflow(np_, &overflow);
             if (periods == -1 && PyErr_Occurred()) return NULL;
-            if (periods < 1 || periods > (1L << 52)) Py_RETURN_NONE;
+            /* a count Python's int * float converts exactly, else the Python path */
+            if (overflow || periods < 1 || periods > (1LL << 52)) Py_RETURN_NONE;
             enc_theta = theta;
             if (prev != prev) {
                 enc_w = 0.0;
@@ -693,10 +807,10 @@ static PyObject *PaperKernel_call(PaperKernel *self, PyObject *args, PyObject *k
 
     /* the assistance: PowerAssist.torque */
     double yl, yr, ptl, ptr;
-    TRY(get(da, K_YL, &yl));
-    TRY(get(da, K_YR, &yr));
-    TRY(get(da, K_TL, &ptl));
-    TRY(get(da, K_TR, &ptr));
+    TRY(get(pa, K_YL, &yl));
+    TRY(get(pa, K_YR, &yr));
+    TRY(get(pa, K_TL, &ptl));
+    TRY(get(pa, K_TR, &ptr));
     const double *lag = self->lag; /* deadband, a_rise, b_rise, a_fall, b_fall */
     double db = lag[0];
     int rise_l = (pl > db || pl < -db) && pl * (pl - yl) > 0.0;
@@ -734,7 +848,7 @@ static PyObject *PaperKernel_call(PaperKernel *self, PyObject *args, PyObject *k
     double sl = 0.0, sr = 0.0;
     for (int i = 0; i < self->n_comp; i++) {
         const Comp *c = &self->comp[i];
-        TRY(load_comp(self->dict[P_COMP0 + i], c, &cs[i]));
+        TRY(load_comp(&self->part[P_COMP0 + i], c, &cs[i]));
         if (c->kind == COMP_GRAVITY)
             gravity_torque(c, &cs[i], wf, tf, pl, pr, al, ar, &ct[i][0], &ct[i][1]);
         else
@@ -816,14 +930,14 @@ static PyObject *PaperKernel_call(PaperKernel *self, PyObject *args, PyObject *k
     }
     if (put(da, K_YL, yl) < 0 || put(da, K_YR, yr) < 0 || put(da, K_ALPHA, alpha) < 0)
         return NULL;
-    if (self->law == LAW_PHASE_PLANE && put(self->dict[P_LAW], K_SAFETY, law_safety) < 0)
+    if (self->law == LAW_PHASE_PLANE && put(self->part[P_LAW].dict, K_SAFETY, law_safety) < 0)
         return NULL;
     if (put(da, K_SAFETY, pa_safety) < 0) return NULL;
     if (self->has_limit && put(da, K_SPEED_FACTOR, g) < 0) return NULL;
     if (put(da, K_TL, al) < 0 || put(da, K_TR, ar) < 0) return NULL;
     for (int i = 0; i < self->n_comp; i++)
-        if (store_comp(self->dict[P_COMP0 + i], &self->comp[i], &cs[i]) < 0) return NULL;
-    if (gate_evaluated && put(self->dict[P_GATE], K_SAFETY, gate_safety) < 0) return NULL;
+        if (store_comp(self->part[P_COMP0 + i].dict, &self->comp[i], &cs[i]) < 0) return NULL;
+    if (gate_evaluated && put(self->part[P_GATE].dict, K_SAFETY, gate_safety) < 0) return NULL;
 
     /* _prev = out = (cl, cr); _last = (push_missing, assist, comps, gl, hl, gr, hr, saturated) */
     PyObject *out = pair(cl, cr);

@@ -18,17 +18,21 @@ controller's reset):
   direct form or a :class:`~controllers.lateral.LateralCompensator`; the gate law none or a
   :class:`~controllers.assistance.PhasePlaneRatio`.
 
-These are the exact classes (a subclass may change any method), with none of the methods the
-kernel stands for replaced, on the class or the instance, and every constant a float. Anything
-else (the time-varying filter, the disturbance form, a user's compensator) runs the Python
-path. So does any step the kernel hands back: a reading that is not finite, the first step,
-a part reset on its own or given a new attribute (``_paper_kernel.c``).
+These are the exact classes (a subclass may change any method), with none of the methods or
+module functions the kernel stands for replaced, every constant a float and every flag a
+bool, each part a separate object. Anything else (the time-varying filter, the disturbance
+form, a user's compensator) runs the Python path. So does any step the kernel hands back
+(``_paper_kernel.c``): a reading that is not finite, the first step, a state value that is not
+a float, or any change since the build to a part's configuration (any attribute other than
+its stepped state replaced, added or removed, e.g. a part reset on its own or a setting
+changed) or to one of the classes.
 """
 
 from __future__ import annotations
 
 import inspect
 
+from controllers import assistance as _assistance
 from controllers import composed as _composed
 from controllers import observer as _observer
 from controllers.assistance import AssistSpeedLimit, ConstantRatio, PhasePlaneRatio, PowerAssist
@@ -66,6 +70,10 @@ _METHODS = {
 }
 _ORIGINAL = {cls: {name: inspect.getattr_static(cls, name) for name in names}
              for cls, names in _METHODS.items()}
+#: The module-level functions the Python path calls at every step, as imported.
+_FUNCTIONS = ((_composed, "read_signals"), (_composed, "_delivered"),
+              (_assistance, "alpha_law"))
+_ORIGINAL_FUNCTIONS = tuple(getattr(m, name) for m, name in _FUNCTIONS)
 
 
 def _replaced(part) -> str:
@@ -101,6 +109,12 @@ def _floats(values, what: str, n: int) -> tuple[float, ...]:
     return values
 
 
+def _flag(value, what: str) -> int:
+    if type(value) is not bool:
+        raise _UnsupportedError(f"{what} is {value!r}, not a bool")
+    return int(value)
+
+
 def _check(part, classes) -> None:
     if type(part) not in classes:
         raise _UnsupportedError(f"{type(part).__name__} is not one of "
@@ -110,8 +124,9 @@ def _check(part, classes) -> None:
         raise _UnsupportedError(why)
 
 
-def _configuration(ctrl) -> tuple[tuple, dict]:
-    """(parts, config) for :class:`PaperKernel`, or raise :class:`_UnsupportedError`."""
+def _configuration(ctrl) -> tuple[tuple, tuple, dict]:
+    """(parts, objects whose classes are checked, config) for :class:`PaperKernel`, or raise
+    :class:`_UnsupportedError`."""
     if type(ctrl) is not _composed.PaperController:
         raise _UnsupportedError(f"{type(ctrl).__name__} is not PaperController")
     why = _replaced(ctrl)
@@ -119,10 +134,11 @@ def _configuration(ctrl) -> tuple[tuple, dict]:
         raise _UnsupportedError(why)
     if ctrl._chair is None:
         raise _UnsupportedError("the controller was not reset")
+    for (module, name), original in zip(_FUNCTIONS, _ORIGINAL_FUNCTIONS, strict=True):
+        if getattr(module, name) is not original:
+            raise _UnsupportedError(f"{module.__name__}.{name} was replaced")
     cfg: dict = {"peak": _float(ctrl._peak, "peak motor torque")}
-    if type(ctrl.gate_compensators) is not bool:
-        raise _UnsupportedError("gate_compensators is not a bool")
-    cfg["gate_on"] = int(ctrl.gate_compensators)
+    cfg["gate_on"] = _flag(ctrl.gate_compensators, "gate_compensators")
 
     obs = ctrl.observer
     cfg["has_observer"] = int(obs is not None)
@@ -141,9 +157,9 @@ def _configuration(ctrl) -> tuple[tuple, dict]:
     _check(law, tuple(_LAW))
     cfg["law"] = _LAW[type(law)]
     cfg["lag"] = _floats(pa._lag, "lag coefficients", 5)
-    cfg["monotone"] = int(pa._monotone is True)
-    if type(pa._monotone) is not bool or pa._has_safety is not hasattr(law, "safety"):
-        raise _UnsupportedError("the assistance's flags changed")
+    cfg["monotone"] = _flag(pa._monotone, "monotone_fade")
+    if pa._has_safety is not hasattr(law, "safety"):
+        raise _UnsupportedError("the assistance's law changed")
     cfg["has_safety"] = int(pa._has_safety)
     cfg["top"] = _float(pa._top, "the law's largest ratio")
     if type(law) is PhasePlaneRatio:
@@ -186,7 +202,7 @@ def _configuration(ctrl) -> tuple[tuple, dict]:
         _check(c, tuple(_COMP))
         key = f"comp{i}_"
         cfg[key + "kind"] = _COMP[type(c)]
-        cfg[key + "speed_cut"] = int(ctrl._speed_cut[i] is not False)
+        cfg[key + "speed_cut"] = int(bool(ctrl._speed_cut[i]))  # read as Python's `if` does
         if ctrl._applied[i] is None:
             raise _UnsupportedError(f"compensator {i} has no applied hook")
         cfg[key + "pn"] = _floats(c._pn, f"compensator {i} nominal model", 4)
@@ -196,17 +212,21 @@ def _configuration(ctrl) -> tuple[tuple, dict]:
         if type(c) is GravityCompensator:
             if not c._direct:
                 raise _UnsupportedError("the gravity compensator's disturbance form")
-            cfg[key + "anti_windup"] = int(c.params.anti_windup)
+            cfg[key + "anti_windup"] = _flag(c.params.anti_windup, "anti_windup")
             cfg[key + "jd"] = _float(c._jd, "Jd")
             cfg[key + "lim"] = _float(c._limit, "gravity limit")
             cfg[key + "d_pole"] = _float(c._d_pole, "derivative pole")
             cfg[key + "d_span"] = _float(c._d_span, "derivative span")
             cfg[key + "d_gain"] = _float(c._d_gain, "derivative gain")
         else:
-            cfg[key + "anti_windup"] = int(c.anti_windup)
+            cfg[key + "anti_windup"] = _flag(c.anti_windup, "anti_windup")
             cfg[key + "deadband"] = _float(c._deadband, "lateral deadband")
     parts = (ctrl, obs, pa, law, gate_law, speed, *comps, *(None,) * (2 - len(comps)))
-    return parts, cfg
+    present = [p for p in parts if p is not None]
+    if len({id(p) for p in present}) != len(present):
+        raise _UnsupportedError("one object is two parts (e.g. a compensator listed twice)")
+    types = tuple(present) + ((limit,) if limit is not None else ())
+    return parts, types, cfg
 
 
 def unsupported(ctrl) -> str:
@@ -225,7 +245,7 @@ def build(ctrl):
     if not AVAILABLE:
         return None
     try:
-        parts, cfg = _configuration(ctrl)
+        parts, types, cfg = _configuration(ctrl)
     except _UnsupportedError:
         return None
-    return PaperKernel(parts, cfg, _composed._NAN, _observer._ALL_VALID)
+    return PaperKernel(parts, types, cfg, _composed._NAN, _observer._ALL_VALID)

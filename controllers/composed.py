@@ -104,6 +104,10 @@ class PaperController(Controller):
             (:class:`~controllers.assistance.PhasePlaneRatio`): a constant ratio ignores
             pitch, and its safety of 1 would let the compensators drive the chair over the
             balance point.
+
+    Where the optional C extension was built, :meth:`torques` runs each step in C
+    (:mod:`controllers.compiled`: the same numbers bit for bit, on the parts' own state) for
+    the set-ups it covers; :attr:`kernel_in_use` says whether it does.
     """
 
     def __init__(self, observer: KalmanObserver | None, assistance: PowerAssist,
@@ -167,8 +171,9 @@ class PaperController(Controller):
     def kernel_in_use(self) -> bool:
         """True when :meth:`torques` runs the compiled step (:mod:`controllers.compiled`), with
         the Python path for any step it hands back; False on the Python path alone. Same
-        numbers bit for bit either way. Set False to run the Python path; setting True raises
-        RuntimeError where the kernel was not built or does not cover this set-up."""
+        numbers bit for bit either way. Set False to run the Python path; setting True (the
+        default) after a reset raises RuntimeError where the kernel was not built or does
+        not cover this set-up (before the first reset it takes effect there)."""
         return self._kernel is not None
 
     @kernel_in_use.setter
@@ -177,11 +182,11 @@ class PaperController(Controller):
             raise ConfigError("kernel_in_use", on, "True or False")
         self._use_kernel = on
         self._rebuild_kernel()
-        if on and self._kernel is None:
+        if on and self._kernel is None and self._chair is not None:
             from controllers import compiled
 
             raise RuntimeError("the controller kernel cannot run: "
-                               + (compiled.unsupported(self) or "not reset yet"))
+                               + compiled.unsupported(self))
 
     def _rebuild_kernel(self) -> None:
         """Build the compiled step for the current set-up (None where it does not cover it,

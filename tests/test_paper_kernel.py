@@ -21,6 +21,7 @@ import pickle
 import struct
 import sys
 import weakref
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -41,9 +42,11 @@ pytestmark = pytest.mark.skipif(not compiled.AVAILABLE,
 
 
 def _bits(v):
-    """A comparable form of a state value: floats by their bits (NaN and -0.0 included)."""
+    """A comparable form of a state value: floats by their bits (-0.0 included), every NaN
+    alike (which NaN an operation on two NaNs returns depends on the operand order the C
+    compiler and CPython's build chose; no finite number depends on it)."""
     if type(v) is float:
-        return struct.pack("<d", v)
+        return "nan" if v != v else struct.pack("<d", v)
     if type(v) in (tuple, list):
         return type(v).__name__, tuple(_bits(x) for x in v)
     if v is None or type(v) in (bool, int, str):
@@ -150,6 +153,8 @@ STRONG = {"push": PushStrokes(peak_torque_nm=30.0)}
     ("conventional", {}, {"terrain": "flat"}, None),
     ("conventional", {"alpha": 2.0}, {"terrain": "ramp", **STRONG}, None),
     ("none", {}, {"terrain": "ramp"}, None),
+    ("conventional", {}, {"terrain": "flat", "sensors": SensorConfig(faults=(
+        Dropout("encoder", 0.3, end_s=0.35, index=0),))}, {"initial_speed_m_s": 1.0}),
 ])
 def test_closed_loop_is_the_python_path_bit_for_bit(name, params, env_kwargs, options):
     """Asserts the same torques and the same state in every part after every step of a 2.5 s
@@ -159,7 +164,8 @@ def test_closed_loop_is_the_python_path_bit_for_bit(name, params, env_kwargs, op
     that the kernel ran all but the steps it must hand back (the first: the observer starts)."""
     counter, _ = _closed_loop(name, 2500, params=params, options=options, **env_kwargs)
     assert counter.calls > 100
-    assert counter.ran >= counter.calls - 1, (counter.ran, counter.calls)
+    dropped = 50 if "sensors" in env_kwargs else 0  # the encoder dropout's NaN steps
+    assert counter.ran >= counter.calls - 1 - dropped, (counter.ran, counter.calls)
 
 
 def test_the_runs_reach_the_branches_the_kernel_writes_out():
@@ -362,6 +368,246 @@ def test_no_leaks():
     assert ref() is None
     ctrl = make_controller("paper", env.chair, env.control_dt)
     ctrl.torques(obs)
+    torques = ctrl.torques
+    for _ in range(1000):
+        torques(obs)
+    gc.collect()
+    blocks = sys.getallocatedblocks()
+    for _ in range(5000):
+        torques(obs)
+    gc.collect()
+    assert sys.getallocatedblocks() - blocks < 50
+
+
+def _assembled(kind: str, chair, dt):
+    """Set-ups the factory does not make: the α law without an observer (no assistance, the
+    law's safety 0) and the encoder speed source beside the observer."""
+    from controllers.assistance import (
+        AssistSpeedLimit,
+        ConstantRatio,
+        PhasePlaneRatio,
+        PowerAssist,
+    )
+    from controllers.composed import PaperController
+    from controllers.lateral import LateralCompensator
+    from controllers.observer import KalmanObserver
+    from controllers.speed import EncoderSpeed
+
+    if kind == "law without observer":
+        ctrl = PaperController(None, PowerAssist(PhasePlaneRatio(), speed_limit=AssistSpeedLimit()))
+    elif kind == "encoder speed with observer":
+        ctrl = PaperController(KalmanObserver(), PowerAssist(PhasePlaneRatio(),
+                                                             speed_limit=AssistSpeedLimit()),
+                               [GravityCompensator(), LateralCompensator()],
+                               speed=EncoderSpeed())
+    else:  # lateral first, then gravity; constant α = 0
+        ctrl = PaperController(KalmanObserver(), PowerAssist(ConstantRatio(0.0)),
+                               [LateralCompensator(), GravityCompensator()])
+    ctrl.reset(chair, dt)
+    return ctrl
+
+
+@pytest.mark.parametrize("kind", ["law without observer", "encoder speed with observer",
+                                  "lateral first, constant zero"])
+def test_assembled_set_ups_match(kind):
+    """Asserts bit-for-bit agreement, with the kernel running, for controllers assembled by
+    hand: the α law without an observer, the encoder speed source beside the observer (with
+    an encoder dropout, so the speed is differenced over several periods), and the
+    compensators in the other order with a constant α of 0."""
+    faults = (Dropout("encoder", 0.4, end_s=0.45),)
+    env = WheelchairEnv(terrain="ramp", sensors=SensorConfig(faults=faults), **STRONG)
+    fast, slow = (_assembled(kind, env.chair, env.control_dt) for _ in range(2))
+    slow.kernel_in_use = False
+    assert fast.kernel_in_use
+    counter = fast._kernel = _Counting(fast._kernel)
+    peak = env.chair.peak_motor_torque_nm
+    obs, _ = env.reset(seed=3, options={"initial_speed_m_s": 0.8})
+    for i in range(1500):
+        t = fast.torques(obs)
+        assert _bits(t) == _bits(slow.torques(obs)), i
+        _assert_same(fast, slow, i)
+        obs, *_ = env.step(np.array(t) / peak)
+    assert counter.ran >= counter.calls - 51
+
+
+def test_random_states_conventional():
+    """Asserts agreement from 1500 random states of the conventional unit, its encoder speed
+    source included (periods since the last valid reading 1-5, a first reading, any speed)."""
+    env = WheelchairEnv()
+    base = make_controller("conventional", env.chair, env.control_dt)
+    rng = np.random.default_rng(4)
+    ran = 0
+    for i in range(1500):
+        pa, sp = base.assistance, base.speed
+        for k in ("_yl", "_yr", "_tl", "_tr"):
+            setattr(pa, k, float(rng.normal(0.0, 30.0)))
+        sp._periods = int(rng.integers(1, 6))
+        sp._theta_prev = math.nan if rng.random() < 0.1 else float(rng.normal(0.0, 5.0))
+        sp._w = float(rng.normal(0.0, 8.0))
+        fast, slow = copy.deepcopy(base), copy.deepcopy(base)
+        slow.kernel_in_use = False
+        obs = _random_observation(rng)
+        out = fast._kernel(obs)
+        ran += out is not None
+        if out is None:
+            out = fast.torques(obs)
+        assert _bits(out) == _bits(slow.torques(obs)), i
+        _assert_same(fast, slow, i)
+    assert ran == 1500
+
+
+def _set(obj, name, value):
+    setattr(obj, name, value)
+
+
+def _changes():
+    """(label, change(ctrl, chair)) of settings changed between steps, each of which the
+    Python path follows at once."""
+    from controllers.assistance import AssistSpeedLimit, PowerAssist
+    from controllers.gravity import GravityParams
+
+    return [
+        ("lateral anti-windup off", lambda c, ch: _set(c.compensators[1], "anti_windup", False)),
+        ("gravity params replaced", lambda c, ch: _set(
+            c.compensators[0], "params", GravityParams(anti_windup=False))),
+        ("speed limit replaced", lambda c, ch: _set(
+            c.assistance, "speed_limit", AssistSpeedLimit(0.1, 0.2))),
+        ("observer reset alone at 2 kHz", lambda c, ch: c.observer.reset(ch, 0.0005)),
+        ("gravity reset alone", lambda c, ch: c.compensators[0].reset(ch, 0.0005)),
+        ("law reset with a lower θtip", lambda c, ch: c.assistance.law.reset(
+            SimpleNamespace(theta_tip_rad=ch.theta_tip_rad - 0.1))),
+        ("assistance __dict__ replaced", lambda c, ch: _set(
+            c.assistance, "__dict__", dict(vars(c.assistance)))),
+        ("instance attribute added", lambda c, ch: _set(c.observer, "note", 1)),
+        ("class method replaced", lambda c, ch: _set(
+            PowerAssist, "torque", _halved(PowerAssist.torque))),
+    ]
+
+
+def _halved(torque):
+    def patched(self, *args, **kwargs):
+        left, right = torque(self, *args, **kwargs)
+        return 0.5 * left, 0.5 * right
+    return patched
+
+
+@pytest.mark.parametrize("index", range(9))
+def test_changes_between_steps_hand_back(index, monkeypatch):
+    """Asserts that after a setting is changed between steps (a part's attribute, a part reset
+    on its own, its __dict__ replaced, a method replaced on the class) the kernel runs no
+    further step and both controllers go on giving the same numbers."""
+    from controllers.assistance import PowerAssist
+
+    label, change = _changes()[index]
+    monkeypatch.setattr(PowerAssist, "torque", PowerAssist.torque)  # undone after the test
+    env = WheelchairEnv(terrain="ramp", **STRONG)
+    chair = env.chair
+    fast, slow, counter = _pair("paper", chair, env.control_dt)
+    peak = chair.peak_motor_torque_nm
+    obs, _ = env.reset(seed=5)
+    for i in range(1200):
+        if i == 600:
+            ran = counter.ran
+            assert ran == 599
+            for c in (fast, slow):
+                change(c, chair)
+        t = fast.torques(obs)
+        assert _bits(t) == _bits(slow.torques(obs)), (label, i)
+        if i < 600 or "class" not in label:
+            _assert_same(fast, slow, (label, i))
+        obs, *_ = env.step(np.array(t) / peak)
+    assert counter.ran == ran, label
+
+
+def test_patched_functions_and_shared_parts_build_no_kernel(monkeypatch):
+    """Asserts that a module function of the Python path replaced before the reset, and one
+    compensator given twice, leave the kernel off (the reason is given)."""
+    from controllers import assistance
+    from controllers.assistance import PhasePlaneRatio, PowerAssist
+    from controllers.composed import PaperController
+    from controllers.observer import KalmanObserver
+
+    env = WheelchairEnv()
+    monkeypatch.setattr(assistance, "alpha_law", lambda *a: 0.0)
+    ctrl = make_controller("paper", env.chair, env.control_dt)
+    assert not ctrl.kernel_in_use
+    assert "alpha_law was replaced" in compiled.unsupported(ctrl)
+    monkeypatch.undo()
+    g = GravityCompensator()
+    ctrl = PaperController(KalmanObserver(), PowerAssist(PhasePlaneRatio()), [g, g])
+    ctrl.reset(env.chair, env.control_dt)
+    assert not ctrl.kernel_in_use
+    assert "two parts" in compiled.unsupported(ctrl)
+
+
+def test_observation_layouts():
+    """Asserts that strided and reversed float64 vectors are read as the Python path reads
+    them (the kernel runs), and that byte-swapped, misaligned, 2-d, masked or integer ones
+    are handed back."""
+    env = WheelchairEnv()
+    obs, _ = env.reset(seed=0)
+    fast, slow, counter = _pair("paper", env.chair, env.control_dt)
+    for c in (fast, slow):
+        c.torques(obs)
+    good = {k: np.array(v, dtype=float) for k, v in obs.items()}
+    strided = {k: np.repeat(v, 2)[::2] for k, v in good.items()}
+    reversed_ = {k: v[::-1].copy()[::-1] for k, v in good.items()}
+    for o in (strided, reversed_):
+        assert not o["gyro"].flags.c_contiguous or o is reversed_
+        before = counter.ran
+        assert _bits(fast.torques(o)) == _bits(slow.torques(o))
+        _assert_same(fast, slow, "layout")
+        assert counter.ran == before + 1
+    raw = np.zeros(3 * 8 + 1, dtype=np.uint8)
+    misaligned = np.frombuffer(raw.data, dtype=float, count=3, offset=1)
+    misaligned[:] = good["gyro"]
+    for key, bad in (("gyro", good["gyro"].astype(">f8")), ("gyro", misaligned),
+                     ("encoder", good["encoder"].reshape(1, 2)),
+                     ("pushrim_torque", np.ma.masked_array(good["pushrim_torque"])),
+                     ("encoder", np.array([1, 2]))):
+        o = {**good, key: bad}
+        before = counter.ran
+        assert counter.kernel(o) is None, key
+        assert counter.ran == before
+
+
+def test_kernel_arguments_and_failed_rebuild():
+    """Asserts clear errors for a kernel never initialised, keyword arguments and a bad
+    configuration, and that a failed re-initialisation leaves the kernel as it was."""
+    env = WheelchairEnv()
+    obs, _ = env.reset(seed=0)
+    ctrl = make_controller("paper", env.chair, env.control_dt)
+    ctrl.torques(obs)
+    kernel = ctrl._kernel
+    with pytest.raises(RuntimeError, match="never initialised"):
+        compiled.PaperKernel.__new__(compiled.PaperKernel)(obs)
+    with pytest.raises(TypeError):
+        kernel(observation=obs)
+    parts, types, cfg = compiled._configuration(ctrl)
+    state = _state(ctrl)
+    expected = copy.deepcopy(ctrl).torques(obs)
+    for bad_cfg, error in (({k: v for k, v in cfg.items() if k != "lag"}, KeyError),
+                           ({**cfg, "peak": 1}, TypeError),
+                           ({**cfg, "mean_gain": cfg["mean_gain"][:3]}, ValueError),
+                           ({**cfg, "n_comp": 3}, ValueError)):
+        with pytest.raises(error):
+            kernel.__init__(parts, types, bad_cfg, math.nan, 7)
+    with pytest.raises(ValueError, match="not reset"):  # a part without its state entries
+        kernel.__init__((*parts[:2], object.__new__(type(parts[2])), *parts[3:]), types, cfg,
+                        math.nan, 7)
+    with pytest.raises(TypeError):
+        kernel.__init__(parts, types, cfg, math.nan, 7, extra=1)
+    assert _state(ctrl) == state
+    assert _bits(kernel(obs)) == _bits(expected)
+
+
+@pytest.mark.parametrize("name", ["conventional", "none"])
+def test_no_leaks_other_controllers(name):
+    """Asserts 5000 steps of the conventional and the no-assistance controllers leave the
+    allocated block count where it was."""
+    env = WheelchairEnv()
+    obs, _ = env.reset(seed=0)
+    ctrl = make_controller(name, env.chair, env.control_dt)
     torques = ctrl.torques
     for _ in range(1000):
         torques(obs)
