@@ -19,7 +19,9 @@ for); the difference of the two lines is the wrappers' overhead per step.
 
 The paper controller runs its compiled step (``controllers/_paper_kernel.c``) where it was
 built; the lines marked "Python path" run the same controller with ``kernel_in_use = False``
-(the reference, and what runs without a C compiler).
+set before its first reset (the reference, and what runs without a C compiler: a kernel
+built and then switched off leaves the parts' instance dicts materialised, and CPython's
+attribute access on them is slower, ≈ 1.8× for ``act()``).
 
 Timing: the minimum over ``--repeats`` runs of ``--steps`` steps (other processes on a shared
 machine only ever add time, so the minimum is the best estimate of the cost itself), and the
@@ -72,10 +74,9 @@ def _paper_policy(u, python: bool = False, **params) -> Callable:
     """The paper controller as a policy for the unwrapped env ``u``; ``python``: with
     ``kernel_in_use = False`` (the Python path)."""
     ctrl = make_controller("paper", **params)
-    policy = as_policy(ctrl, u.chair, u.control_dt)
-    if python:
+    if python:  # before the reset: no kernel built (see PaperController.kernel_in_use)
         ctrl.kernel_in_use = False
-    return policy
+    return as_policy(ctrl, u.chair, u.control_dt)
 
 
 def _run(env: gym.Env, stepper, make_policy: Callable[[], Callable] | None, steps: int,
@@ -131,9 +132,9 @@ def main() -> None:
         params = dict(params)
         python = params.pop("python", False)
         ctrl = make_controller(name, **params)
-        ctrl.reset(u.chair, u.control_dt)
         if python:
             ctrl.kernel_in_use = False
+        ctrl.reset(u.chair, u.control_dt)
         ctrl.act(obs)
         t = _per_call(lambda c=ctrl: c.act(obs), *((200, 10) if params else (1000, 20)))
         label = name + (" (filterpy)" if params else " (Python path)" if python else "")

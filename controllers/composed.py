@@ -173,7 +173,10 @@ class PaperController(Controller):
         the Python path for any step it hands back; False on the Python path alone. Same
         numbers bit for bit either way. Set False to run the Python path; setting True (the
         default) after a reset raises RuntimeError where the kernel was not built or does
-        not cover this set-up (before the first reset it takes effect there)."""
+        not cover this set-up (before the first reset it takes effect there). To time the
+        Python path, switch the kernel off before the first reset: building it materialises
+        the parts' instance dicts, and CPython's attribute access is slower on those (≈ 1.8×
+        for the Python path's ``act()``; what runs without a C compiler never pays it)."""
         return self._kernel is not None
 
     @kernel_in_use.setter

@@ -617,3 +617,28 @@ def test_no_leaks_other_controllers(name):
         torques(obs)
     gc.collect()
     assert sys.getallocatedblocks() - blocks < 50
+
+
+def test_switch_before_reset_and_old_pickles():
+    """Asserts that kernel_in_use set before the first reset takes effect there (False: no
+    kernel built; True: no error, built at reset), and that a controller pickled before
+    gate_compensators became a property (its flag under that name, no kernel entries) loads
+    with its flag and a kernel."""
+    from controllers.composed import PaperController
+
+    env = WheelchairEnv()
+    off = make_controller("paper")
+    off.kernel_in_use = False
+    off.reset(env.chair, env.control_dt)
+    assert not off.kernel_in_use
+    on = make_controller("paper")
+    on.kernel_in_use = True
+    on.reset(env.chair, env.control_dt)
+    assert on.kernel_in_use
+    state = on.__getstate__()
+    state["gate_compensators"] = False
+    for key in ("_gate", "_kernel", "_use_kernel"):
+        del state[key]
+    old = PaperController.__new__(PaperController)
+    old.__setstate__(state)
+    assert old.gate_compensators is False and old.kernel_in_use
