@@ -18,8 +18,9 @@
  * also collects the state values, so it costs less than looking them up): the same dict, the
  * same keys in the same order, and every entry that is not stepped state the very object it
  * was (a part reset on its own, a setting or a part replaced, an attribute added: all hand
- * back), and each part's class still has the version tag it had (CPython gives a class a new
- * one whenever an attribute of it or of a base changes: a method patched on the class). The
+ * back), each part's class still has the version tag it had (CPython gives a class a new
+ * one whenever an attribute of it or of a base changes: a method patched on the class), and
+ * the module functions the Python path calls are still the ones it had. The
  * configuration (gains, coefficients, limits) is read once, when the kernel is built at the
  * controller's reset, by controllers/compiled.py, which also decides which set-ups the
  * kernel covers.
@@ -112,6 +113,7 @@ typedef struct {
 } Part;
 
 #define MAX_TYPES 12
+#define MAX_FUNCTIONS 8
 
 typedef struct {
     PyObject_HEAD
@@ -121,6 +123,10 @@ typedef struct {
     PyObject *types[MAX_TYPES];      /* owned */
     unsigned int tag[MAX_TYPES];
     int n_types;
+    /* the module functions the Python path calls at every step: (module dict, name, the
+     * function when built), owned; checked by identity at every step (one patched: hand back) */
+    PyObject *fn_dict[MAX_FUNCTIONS], *fn_name[MAX_FUNCTIONS], *fn_obj[MAX_FUNCTIONS];
+    int n_functions;
     PyObject *nan, *all_valid;       /* the Python path's NaN and _ALL_VALID objects (owned) */
     int has_observer, law, has_gate_law, has_limit, speed, gate_on, monotone, has_safety;
     int n_comp;
@@ -153,6 +159,12 @@ static void clear(PaperKernel *self) {
     for (int i = 0; i < N_PARTS; i++) clear_part(&self->part[i]);
     for (int i = 0; i < self->n_types; i++) Py_CLEAR(self->types[i]);
     self->n_types = 0;
+    for (int i = 0; i < self->n_functions; i++) {
+        Py_CLEAR(self->fn_dict[i]);
+        Py_CLEAR(self->fn_name[i]);
+        Py_CLEAR(self->fn_obj[i]);
+    }
+    self->n_functions = 0;
     Py_CLEAR(self->nan);
     Py_CLEAR(self->all_valid);
 }
@@ -170,6 +182,11 @@ static int PaperKernel_traverse(PaperKernel *self, visitproc visit, void *arg) {
         }
     }
     for (int i = 0; i < self->n_types; i++) Py_VISIT(self->types[i]);
+    for (int i = 0; i < self->n_functions; i++) {
+        Py_VISIT(self->fn_dict[i]);
+        Py_VISIT(self->fn_name[i]);
+        Py_VISIT(self->fn_obj[i]);
+    }
     Py_VISIT(self->nan);
     Py_VISIT(self->all_valid);
     return 0;
@@ -309,21 +326,27 @@ static int read_comp(PyObject *cfg, int i, Comp *c) {
     return 0;
 }
 
-/* PaperKernel(parts, types, config, nan, all_valid)
+/* PaperKernel(parts, types, functions, config, nan, all_valid)
  *   parts: 8 objects or None, in the order of PART_NAMES (their __dict__s are walked);
  *   types: the objects whose classes' version tags are checked at every step;
+ *   functions: (module dict, name, function) triples, checked by identity at every step;
  *   config: a dict of the constants (controllers/compiled.py writes it);
  *   nan, all_valid: the objects the Python path stores for an unknown speed and all channels
  *   valid. A failed (re)build leaves the kernel as it was. */
 static int PaperKernel_init(PaperKernel *self, PyObject *args, PyObject *kwds) {
-    PyObject *parts, *types, *cfg, *nan, *all_valid;
+    PyObject *parts, *types, *functions, *cfg, *nan, *all_valid;
     if (kwds != NULL && PyDict_GET_SIZE(kwds) > 0) {
         PyErr_SetString(PyExc_TypeError, "PaperKernel takes positional arguments only");
         return -1;
     }
-    if (!PyArg_ParseTuple(args, "O!O!O!O!O!", &PyTuple_Type, &parts, &PyTuple_Type, &types,
-                          &PyDict_Type, &cfg, &PyFloat_Type, &nan, &PyLong_Type, &all_valid))
+    if (!PyArg_ParseTuple(args, "O!O!O!O!O!O!", &PyTuple_Type, &parts, &PyTuple_Type, &types,
+                          &PyTuple_Type, &functions, &PyDict_Type, &cfg, &PyFloat_Type, &nan,
+                          &PyLong_Type, &all_valid))
         return -1;
+    if (PyTuple_GET_SIZE(functions) > MAX_FUNCTIONS) {
+        PyErr_Format(PyExc_ValueError, "functions must have at most %d items", MAX_FUNCTIONS);
+        return -1;
+    }
     if (PyTuple_GET_SIZE(parts) != N_PARTS) {
         PyErr_Format(PyExc_ValueError, "parts must have %d items", N_PARTS);
         return -1;
@@ -421,6 +444,17 @@ static int PaperKernel_init(PaperKernel *self, PyObject *args, PyObject *kwds) {
         }
         k.types[k.n_types] = Py_NewRef((PyObject *)t);
         k.tag[k.n_types++] = t->tp_version_tag;
+    }
+    for (Py_ssize_t i = 0; i < PyTuple_GET_SIZE(functions); i++) {
+        PyObject *f = PyTuple_GET_ITEM(functions, i), *d, *name, *fn;
+        if (!PyTuple_Check(f) || !PyArg_ParseTuple(f, "O!UO", &PyDict_Type, &d, &name, &fn)) {
+            if (!PyErr_Occurred())
+                PyErr_SetString(PyExc_TypeError, "functions must be (dict, str, object) triples");
+            goto fail;
+        }
+        k.fn_dict[k.n_functions] = Py_NewRef(d);
+        k.fn_name[k.n_functions] = Py_NewRef(name);
+        k.fn_obj[k.n_functions++] = Py_NewRef(fn);
     }
     k.nan = Py_NewRef(nan);
     k.all_valid = Py_NewRef(all_valid);
@@ -701,6 +735,13 @@ static PyObject *PaperKernel_call(PaperKernel *self, PyObject *args, PyObject *k
     /* an unchanged set-up: no class modified, every part's dict the same but for its state */
     for (int i = 0; i < self->n_types; i++)
         if (((PyTypeObject *)self->types[i])->tp_version_tag != self->tag[i]) Py_RETURN_NONE;
+    for (int i = 0; i < self->n_functions; i++) {
+        PyObject *fn = PyDict_GetItemWithError(self->fn_dict[i], self->fn_name[i]);
+        if (fn != self->fn_obj[i]) {
+            if (fn == NULL && PyErr_Occurred()) return NULL;
+            Py_RETURN_NONE;
+        }
+    }
     for (int i = 0; i < N_PARTS; i++)
         if (self->part[i].obj != NULL) TRY(walk(&self->part[i]));
 

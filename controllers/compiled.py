@@ -25,7 +25,7 @@ form, a user's compensator) runs the Python path. So does any step the kernel ha
 (``_paper_kernel.c``): a reading that is not finite, the first step, a state value that is not
 a float, or any change since the build to a part's configuration (any attribute other than
 its stepped state replaced, added or removed, e.g. a part reset on its own or a setting
-changed) or to one of the classes.
+changed), to one of the classes or to the module functions the Python path calls.
 """
 
 from __future__ import annotations
@@ -70,7 +70,8 @@ _METHODS = {
 }
 _ORIGINAL = {cls: {name: inspect.getattr_static(cls, name) for name in names}
              for cls, names in _METHODS.items()}
-#: The module-level functions the Python path calls at every step, as imported.
+#: The module-level functions the Python path calls at every step, as imported (a kernel is
+#: not built while one is replaced, and hands back every step once one is).
 _FUNCTIONS = ((_composed, "read_signals"), (_composed, "_delivered"),
               (_assistance, "alpha_law"))
 _ORIGINAL_FUNCTIONS = tuple(getattr(m, name) for m, name in _FUNCTIONS)
@@ -248,4 +249,6 @@ def build(ctrl):
         parts, types, cfg = _configuration(ctrl)
     except _UnsupportedError:
         return None
-    return PaperKernel(parts, types, cfg, _composed._NAN, _observer._ALL_VALID)
+    functions = tuple((vars(module), name, original) for (module, name), original
+                      in zip(_FUNCTIONS, _ORIGINAL_FUNCTIONS, strict=True))
+    return PaperKernel(parts, types, functions, cfg, _composed._NAN, _observer._ALL_VALID)

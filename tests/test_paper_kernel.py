@@ -26,6 +26,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from controllers import assistance as _assistance
 from controllers import compiled
 from controllers.factory import make_controller
 from controllers.gravity import GravityCompensator
@@ -481,6 +482,8 @@ def _changes():
         ("instance attribute added", lambda c, ch: _set(c.observer, "note", 1)),
         ("class method replaced", lambda c, ch: _set(
             PowerAssist, "torque", _halved(PowerAssist.torque))),
+        ("module function replaced", lambda c, ch: _set(
+            _assistance, "alpha_law", lambda phi, w, a_max, beta: 0.5 * a_max)),
     ]
 
 
@@ -491,15 +494,17 @@ def _halved(torque):
     return patched
 
 
-@pytest.mark.parametrize("index", range(9))
+@pytest.mark.parametrize("index", range(10))
 def test_changes_between_steps_hand_back(index, monkeypatch):
     """Asserts that after a setting is changed between steps (a part's attribute, a part reset
-    on its own, its __dict__ replaced, a method replaced on the class) the kernel runs no
-    further step and both controllers go on giving the same numbers."""
+    on its own, its __dict__ replaced, a method replaced on the class, a module function of
+    the Python path replaced) the kernel runs no further step and both controllers go on
+    giving the same numbers."""
     from controllers.assistance import PowerAssist
 
     label, change = _changes()[index]
     monkeypatch.setattr(PowerAssist, "torque", PowerAssist.torque)  # undone after the test
+    monkeypatch.setattr(_assistance, "alpha_law", _assistance.alpha_law)
     env = WheelchairEnv(terrain="ramp", **STRONG)
     chair = env.chair
     fast, slow, counter = _pair("paper", chair, env.control_dt)
@@ -584,6 +589,7 @@ def test_kernel_arguments_and_failed_rebuild():
     with pytest.raises(TypeError):
         kernel(observation=obs)
     parts, types, cfg = compiled._configuration(ctrl)
+    functions = ()
     state = _state(ctrl)
     expected = copy.deepcopy(ctrl).torques(obs)
     for bad_cfg, error in (({k: v for k, v in cfg.items() if k != "lag"}, KeyError),
@@ -591,12 +597,14 @@ def test_kernel_arguments_and_failed_rebuild():
                            ({**cfg, "mean_gain": cfg["mean_gain"][:3]}, ValueError),
                            ({**cfg, "n_comp": 3}, ValueError)):
         with pytest.raises(error):
-            kernel.__init__(parts, types, bad_cfg, math.nan, 7)
+            kernel.__init__(parts, types, functions, bad_cfg, math.nan, 7)
     with pytest.raises(ValueError, match="not reset"):  # a part without its state entries
-        kernel.__init__((*parts[:2], object.__new__(type(parts[2])), *parts[3:]), types, cfg,
-                        math.nan, 7)
+        kernel.__init__((*parts[:2], object.__new__(type(parts[2])), *parts[3:]), types,
+                        functions, cfg, math.nan, 7)
+    with pytest.raises(TypeError, match="must be dict"):  # not a (dict, str, object) triple
+        kernel.__init__(parts, types, ((1, 2, 3),), cfg, math.nan, 7)
     with pytest.raises(TypeError):
-        kernel.__init__(parts, types, cfg, math.nan, 7, extra=1)
+        kernel.__init__(parts, types, functions, cfg, math.nan, 7, extra=1)
     assert _state(ctrl) == state
     assert _bits(kernel(obs)) == _bits(expected)
 
