@@ -104,7 +104,11 @@ typedef struct {
 
 /* One part: its instance dict as it was when the kernel was built, entry by entry. */
 typedef struct {
-    PyObject *obj, *dict;            /* owned; NULL where the part is absent */
+    /* owned, NULL where the part is absent; for the controller both are borrowed (it holds
+     * this kernel: owning it would make a cycle that only the cyclic collector frees), obj
+     * taken from a weak reference at every call */
+    PyObject *obj, *dict;
+    int borrowed;
     Py_ssize_t n;                    /* entries */
     PyObject **key;                  /* n keys, in the dict's order (owned) */
     PyObject **value;                /* n configuration values (owned), NULL at state entries */
@@ -113,16 +117,38 @@ typedef struct {
 } Part;
 
 #define MAX_TYPES 12
+#define MAX_METHODS 6
 #define MAX_FUNCTIONS 8
+#define MAX_CODES (MAX_TYPES * MAX_METHODS + MAX_FUNCTIONS)
+#define MAX_WATCHED 4
+
+/* A class the kernel stands for: the object's class must stay this one, and while its version
+ * tag is the one recorded nothing of it changed (CPython gives a class a new tag whenever an
+ * attribute of it or of a base changes). A new tag (a cache written into the class by pickle,
+ * say) is adopted when the methods are still the same objects. */
+typedef struct {
+    PyObject *obj;                   /* owned; NULL: the controller (borrowed, see Part) */
+    PyObject *type;                  /* owned */
+    unsigned int tag;
+    int n;
+    PyObject *name[MAX_METHODS], *attr[MAX_METHODS]; /* owned: the methods as looked up */
+} TypeCheck;
+
+/* A function whose code, defaults and keyword defaults must stay the same objects (replacing
+ * __code__ in place, as autoreloaders do, changes neither its identity nor any class tag). */
+typedef struct {
+    PyObject *fn, *code, *defaults, *kwdefaults; /* owned (defaults may be NULL) */
+} CodeCheck;
 
 typedef struct {
     PyObject_HEAD
-    Part part[N_PARTS];
-    /* the classes whose methods the kernel stands for, with their version tags when built
-     * (CPython gives a class a new tag whenever an attribute of it or of a base changes) */
-    PyObject *types[MAX_TYPES];      /* owned */
-    unsigned int tag[MAX_TYPES];
+    Part part[N_PARTS + MAX_WATCHED]; /* the parts, then configuration objects walked too */
+    int n_watched;
+    PyObject *ctrl_ref;              /* a weak reference to the controller (owned) */
+    TypeCheck types[MAX_TYPES];
     int n_types;
+    CodeCheck codes[MAX_CODES];
+    int n_codes;
     /* the module functions the Python path calls at every step: (module dict, name, the
      * function when built), owned; checked by identity at every step (one patched: hand back) */
     PyObject *fn_dict[MAX_FUNCTIONS], *fn_name[MAX_FUNCTIONS], *fn_obj[MAX_FUNCTIONS];
@@ -151,14 +177,38 @@ static void clear_part(Part *p) {
     p->key = p->value = NULL;
     p->slot = NULL;
     p->n = 0;
-    Py_CLEAR(p->obj);
-    Py_CLEAR(p->dict);
+    if (p->borrowed) {
+        p->obj = p->dict = NULL;
+        p->borrowed = 0;
+    } else {
+        Py_CLEAR(p->obj);
+        Py_CLEAR(p->dict);
+    }
 }
 
 static void clear(PaperKernel *self) {
-    for (int i = 0; i < N_PARTS; i++) clear_part(&self->part[i]);
-    for (int i = 0; i < self->n_types; i++) Py_CLEAR(self->types[i]);
+    for (int i = 0; i < N_PARTS + MAX_WATCHED; i++) clear_part(&self->part[i]);
+    self->n_watched = 0;
+    Py_CLEAR(self->ctrl_ref);
+    for (int i = 0; i < self->n_types; i++) {
+        TypeCheck *t = &self->types[i];
+        Py_CLEAR(t->obj);
+        Py_CLEAR(t->type);
+        for (int j = 0; j < t->n; j++) {
+            Py_CLEAR(t->name[j]);
+            Py_CLEAR(t->attr[j]);
+        }
+        t->n = 0;
+    }
     self->n_types = 0;
+    for (int i = 0; i < self->n_codes; i++) {
+        CodeCheck *c = &self->codes[i];
+        Py_CLEAR(c->fn);
+        Py_CLEAR(c->code);
+        Py_CLEAR(c->defaults);
+        Py_CLEAR(c->kwdefaults);
+    }
+    self->n_codes = 0;
     for (int i = 0; i < self->n_functions; i++) {
         Py_CLEAR(self->fn_dict[i]);
         Py_CLEAR(self->fn_name[i]);
@@ -169,19 +219,34 @@ static void clear(PaperKernel *self) {
     Py_CLEAR(self->all_valid);
 }
 
-/* The controller's dict holds the kernel and the kernel holds that dict: a cycle, so the
- * type takes part in garbage collection. */
+/* The kernel borrows the controller and its dict (which holds the kernel), so it makes no
+ * cycle with them; it still takes part in garbage collection, as any container should. */
 static int PaperKernel_traverse(PaperKernel *self, visitproc visit, void *arg) {
-    for (int i = 0; i < N_PARTS; i++) {
+    for (int i = 0; i < N_PARTS + MAX_WATCHED; i++) {
         Part *p = &self->part[i];
-        Py_VISIT(p->obj);
-        Py_VISIT(p->dict);
+        if (!p->borrowed) {
+            Py_VISIT(p->obj);
+            Py_VISIT(p->dict);
+        }
         for (Py_ssize_t j = 0; j < p->n; j++) {
             Py_VISIT(p->key[j]);
             Py_VISIT(p->value[j]);
         }
     }
-    for (int i = 0; i < self->n_types; i++) Py_VISIT(self->types[i]);
+    Py_VISIT(self->ctrl_ref);
+    for (int i = 0; i < self->n_types; i++) {
+        TypeCheck *t = &self->types[i];
+        Py_VISIT(t->obj);
+        Py_VISIT(t->type);
+        for (int j = 0; j < t->n; j++) Py_VISIT(t->attr[j]);
+    }
+    for (int i = 0; i < self->n_codes; i++) {
+        CodeCheck *c = &self->codes[i];
+        Py_VISIT(c->fn);
+        Py_VISIT(c->code);
+        Py_VISIT(c->defaults);
+        Py_VISIT(c->kwdefaults);
+    }
     for (int i = 0; i < self->n_functions; i++) {
         Py_VISIT(self->fn_dict[i]);
         Py_VISIT(self->fn_name[i]);
@@ -205,11 +270,19 @@ static void PaperKernel_dealloc(PaperKernel *self) {
 
 /* Record `obj`'s dict entry by entry: the entries named in `state` (which must all be there)
  * as state, every other as configuration. */
-static int setup_part(Part *p, PyObject *obj, const int *state, const char *name) {
+static int setup_part(Part *p, PyObject *obj, const int *state, const char *name,
+                      int borrowed) {
     PyObject *d = PyObject_GenericGetDict(obj, NULL);
     if (d == NULL) return -1;
-    p->obj = Py_NewRef(obj);
-    p->dict = d;
+    if (borrowed) {
+        p->borrowed = 1;
+        p->obj = obj;
+        p->dict = d;
+        Py_DECREF(d); /* the object keeps it */
+    } else {
+        p->obj = Py_NewRef(obj);
+        p->dict = d;
+    }
     if (!PyDict_CheckExact(d)) {
         PyErr_Format(PyExc_TypeError, "the %s's __dict__ is not a dict", name);
         return -1;
@@ -326,23 +399,29 @@ static int read_comp(PyObject *cfg, int i, Comp *c) {
     return 0;
 }
 
-/* PaperKernel(parts, types, functions, config, nan, all_valid)
+/* PaperKernel(parts, watched, types, functions, config, nan, all_valid)
  *   parts: 8 objects or None, in the order of PART_NAMES (their __dict__s are walked);
- *   types: the objects whose classes' version tags are checked at every step;
+ *   watched: configuration objects the Python path reads at every step (a constant ratio, the
+ *            speed limit, the gravity parameters): walked too, with no state;
+ *   types: (object, (method name, ...)) pairs: the classes checked at every step (TypeCheck);
  *   functions: (module dict, name, function) triples, checked by identity at every step;
  *   config: a dict of the constants (controllers/compiled.py writes it);
  *   nan, all_valid: the objects the Python path stores for an unknown speed and all channels
  *   valid. A failed (re)build leaves the kernel as it was. */
 static int PaperKernel_init(PaperKernel *self, PyObject *args, PyObject *kwds) {
-    PyObject *parts, *types, *functions, *cfg, *nan, *all_valid;
+    PyObject *parts, *watched, *types, *functions, *cfg, *nan, *all_valid;
     if (kwds != NULL && PyDict_GET_SIZE(kwds) > 0) {
         PyErr_SetString(PyExc_TypeError, "PaperKernel takes positional arguments only");
         return -1;
     }
-    if (!PyArg_ParseTuple(args, "O!O!O!O!O!O!", &PyTuple_Type, &parts, &PyTuple_Type, &types,
-                          &PyTuple_Type, &functions, &PyDict_Type, &cfg, &PyFloat_Type, &nan,
-                          &PyLong_Type, &all_valid))
+    if (!PyArg_ParseTuple(args, "O!O!O!O!O!O!O!", &PyTuple_Type, &parts, &PyTuple_Type,
+                          &watched, &PyTuple_Type, &types, &PyTuple_Type, &functions,
+                          &PyDict_Type, &cfg, &PyFloat_Type, &nan, &PyLong_Type, &all_valid))
         return -1;
+    if (PyTuple_GET_SIZE(watched) > MAX_WATCHED) {
+        PyErr_Format(PyExc_ValueError, "watched must have at most %d items", MAX_WATCHED);
+        return -1;
+    }
     if (PyTuple_GET_SIZE(functions) > MAX_FUNCTIONS) {
         PyErr_Format(PyExc_ValueError, "functions must have at most %d items", MAX_FUNCTIONS);
         return -1;
@@ -422,28 +501,68 @@ static int PaperKernel_init(PaperKernel *self, PyObject *args, PyObject *kwds) {
                          PART_NAMES[i]);
             goto fail;
         }
-        for (int m = 0; m < i; m++) { /* one object as two parts: its state read twice */
-            if (k.part[m].obj == part) {
+        if (setup_part(&k.part[i], part, state[i], PART_NAMES[i], i == P_CTRL) < 0) goto fail;
+        for (int m = 0; m < i; m++) { /* one object (or dict) as two parts: read twice */
+            if (k.part[m].obj == part || k.part[m].dict == k.part[i].dict) {
                 PyErr_Format(PyExc_ValueError, "the %s is also the %s", PART_NAMES[i],
                              PART_NAMES[m]);
                 goto fail;
             }
         }
-        if (setup_part(&k.part[i], part, state[i], PART_NAMES[i]) < 0) goto fail;
+    }
+    if ((k.ctrl_ref = PyWeakref_NewRef(PyTuple_GET_ITEM(parts, P_CTRL), NULL)) == NULL)
+        goto fail;
+    for (Py_ssize_t i = 0; i < PyTuple_GET_SIZE(watched); i++) {
+        if (setup_part(&k.part[N_PARTS + i], PyTuple_GET_ITEM(watched, i), STATE_NONE,
+                       "watched configuration", 0) < 0)
+            goto fail;
+        k.n_watched++;
     }
     for (Py_ssize_t i = 0; i < PyTuple_GET_SIZE(types); i++) {
-        PyObject *obj = PyTuple_GET_ITEM(types, i);
-        /* an attribute lookup through the class gives it a version tag if it had none */
-        PyObject *cls = PyObject_GetAttrString(obj, "__class__");
-        if (cls == NULL) goto fail;
-        Py_DECREF(cls);
-        PyTypeObject *t = Py_TYPE(obj);
-        if (t->tp_version_tag == 0) {
-            PyErr_Format(PyExc_ValueError, "class %s has no version tag", t->tp_name);
+        PyObject *obj, *names;
+        PyObject *item = PyTuple_GET_ITEM(types, i);
+        if (!PyTuple_Check(item) || !PyArg_ParseTuple(item, "OO!", &obj, &PyTuple_Type, &names))
+            goto fail;
+        if (PyTuple_GET_SIZE(names) > MAX_METHODS) {
+            PyErr_Format(PyExc_ValueError, "at most %d methods per class", MAX_METHODS);
             goto fail;
         }
-        k.types[k.n_types] = Py_NewRef((PyObject *)t);
-        k.tag[k.n_types++] = t->tp_version_tag;
+        TypeCheck *t = &k.types[k.n_types++];
+        t->obj = obj == PyTuple_GET_ITEM(parts, P_CTRL) ? NULL : Py_NewRef(obj);
+        t->type = Py_NewRef((PyObject *)Py_TYPE(obj));
+        for (Py_ssize_t j = 0; j < PyTuple_GET_SIZE(names); j++) {
+            PyObject *name = PyTuple_GET_ITEM(names, j);
+            /* the lookup through the class also gives it a version tag if it had none */
+            PyObject *attr = PyObject_GetAttr(t->type, name);
+            if (attr == NULL) goto fail;
+            t->name[t->n] = Py_NewRef(name);
+            t->attr[t->n++] = attr;
+            PyObject *fn = attr;
+            if (!PyFunction_Check(fn)) { /* a property: its getter */
+                fn = PyObject_GetAttrString(attr, "fget");
+                if (fn == NULL) goto fail;
+                Py_DECREF(fn); /* the property keeps it */
+                if (!PyFunction_Check(fn)) {
+                    PyErr_Format(PyExc_TypeError, "%R is not a function or property", attr);
+                    goto fail;
+                }
+            }
+            if (k.n_codes >= MAX_CODES) {
+                PyErr_SetString(PyExc_ValueError, "too many functions to check");
+                goto fail;
+            }
+            CodeCheck *c = &k.codes[k.n_codes++];
+            c->fn = Py_NewRef(fn);
+            c->code = Py_NewRef(PyFunction_GET_CODE(fn));
+            c->defaults = Py_XNewRef(PyFunction_GET_DEFAULTS(fn));
+            c->kwdefaults = Py_XNewRef(PyFunction_GET_KW_DEFAULTS(fn));
+        }
+        PyTypeObject *tp = (PyTypeObject *)t->type;
+        if (tp->tp_version_tag == 0) {
+            PyErr_Format(PyExc_ValueError, "class %s has no version tag", tp->tp_name);
+            goto fail;
+        }
+        t->tag = tp->tp_version_tag;
     }
     for (Py_ssize_t i = 0; i < PyTuple_GET_SIZE(functions); i++) {
         PyObject *f = PyTuple_GET_ITEM(functions, i), *d, *name, *fn;
@@ -452,16 +571,30 @@ static int PaperKernel_init(PaperKernel *self, PyObject *args, PyObject *kwds) {
                 PyErr_SetString(PyExc_TypeError, "functions must be (dict, str, object) triples");
             goto fail;
         }
+        if (!PyFunction_Check(fn) || k.n_codes >= MAX_CODES) {
+            PyErr_SetString(PyExc_TypeError, "functions must name Python functions");
+            goto fail;
+        }
         k.fn_dict[k.n_functions] = Py_NewRef(d);
         k.fn_name[k.n_functions] = Py_NewRef(name);
         k.fn_obj[k.n_functions++] = Py_NewRef(fn);
+        CodeCheck *c = &k.codes[k.n_codes++];
+        c->fn = Py_NewRef(fn);
+        c->code = Py_NewRef(PyFunction_GET_CODE(fn));
+        c->defaults = Py_XNewRef(PyFunction_GET_DEFAULTS(fn));
+        c->kwdefaults = Py_XNewRef(PyFunction_GET_KW_DEFAULTS(fn));
     }
     k.nan = Py_NewRef(nan);
     k.all_valid = Py_NewRef(all_valid);
 
-    clear(self);
+    /* swap the new state in first, then release the old: releasing may run any code (a
+     * __del__, a collection), which must only ever see a whole kernel */
+    PaperKernel old;
+    memcpy((char *)&old + sizeof(PyObject), (char *)self + sizeof(PyObject),
+           sizeof(PaperKernel) - sizeof(PyObject));
     memcpy((char *)self + sizeof(PyObject), (char *)&k + sizeof(PyObject),
            sizeof(PaperKernel) - sizeof(PyObject));
+    clear(&old);
     return 0;
 fail:
     clear(&k);
@@ -719,6 +852,29 @@ static PyObject *pair(double a, double b) {
         if (rc_ > 0) Py_RETURN_NONE;                                                         \
     } while (0)
 
+/* A class check that failed on its tag: adopt the new tag when the methods are still the
+ * same objects and attribute access is still the generic one (a cache written into the class,
+ * e.g. pickle's __slotnames__, changes the tag and nothing else). 0, BAIL or -1. */
+static int revalidate(TypeCheck *t) {
+    PyTypeObject *tp = (PyTypeObject *)t->type;
+    if (tp->tp_getattro != PyObject_GenericGetAttr || tp->tp_setattro != PyObject_GenericSetAttr)
+        return BAIL;
+    for (int j = 0; j < t->n; j++) {
+        PyObject *attr = PyObject_GetAttr(t->type, t->name[j]);
+        if (attr == NULL) {
+            PyErr_Clear();
+            return BAIL;
+        }
+        Py_DECREF(attr);
+        if (attr != t->attr[j]) return BAIL;
+    }
+    if (tp->tp_version_tag == 0) return BAIL;
+    t->tag = tp->tp_version_tag;
+    return 0;
+}
+
+static PyObject *step(PaperKernel *self, PyObject *ctrl, PyObject *observation);
+
 /* kernel(observation) -> (left, right) motor torques, N·m, or None: take the Python path. */
 static PyObject *PaperKernel_call(PaperKernel *self, PyObject *args, PyObject *kwds) {
     PyObject *observation;
@@ -727,14 +883,33 @@ static PyObject *PaperKernel_call(PaperKernel *self, PyObject *args, PyObject *k
         return NULL;
     }
     if (!PyArg_ParseTuple(args, "O", &observation)) return NULL;
-    if (self->part[P_CTRL].obj == NULL) {
+    if (self->ctrl_ref == NULL) {
         PyErr_SetString(PyExc_RuntimeError, "PaperKernel was never initialised");
         return NULL;
     }
-    if (!PyDict_CheckExact(observation)) Py_RETURN_NONE;
-    /* an unchanged set-up: no class modified, every part's dict the same but for its state */
-    for (int i = 0; i < self->n_types; i++)
-        if (((PyTypeObject *)self->types[i])->tp_version_tag != self->tag[i]) Py_RETURN_NONE;
+    /* the controller, held for the call (the kernel itself only borrows it) */
+#if PY_VERSION_HEX >= 0x030D0000
+    PyObject *ctrl;
+    if (PyWeakref_GetRef(self->ctrl_ref, &ctrl) < 0) return NULL;
+#else
+    PyObject *ctrl = PyWeakref_GetObject(self->ctrl_ref);
+    if (ctrl == NULL) return NULL;
+    ctrl = ctrl == Py_None ? NULL : Py_NewRef(ctrl);
+#endif
+    if (ctrl == NULL) {
+        PyErr_SetString(PyExc_RuntimeError, "the controller of this PaperKernel is gone");
+        return NULL;
+    }
+    self->part[P_CTRL].obj = ctrl;
+    PyObject *out = step(self, ctrl, observation);
+    Py_DECREF(ctrl);
+    return out;
+}
+
+static PyObject *step(PaperKernel *self, PyObject *ctrl, PyObject *observation) {
+    /* First what may run Python code (a dict lookup can call a key's __eq__), before any
+     * borrowed state is taken: the module functions, then the observation (every key an
+     * exact str, so that its four lookups run none). */
     for (int i = 0; i < self->n_functions; i++) {
         PyObject *fn = PyDict_GetItemWithError(self->fn_dict[i], self->fn_name[i]);
         if (fn != self->fn_obj[i]) {
@@ -742,9 +917,20 @@ static PyObject *PaperKernel_call(PaperKernel *self, PyObject *args, PyObject *k
             Py_RETURN_NONE;
         }
     }
-    for (int i = 0; i < N_PARTS; i++)
-        if (self->part[i].obj != NULL) TRY(walk(&self->part[i]));
-
+    for (int i = 0; i < self->n_codes; i++) {
+        const CodeCheck *c = &self->codes[i];
+        if (PyFunction_GET_CODE(c->fn) != c->code
+            || PyFunction_GET_DEFAULTS(c->fn) != c->defaults
+            || PyFunction_GET_KW_DEFAULTS(c->fn) != c->kwdefaults)
+            Py_RETURN_NONE;
+    }
+    if (!PyDict_CheckExact(observation)) Py_RETURN_NONE;
+    {
+        Py_ssize_t pos = 0;
+        PyObject *key, *value;
+        while (PyDict_Next(observation, &pos, &key, &value))
+            if (!PyUnicode_CheckExact(key)) Py_RETURN_NONE;
+    }
     /* measurements.read_signals (finite readings only) */
     char *g_, *e_, *a_, *p_;
     npy_intp gs, es, as, ps;
@@ -754,6 +940,16 @@ static PyObject *PaperKernel_call(PaperKernel *self, PyObject *args, PyObject *k
     TRY(vector(observation, K_PUSHRIM, 2, &p_, &ps));
     double w = -AT(g_, gs, 1), el = AT(e_, es, 0), er = AT(e_, es, 1), acc = AT(a_, as, 0);
     double pl = AT(p_, ps, 0), pr = AT(p_, ps, 1);
+
+    /* an unchanged set-up: the classes, then every part's dict the same but for its state */
+    for (int i = 0; i < self->n_types; i++) {
+        TypeCheck *t = &self->types[i];
+        PyObject *obj = t->obj != NULL ? t->obj : ctrl;
+        if ((PyObject *)Py_TYPE(obj) != t->type) Py_RETURN_NONE; /* __class__ assigned */
+        if (((PyTypeObject *)t->type)->tp_version_tag != t->tag) TRY(revalidate(t));
+    }
+    for (int i = 0; i < N_PARTS + self->n_watched; i++)
+        if (self->part[i].obj != NULL) TRY(walk(&self->part[i]));
     double s = w + el + er + acc;
     if (s - s != 0.0) Py_RETURN_NONE;
     s = pl + pr;

@@ -70,18 +70,31 @@ _METHODS = {
 }
 _ORIGINAL = {cls: {name: inspect.getattr_static(cls, name) for name in names}
              for cls, names in _METHODS.items()}
+
+
+def _code(attr):
+    """The code, defaults and keyword defaults of a function or a property's getter (what an
+    in-place reload replaces without changing the function's identity)."""
+    fn = attr.fget if isinstance(attr, property) else attr
+    return fn.__code__, fn.__defaults__, fn.__kwdefaults__
+
+
+_ORIGINAL_CODE = {cls: {name: _code(attr) for name, attr in methods.items()}
+                  for cls, methods in _ORIGINAL.items()}
 #: The module-level functions the Python path calls at every step, as imported (a kernel is
 #: not built while one is replaced, and hands back every step once one is).
 _FUNCTIONS = ((_composed, "read_signals"), (_composed, "_delivered"),
               (_assistance, "alpha_law"))
 _ORIGINAL_FUNCTIONS = tuple(getattr(m, name) for m, name in _FUNCTIONS)
+_ORIGINAL_FUNCTION_CODE = tuple(_code(f) for f in _ORIGINAL_FUNCTIONS)
 
 
 def _replaced(part) -> str:
     """Why ``part`` has a method the kernel would bypass, or ''."""
     cls = type(part)
     for name, original in _ORIGINAL.get(cls, {}).items():
-        if inspect.getattr_static(cls, name) is not original:
+        attr = inspect.getattr_static(cls, name)
+        if attr is not original or _code(attr) != _ORIGINAL_CODE[cls][name]:
             return f"{cls.__name__}.{name} was replaced"
     inst = getattr(part, "__dict__", {})
     for name in inst:
@@ -125,9 +138,9 @@ def _check(part, classes) -> None:
         raise _UnsupportedError(why)
 
 
-def _configuration(ctrl) -> tuple[tuple, tuple, dict]:
-    """(parts, objects whose classes are checked, config) for :class:`PaperKernel`, or raise
-    :class:`_UnsupportedError`."""
+def _configuration(ctrl) -> tuple[tuple, tuple, tuple, dict]:
+    """(parts, watched configuration objects, (object, method names) of the classes checked,
+    config) for :class:`PaperKernel`, or raise :class:`_UnsupportedError`."""
     if type(ctrl) is not _composed.PaperController:
         raise _UnsupportedError(f"{type(ctrl).__name__} is not PaperController")
     why = _replaced(ctrl)
@@ -135,8 +148,9 @@ def _configuration(ctrl) -> tuple[tuple, tuple, dict]:
         raise _UnsupportedError(why)
     if ctrl._chair is None:
         raise _UnsupportedError("the controller was not reset")
-    for (module, name), original in zip(_FUNCTIONS, _ORIGINAL_FUNCTIONS, strict=True):
-        if getattr(module, name) is not original:
+    for (module, name), original, code in zip(_FUNCTIONS, _ORIGINAL_FUNCTIONS,
+                                              _ORIGINAL_FUNCTION_CODE, strict=True):
+        if getattr(module, name) is not original or _code(original) != code:
             raise _UnsupportedError(f"{module.__name__}.{name} was replaced")
     cfg: dict = {"peak": _float(ctrl._peak, "peak motor torque")}
     cfg["gate_on"] = _flag(ctrl.gate_compensators, "gate_compensators")
@@ -204,8 +218,12 @@ def _configuration(ctrl) -> tuple[tuple, tuple, dict]:
         key = f"comp{i}_"
         cfg[key + "kind"] = _COMP[type(c)]
         cfg[key + "speed_cut"] = int(bool(ctrl._speed_cut[i]))  # read as Python's `if` does
-        if ctrl._applied[i] is None:
-            raise _UnsupportedError(f"compensator {i} has no applied hook")
+        hook = ctrl._applied[i]
+        if (getattr(hook, "__self__", None) is not c
+                or getattr(hook, "__func__", None) is not _ORIGINAL[type(c)]["applied"]
+                or bool(ctrl._speed_cut[i]) != bool(getattr(c, "reports_speed_limit", True))):
+            raise _UnsupportedError(f"compensator {i}'s hooks are not its own (compensators "
+                                    "replaced after construction?)")
         cfg[key + "pn"] = _floats(c._pn, f"compensator {i} nominal model", 4)
         cfg[key + "bd"] = _float(c._bd, f"compensator {i} damping")
         cfg[key + "kd"] = _float(c._kd, f"compensator {i} stiffness")
@@ -222,12 +240,20 @@ def _configuration(ctrl) -> tuple[tuple, tuple, dict]:
         else:
             cfg[key + "anti_windup"] = _flag(c.anti_windup, "anti_windup")
             cfg[key + "deadband"] = _float(c._deadband, "lateral deadband")
+    if not ctrl._limited:
+        speed = None  # not read without a limit
     parts = (ctrl, obs, pa, law, gate_law, speed, *comps, *(None,) * (2 - len(comps)))
     present = [p for p in parts if p is not None]
-    if len({id(p) for p in present}) != len(present):
+    if len({id(p) for p in present}) != len(present) or len(
+            {id(getattr(p, "__dict__", None)) for p in present}) != len(present):
         raise _UnsupportedError("one object is two parts (e.g. a compensator listed twice)")
-    types = tuple(present) + ((limit,) if limit is not None else ())
-    return parts, types, cfg
+    # configuration objects the Python path reads at every step: walked as parts without state
+    watched = tuple(o for o in (law if type(law) is ConstantRatio else None, limit,
+                                *(c.params for c in comps if type(c) is GravityCompensator))
+                    if o is not None)
+    checked = (*present, *((limit,) if limit is not None else ()))
+    types = tuple((o, _METHODS[type(o)]) for o in checked)
+    return parts, watched, types, cfg
 
 
 def unsupported(ctrl) -> str:
@@ -246,9 +272,14 @@ def build(ctrl):
     if not AVAILABLE:
         return None
     try:
-        parts, types, cfg = _configuration(ctrl)
+        parts, watched, types, cfg = _configuration(ctrl)
     except _UnsupportedError:
         return None
-    functions = tuple((vars(module), name, original) for (module, name), original
-                      in zip(_FUNCTIONS, _ORIGINAL_FUNCTIONS, strict=True))
-    return PaperKernel(parts, types, functions, cfg, _composed._NAN, _observer._ALL_VALID)
+    return PaperKernel(parts, watched, types, _functions(), cfg, _composed._NAN,
+                       _observer._ALL_VALID)
+
+
+def _functions() -> tuple:
+    """(module dict, name, function) of the module functions the kernel checks."""
+    return tuple((vars(module), name, original) for (module, name), original
+                 in zip(_FUNCTIONS, _ORIGINAL_FUNCTIONS, strict=True))

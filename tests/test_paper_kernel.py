@@ -588,8 +588,8 @@ def test_kernel_arguments_and_failed_rebuild():
         compiled.PaperKernel.__new__(compiled.PaperKernel)(obs)
     with pytest.raises(TypeError):
         kernel(observation=obs)
-    parts, types, cfg = compiled._configuration(ctrl)
-    functions = ()
+    parts, watched, types, cfg = compiled._configuration(ctrl)
+    functions = compiled._functions()
     state = _state(ctrl)
     expected = copy.deepcopy(ctrl).torques(obs)
     for bad_cfg, error in (({k: v for k, v in cfg.items() if k != "lag"}, KeyError),
@@ -597,14 +597,14 @@ def test_kernel_arguments_and_failed_rebuild():
                            ({**cfg, "mean_gain": cfg["mean_gain"][:3]}, ValueError),
                            ({**cfg, "n_comp": 3}, ValueError)):
         with pytest.raises(error):
-            kernel.__init__(parts, types, functions, bad_cfg, math.nan, 7)
+            kernel.__init__(parts, watched, types, functions, bad_cfg, math.nan, 7)
     with pytest.raises(ValueError, match="not reset"):  # a part without its state entries
-        kernel.__init__((*parts[:2], object.__new__(type(parts[2])), *parts[3:]), types,
-                        functions, cfg, math.nan, 7)
+        kernel.__init__((*parts[:2], object.__new__(type(parts[2])), *parts[3:]), watched,
+                        types, functions, cfg, math.nan, 7)
     with pytest.raises(TypeError, match="must be dict"):  # not a (dict, str, object) triple
-        kernel.__init__(parts, types, ((1, 2, 3),), cfg, math.nan, 7)
+        kernel.__init__(parts, watched, types, ((1, 2, 3),), cfg, math.nan, 7)
     with pytest.raises(TypeError):
-        kernel.__init__(parts, types, functions, cfg, math.nan, 7, extra=1)
+        kernel.__init__(parts, watched, types, functions, cfg, math.nan, 7, extra=1)
     assert _state(ctrl) == state
     assert _bits(kernel(obs)) == _bits(expected)
 
