@@ -484,7 +484,25 @@ def _changes():
             PowerAssist, "torque", _halved(PowerAssist.torque))),
         ("module function replaced", lambda c, ch: _set(
             _assistance, "alpha_law", lambda phi, w, a_max, beta: 0.5 * a_max)),
+        ("function code replaced in place", lambda c, ch: _set(
+            _assistance.alpha_law, "__code__", (lambda phi, w, a_max, beta: 0.5 * a_max).__code__)),
+        ("__class__ of a part assigned", lambda c, ch: _set(c.assistance, "__class__",
+                                                            _HalfAssist)),
     ]
+
+
+def _make_half_assist():
+    from controllers.assistance import PowerAssist
+
+    class HalfAssist(PowerAssist):
+        def torque(self, *args, **kwargs):
+            left, right = super().torque(*args, **kwargs)
+            return 0.5 * left, 0.5 * right
+
+    return HalfAssist
+
+
+_HalfAssist = _make_half_assist()
 
 
 def _halved(torque):
@@ -494,17 +512,18 @@ def _halved(torque):
     return patched
 
 
-@pytest.mark.parametrize("index", range(10))
+@pytest.mark.parametrize("index", range(12))
 def test_changes_between_steps_hand_back(index, monkeypatch):
     """Asserts that after a setting is changed between steps (a part's attribute, a part reset
-    on its own, its __dict__ replaced, a method replaced on the class, a module function of
-    the Python path replaced) the kernel runs no further step and both controllers go on
-    giving the same numbers."""
+    on its own, its __dict__ or __class__ replaced, a method replaced on the class, a module
+    function of the Python path replaced, or its code replaced in place) the kernel runs no
+    further step and both controllers go on giving the same numbers."""
     from controllers.assistance import PowerAssist
 
     label, change = _changes()[index]
     monkeypatch.setattr(PowerAssist, "torque", PowerAssist.torque)  # undone after the test
     monkeypatch.setattr(_assistance, "alpha_law", _assistance.alpha_law)
+    monkeypatch.setattr(_assistance.alpha_law, "__code__", _assistance.alpha_law.__code__)
     env = WheelchairEnv(terrain="ramp", **STRONG)
     chair = env.chair
     fast, slow, counter = _pair("paper", chair, env.control_dt)
@@ -650,3 +669,84 @@ def test_switch_before_reset_and_old_pickles():
     old = PaperController.__new__(PaperController)
     old.__setstate__(state)
     assert old.gate_compensators is False and old.kernel_in_use
+
+
+def test_more_set_ups_the_kernel_refuses_or_hands_back():
+    """Asserts that compensators replaced after construction (the hooks are the old ones'),
+    two parts sharing one __dict__ and a frozen constant ratio changed behind its back build
+    no kernel or hand back, and that an observation with a key that is not a str is handed
+    back before anything is read (its __eq__ could change the parts)."""
+    from controllers.composed import PaperController
+    from controllers.lateral import LateralCompensator
+
+    env = WheelchairEnv()
+    chair, dt = env.chair, env.control_dt
+    obs, _ = env.reset(seed=0)
+    ctrl = make_controller("paper")
+    ctrl.compensators = (GravityCompensator(), LateralCompensator())
+    ctrl.reset(chair, dt)
+    assert "hooks" in compiled.unsupported(ctrl)
+    a, b = GravityCompensator(), GravityCompensator()
+    b.__dict__ = a.__dict__
+    ctrl = PaperController(make_controller("paper").observer,
+                           make_controller("paper").assistance, [a, b])
+    ctrl.reset(chair, dt)
+    assert "two parts" in compiled.unsupported(ctrl)
+    fast, slow, counter = _pair("conventional", chair, dt)
+    for c in (fast, slow):
+        c.torques(obs)
+        object.__setattr__(c.assistance.law, "alpha", 1.0)
+    assert _bits(fast.torques(obs)) == _bits(slow.torques(obs))
+    assert counter.ran == 1  # the first step only: the changed ratio was seen
+    fast, slow, counter = _pair("paper", chair, dt)
+    for c in (fast, slow):
+        c.torques(obs)
+
+    class Key:
+        def __hash__(self):
+            return hash("gyro")
+
+        def __eq__(self, other):
+            return False
+
+    assert counter.kernel({**obs, Key(): 0}) is None
+
+
+def test_a_first_pickle_does_not_stop_the_kernel():
+    """Asserts that the first pickle of a part's class (pickle caches __slotnames__ in the
+    class, which gives the class a new version tag) leaves the kernel running: the new tag is
+    adopted because the methods are unchanged."""
+    from controllers.assistance import PowerAssist
+
+    env = WheelchairEnv()
+    obs, _ = env.reset(seed=0)
+    fast, slow, counter = _pair("paper", env.chair, env.control_dt)
+    for c in (fast, slow):
+        c.torques(obs)
+    if "__slotnames__" in vars(PowerAssist):
+        del PowerAssist.__slotnames__  # as in a fresh process (a class change: a new tag)
+    pickle.dumps(fast.assistance)  # caches it again: another new tag
+    assert "__slotnames__" in vars(PowerAssist)
+    before = counter.ran
+    for _ in range(3):
+        assert _bits(fast.torques(obs)) == _bits(slow.torques(obs))
+    assert counter.ran == before + 3
+
+
+def test_freed_without_the_collector_and_a_kernel_outliving_it():
+    """Asserts that a controller with its kernel is freed by reference counting alone (the
+    kernel only borrows the controller: no cycle) and that calling a kernel whose controller
+    is gone raises RuntimeError."""
+    env = WheelchairEnv()
+    obs, _ = env.reset(seed=0)
+    gc.disable()
+    try:
+        ctrl = make_controller("paper", env.chair, env.control_dt)
+        ctrl.torques(obs)
+        kernel, ref = ctrl._kernel, weakref.ref(ctrl)
+        del ctrl
+        assert ref() is None
+    finally:
+        gc.enable()
+    with pytest.raises(RuntimeError, match="gone"):
+        kernel(obs)
