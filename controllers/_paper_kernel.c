@@ -125,11 +125,16 @@ typedef struct {
 /* A class the kernel stands for: the object's class must stay this one, and while its version
  * tag is the one recorded nothing of it changed (CPython gives a class a new tag whenever an
  * attribute of it or of a base changes). A new tag (a cache written into the class by pickle,
- * say) is adopted when the methods are still the same objects. */
+ * say) is adopted when, looked up raw (_PyType_Lookup: the MRO's dicts, no __get__, no code
+ * run), the methods are the same objects, no data descriptor has come to shadow an entry of
+ * the part's dict, and attribute access is what it was. */
 typedef struct {
     PyObject *obj;                   /* owned; NULL: the controller (borrowed, see Part) */
     PyObject *type;                  /* owned */
     unsigned int tag;
+    getattrofunc getattro;           /* the class's attribute access when built */
+    setattrofunc setattro;
+    int part;                        /* the part (or watched object) of this class, or -1 */
     int n;
     PyObject *name[MAX_METHODS], *attr[MAX_METHODS]; /* owned: the methods as looked up */
 } TypeCheck;
@@ -521,8 +526,11 @@ static int PaperKernel_init(PaperKernel *self, PyObject *args, PyObject *kwds) {
     for (Py_ssize_t i = 0; i < PyTuple_GET_SIZE(types); i++) {
         PyObject *obj, *names;
         PyObject *item = PyTuple_GET_ITEM(types, i);
-        if (!PyTuple_Check(item) || !PyArg_ParseTuple(item, "OO!", &obj, &PyTuple_Type, &names))
+        if (!PyTuple_Check(item)) {
+            PyErr_SetString(PyExc_TypeError, "types must be (object, method names) pairs");
             goto fail;
+        }
+        if (!PyArg_ParseTuple(item, "OO!", &obj, &PyTuple_Type, &names)) goto fail;
         if (PyTuple_GET_SIZE(names) > MAX_METHODS) {
             PyErr_Format(PyExc_ValueError, "at most %d methods per class", MAX_METHODS);
             goto fail;
@@ -530,11 +538,26 @@ static int PaperKernel_init(PaperKernel *self, PyObject *args, PyObject *kwds) {
         TypeCheck *t = &k.types[k.n_types++];
         t->obj = obj == PyTuple_GET_ITEM(parts, P_CTRL) ? NULL : Py_NewRef(obj);
         t->type = Py_NewRef((PyObject *)Py_TYPE(obj));
+        t->getattro = Py_TYPE(obj)->tp_getattro;
+        t->setattro = Py_TYPE(obj)->tp_setattro;
+        t->part = -1;
+        for (int m = 0; m < N_PARTS + k.n_watched; m++)
+            if (k.part[m].obj == obj) t->part = m;
         for (Py_ssize_t j = 0; j < PyTuple_GET_SIZE(names); j++) {
             PyObject *name = PyTuple_GET_ITEM(names, j);
-            /* the lookup through the class also gives it a version tag if it had none */
-            PyObject *attr = PyObject_GetAttr(t->type, name);
-            if (attr == NULL) goto fail;
+            if (!PyUnicode_Check(name)) {
+                PyErr_SetString(PyExc_TypeError, "method names must be str");
+                goto fail;
+            }
+            /* raw, as revalidate() looks; it also gives the class a version tag */
+            PyObject *attr = _PyType_Lookup(Py_TYPE(obj), name);
+            if (attr == NULL) {
+                if (!PyErr_Occurred())
+                    PyErr_Format(PyExc_AttributeError, "%s has no %U", Py_TYPE(obj)->tp_name,
+                                 name);
+                goto fail;
+            }
+            Py_INCREF(attr);
             t->name[t->n] = Py_NewRef(name);
             t->attr[t->n++] = attr;
             PyObject *fn = attr;
@@ -558,6 +581,7 @@ static int PaperKernel_init(PaperKernel *self, PyObject *args, PyObject *kwds) {
             c->kwdefaults = Py_XNewRef(PyFunction_GET_KW_DEFAULTS(fn));
         }
         PyTypeObject *tp = (PyTypeObject *)t->type;
+        (void)_PyType_Lookup(tp, keys[K_KERNEL]); /* a lookup gives the class a version tag */
         if (tp->tp_version_tag == 0) {
             PyErr_Format(PyExc_ValueError, "class %s has no version tag", tp->tp_name);
             goto fail;
@@ -827,23 +851,6 @@ static inline void lateral_applied(const Comp *c, CompState *s, double left, dou
 }
 
 /* ---- the step ------------------------------------------------------------------------- */
-static PyObject *pair(double a, double b) {
-    PyObject *x = PyFloat_FromDouble(a), *y = PyFloat_FromDouble(b);
-    if (x == NULL || y == NULL) {
-        Py_XDECREF(x);
-        Py_XDECREF(y);
-        return NULL;
-    }
-    PyObject *t = PyTuple_New(2);
-    if (t == NULL) {
-        Py_DECREF(x);
-        Py_DECREF(y);
-        return NULL;
-    }
-    PyTuple_SET_ITEM(t, 0, x);
-    PyTuple_SET_ITEM(t, 1, y);
-    return t;
-}
 
 #define TRY(expr)                                                                            \
     do {                                                                                     \
@@ -852,23 +859,22 @@ static PyObject *pair(double a, double b) {
         if (rc_ > 0) Py_RETURN_NONE;                                                         \
     } while (0)
 
-/* A class check that failed on its tag: adopt the new tag when the methods are still the
- * same objects and attribute access is still the generic one (a cache written into the class,
- * e.g. pickle's __slotnames__, changes the tag and nothing else). 0, BAIL or -1. */
-static int revalidate(TypeCheck *t) {
+/* A class check that failed on its tag: adopt the new tag when nothing that matters changed
+ * (TypeCheck). Raw lookups only: no code runs. 0 or BAIL. */
+static int revalidate(PaperKernel *self, TypeCheck *t) {
     PyTypeObject *tp = (PyTypeObject *)t->type;
-    if (tp->tp_getattro != PyObject_GenericGetAttr || tp->tp_setattro != PyObject_GenericSetAttr)
-        return BAIL;
-    for (int j = 0; j < t->n; j++) {
-        PyObject *attr = PyObject_GetAttr(t->type, t->name[j]);
-        if (attr == NULL) {
-            PyErr_Clear();
-            return BAIL;
+    if (tp->tp_getattro != t->getattro || tp->tp_setattro != t->setattro) return BAIL;
+    for (int j = 0; j < t->n; j++)
+        if (_PyType_Lookup(tp, t->name[j]) != t->attr[j]) return BAIL;
+    if (t->part >= 0) { /* no data descriptor over an instance entry (it would win) */
+        const Part *p = &self->part[t->part];
+        for (Py_ssize_t j = 0; j < p->n; j++) {
+            PyObject *attr = _PyType_Lookup(tp, p->key[j]);
+            if (attr != NULL && Py_TYPE(attr)->tp_descr_set != NULL) return BAIL;
         }
-        Py_DECREF(attr);
-        if (attr != t->attr[j]) return BAIL;
     }
-    if (tp->tp_version_tag == 0) return BAIL;
+    if (PyErr_Occurred()) PyErr_Clear(); /* (a lookup never raises; be sure) */
+    if (tp->tp_version_tag == 0) return BAIL; /* the lookups assign one when they can */
     t->tag = tp->tp_version_tag;
     return 0;
 }
@@ -906,6 +912,36 @@ static PyObject *PaperKernel_call(PaperKernel *self, PyObject *args, PyObject *k
     return out;
 }
 
+/* What a step allocates before it borrows any state (an allocation of a container may start
+ * a collection, which may run any code), and what it holds until it is done. */
+#define MAX_GRAVE 128
+typedef struct {
+    PyObject *out, *assist, *comps, *last, *pair[2];
+    PyObject *held[N_PARTS + MAX_WATCHED];
+    PyObject *grave[MAX_GRAVE];
+    int n_grave;
+} Box;
+
+static inline int fill_pair(PyObject *t, double a, double b) {
+    PyObject *x = PyFloat_FromDouble(a), *y = PyFloat_FromDouble(b);
+    if (x == NULL || y == NULL) {
+        Py_XDECREF(x);
+        Py_XDECREF(y);
+        return -1;
+    }
+    PyTuple_SET_ITEM(t, 0, x);
+    PyTuple_SET_ITEM(t, 1, y);
+    return 0;
+}
+
+#define CTRY(expr)                                                                           \
+    do {                                                                                     \
+        int rc_ = (expr);                                                                    \
+        if (rc_ != 0) return rc_;                                                            \
+    } while (0)
+
+static int core(PaperKernel *self, PyObject *ctrl, PyObject *observation, Box *b);
+
 static PyObject *step(PaperKernel *self, PyObject *ctrl, PyObject *observation) {
     /* First what may run Python code (a dict lookup can call a key's __eq__), before any
      * borrowed state is taken: the module functions, then the observation (every key an
@@ -931,13 +967,53 @@ static PyObject *step(PaperKernel *self, PyObject *ctrl, PyObject *observation) 
         while (PyDict_Next(observation, &pos, &key, &value))
             if (!PyUnicode_CheckExact(key)) Py_RETURN_NONE;
     }
+    /* allocate, and hold every dict (the controller's only if it is still its dict) */
+    Box b;
+    memset(&b, 0, sizeof b);
+    PyObject *result = NULL;
+    b.out = PyTuple_New(2);
+    b.assist = PyTuple_New(2);
+    b.comps = PyList_New(self->n_comp);
+    b.last = PyTuple_New(8);
+    if (b.out == NULL || b.assist == NULL || b.comps == NULL || b.last == NULL) goto done;
+    for (int i = 0; i < self->n_comp; i++)
+        if ((b.pair[i] = PyTuple_New(2)) == NULL) goto done;
+    PyObject *d = PyObject_GenericGetDict(ctrl, NULL);
+    if (d == NULL) goto done;
+    b.held[P_CTRL] = d;
+    if (d != self->part[P_CTRL].dict) { /* __dict__ replaced: compared before any read */
+        result = Py_NewRef(Py_None);
+        goto done;
+    }
+    for (int i = 1; i < N_PARTS + self->n_watched; i++)
+        if (self->part[i].dict != NULL) b.held[i] = Py_NewRef(self->part[i].dict);
+    int rc = core(self, ctrl, observation, &b);
+    if (rc == 0) {
+        result = b.out;
+        b.out = NULL;
+    } else if (rc > 0) {
+        result = Py_NewRef(Py_None);
+    }
+done:
+    Py_XDECREF(b.out);
+    Py_XDECREF(b.assist);
+    Py_XDECREF(b.comps);
+    Py_XDECREF(b.last);
+    Py_XDECREF(b.pair[0]);
+    Py_XDECREF(b.pair[1]);
+    for (int i = 0; i < b.n_grave; i++) Py_DECREF(b.grave[i]);
+    for (int i = 0; i < N_PARTS + MAX_WATCHED; i++) Py_XDECREF(b.held[i]);
+    return result;
+}
+
+static int core(PaperKernel *self, PyObject *ctrl, PyObject *observation, Box *b) {
     /* measurements.read_signals (finite readings only) */
     char *g_, *e_, *a_, *p_;
     npy_intp gs, es, as, ps;
-    TRY(vector(observation, K_GYRO, 3, &g_, &gs));
-    TRY(vector(observation, K_ENCODER, 2, &e_, &es));
-    TRY(vector(observation, K_ACCEL, 3, &a_, &as));
-    TRY(vector(observation, K_PUSHRIM, 2, &p_, &ps));
+    CTRY(vector(observation, K_GYRO, 3, &g_, &gs));
+    CTRY(vector(observation, K_ENCODER, 2, &e_, &es));
+    CTRY(vector(observation, K_ACCEL, 3, &a_, &as));
+    CTRY(vector(observation, K_PUSHRIM, 2, &p_, &ps));
     double w = -AT(g_, gs, 1), el = AT(e_, es, 0), er = AT(e_, es, 1), acc = AT(a_, as, 0);
     double pl = AT(p_, ps, 0), pr = AT(p_, ps, 1);
 
@@ -945,15 +1021,15 @@ static PyObject *step(PaperKernel *self, PyObject *ctrl, PyObject *observation) 
     for (int i = 0; i < self->n_types; i++) {
         TypeCheck *t = &self->types[i];
         PyObject *obj = t->obj != NULL ? t->obj : ctrl;
-        if ((PyObject *)Py_TYPE(obj) != t->type) Py_RETURN_NONE; /* __class__ assigned */
-        if (((PyTypeObject *)t->type)->tp_version_tag != t->tag) TRY(revalidate(t));
+        if ((PyObject *)Py_TYPE(obj) != t->type) return BAIL; /* __class__ assigned */
+        if (((PyTypeObject *)t->type)->tp_version_tag != t->tag) CTRY(revalidate(self, t));
     }
     for (int i = 0; i < N_PARTS + self->n_watched; i++)
-        if (self->part[i].obj != NULL) TRY(walk(&self->part[i]));
+        if (self->part[i].obj != NULL) CTRY(walk(&self->part[i]));
     double s = w + el + er + acc;
-    if (s - s != 0.0) Py_RETURN_NONE;
+    if (s - s != 0.0) return BAIL;
     s = pl + pr;
-    if (s - s != 0.0) Py_RETURN_NONE;
+    if (s - s != 0.0) return BAIL;
 
     const Part *pc = &self->part[P_CTRL], *po = &self->part[P_OBS], *pa = &self->part[P_ASSIST];
     PyObject *dc = pc->dict, *dobs = po->dict, *da = pa->dict;
@@ -964,19 +1040,19 @@ static PyObject *step(PaperKernel *self, PyObject *ctrl, PyObject *observation) 
         if (!PyTuple_CheckExact(prev) || PyTuple_GET_SIZE(prev) != 2
             || !PyFloat_CheckExact(PyTuple_GET_ITEM(prev, 0))
             || !PyFloat_CheckExact(PyTuple_GET_ITEM(prev, 1)))
-            Py_RETURN_NONE;
+            return BAIL;
         double tl = pl + PyFloat_AS_DOUBLE(PyTuple_GET_ITEM(prev, 0));
         double tr = pr + PyFloat_AS_DOUBLE(PyTuple_GET_ITEM(prev, 1));
-        TRY(started(po));
-        TRY(get(po, K_OMEGA_P, &wp));
-        TRY(get(po, K_OMEGA_F, &wf));
-        TRY(get(po, K_THETA_P, &tp));
-        TRY(get(po, K_THETA_F, &tf));
-        TRY(get(po, K_D_P, &dp));
-        TRY(get(po, K_D_F, &df));
-        TRY(get(po, K_OMEGA_DIFF, &wd));
-        TRY(get(po, K_THETA_DIFF, &thd));
-        TRY(get(po, K_D_DIFF, &dd));
+        CTRY(started(po));
+        CTRY(get(po, K_OMEGA_P, &wp));
+        CTRY(get(po, K_OMEGA_F, &wf));
+        CTRY(get(po, K_THETA_P, &tp));
+        CTRY(get(po, K_THETA_F, &tf));
+        CTRY(get(po, K_D_P, &dp));
+        CTRY(get(po, K_D_F, &df));
+        CTRY(get(po, K_OMEGA_DIFF, &wd));
+        CTRY(get(po, K_THETA_DIFF, &thd));
+        CTRY(get(po, K_D_DIFF, &dd));
         double u = tl + tr, ud = 0.5 * (tl - tr);
         double enc_mean = 0.5 * (el + er), enc_diff = 0.5 * (el - er);
         const double *c = self->mean_coef;
@@ -988,7 +1064,7 @@ static PyObject *step(PaperKernel *self, PyObject *ctrl, PyObject *observation) 
         double n1 = enc_mean - (c[10] * tp + tf);
         double n2 = acc - (c[11] * wf + c[12] * tp + c[13] * df + c[14] * u);
         s = w + enc_mean + acc;
-        if (!(s - s == 0.0)) Py_RETURN_NONE; /* a channel read as missing: the Python path */
+        if (!(s - s == 0.0)) return BAIL; /* a channel read as missing: the Python path */
         const double *k = self->mean_gain;
         wp = wp + k[0] * n0 + k[1] * n1 + k[2] * n2;
         wf = wf + k[3] * n0 + k[4] * n1 + k[5] * n2;
@@ -1000,7 +1076,7 @@ static PyObject *step(PaperKernel *self, PyObject *ctrl, PyObject *observation) 
         double th = e[2] * wd + thd + e[3] * dd + e[5] * ud;
         wd = e[0] * wd + e[1] * dd + e[4] * ud;
         double n = enc_diff - th;
-        if (!(enc_diff - enc_diff == 0.0)) Py_RETURN_NONE;
+        if (!(enc_diff - enc_diff == 0.0)) return BAIL;
         const double *kd = self->diff_gain;
         wd = wd + kd[0] * n;
         thd = th + kd[1] * n;
@@ -1017,17 +1093,17 @@ static PyObject *step(PaperKernel *self, PyObject *ctrl, PyObject *observation) 
             v = self->radius * wf;
         } else { /* EncoderSpeed.update */
             double theta = 0.5 * (el + er);
-            if (theta - theta != 0.0) Py_RETURN_NONE;
+            if (theta - theta != 0.0) return BAIL;
             double prev;
-            TRY(get(ps_, K_THETA_PREV, &prev));
-            TRY(get(ps_, K_W, &enc_w));
+            CTRY(get(ps_, K_THETA_PREV, &prev));
+            CTRY(get(ps_, K_W, &enc_w));
             PyObject *np_ = ps_->cur[K_PERIODS];
-            if (!PyLong_CheckExact(np_)) Py_RETURN_NONE;
+            if (!PyLong_CheckExact(np_)) return BAIL;
             int overflow = 0;
             long long periods = PyLong_AsLongLongAndOverflow(np_, &overflow);
-            if (periods == -1 && PyErr_Occurred()) return NULL;
+            if (periods == -1 && PyErr_Occurred()) return -1;
             /* a count Python's int * float converts exactly, else the Python path */
-            if (overflow || periods < 1 || periods > (1LL << 52)) Py_RETURN_NONE;
+            if (overflow || periods < 1 || periods > (1LL << 52)) return BAIL;
             enc_theta = theta;
             if (prev != prev) {
                 enc_w = 0.0;
@@ -1044,10 +1120,10 @@ static PyObject *step(PaperKernel *self, PyObject *ctrl, PyObject *observation) 
 
     /* the assistance: PowerAssist.torque */
     double yl, yr, ptl, ptr;
-    TRY(get(pa, K_YL, &yl));
-    TRY(get(pa, K_YR, &yr));
-    TRY(get(pa, K_TL, &ptl));
-    TRY(get(pa, K_TR, &ptr));
+    CTRY(get(pa, K_YL, &yl));
+    CTRY(get(pa, K_YR, &yr));
+    CTRY(get(pa, K_TL, &ptl));
+    CTRY(get(pa, K_TR, &ptr));
     const double *lag = self->lag; /* deadband, a_rise, b_rise, a_fall, b_fall */
     double db = lag[0];
     int rise_l = (pl > db || pl < -db) && pl * (pl - yl) > 0.0;
@@ -1085,7 +1161,7 @@ static PyObject *step(PaperKernel *self, PyObject *ctrl, PyObject *observation) 
     double sl = 0.0, sr = 0.0;
     for (int i = 0; i < self->n_comp; i++) {
         const Comp *c = &self->comp[i];
-        TRY(load_comp(&self->part[P_COMP0 + i], c, &cs[i]));
+        CTRY(load_comp(&self->part[P_COMP0 + i], c, &cs[i]));
         if (c->kind == COMP_GRAVITY)
             gravity_torque(c, &cs[i], wf, tf, pl, pr, al, ar, &ct[i][0], &ct[i][1]);
         else
@@ -1144,67 +1220,65 @@ static PyObject *step(PaperKernel *self, PyObject *ctrl, PyObject *observation) 
         }
     }
 
-    /* write back what the Python path writes (nothing was written before this point) */
+    /* write back what the Python path writes (nothing was written before this point); the
+     * values replaced are kept alive until the step is done (their release may run code) */
+    for (int i = 0; i < N_PARTS; i++) {
+        const Part *p = &self->part[i];
+        if (p->obj == NULL) continue;
+        for (Py_ssize_t j = 0; j < p->n; j++)
+            if (p->slot[j] >= 0 && b->n_grave < MAX_GRAVE)
+                b->grave[b->n_grave++] = Py_NewRef(p->cur[p->slot[j]]);
+    }
     if (self->has_observer
         && (put(dobs, K_OMEGA_P, wp) < 0 || put(dobs, K_OMEGA_F, wf) < 0
             || put(dobs, K_THETA_P, tp) < 0 || put(dobs, K_THETA_F, tf) < 0
             || put(dobs, K_D_P, dp) < 0 || put(dobs, K_D_F, df) < 0
             || put_obj(dobs, K_VALID, self->all_valid) < 0 || put(dobs, K_OMEGA_DIFF, wd) < 0
             || put(dobs, K_THETA_DIFF, thd) < 0 || put(dobs, K_D_DIFF, dd) < 0))
-        return NULL;
+        return -1;
     if (self->has_limit && self->speed == SPEED_ENCODER) {
         PyObject *one = PyLong_FromLong(1);
-        if (one == NULL) return NULL;
+        if (one == NULL) return -1;
         int rc = put_obj(dsp, K_PERIODS, one);
         Py_DECREF(one);
         if (rc < 0 || put(dsp, K_THETA_PREV, enc_theta) < 0 || put(dsp, K_W, enc_w) < 0)
-            return NULL;
+            return -1;
     }
     if (self->has_limit) {
-        if (put(dc, K_V, v) < 0) return NULL;
+        if (put(dc, K_V, v) < 0) return -1;
     } else if (put_obj(dc, K_V, self->nan) < 0) {
-        return NULL;
+        return -1;
     }
     if (put(da, K_YL, yl) < 0 || put(da, K_YR, yr) < 0 || put(da, K_ALPHA, alpha) < 0)
-        return NULL;
+        return -1;
     if (self->law == LAW_PHASE_PLANE && put(self->part[P_LAW].dict, K_SAFETY, law_safety) < 0)
-        return NULL;
-    if (put(da, K_SAFETY, pa_safety) < 0) return NULL;
-    if (self->has_limit && put(da, K_SPEED_FACTOR, g) < 0) return NULL;
-    if (put(da, K_TL, al) < 0 || put(da, K_TR, ar) < 0) return NULL;
+        return -1;
+    if (put(da, K_SAFETY, pa_safety) < 0) return -1;
+    if (self->has_limit && put(da, K_SPEED_FACTOR, g) < 0) return -1;
+    if (put(da, K_TL, al) < 0 || put(da, K_TR, ar) < 0) return -1;
     for (int i = 0; i < self->n_comp; i++)
-        if (store_comp(self->part[P_COMP0 + i].dict, &self->comp[i], &cs[i]) < 0) return NULL;
-    if (gate_evaluated && put(self->part[P_GATE].dict, K_SAFETY, gate_safety) < 0) return NULL;
+        if (store_comp(self->part[P_COMP0 + i].dict, &self->comp[i], &cs[i]) < 0) return -1;
+    if (gate_evaluated && put(self->part[P_GATE].dict, K_SAFETY, gate_safety) < 0) return -1;
 
-    /* _prev = out = (cl, cr); _last = (push_missing, assist, comps, gl, hl, gr, hr, saturated) */
-    PyObject *out = pair(cl, cr);
-    PyObject *assist = pair(al, ar);
-    PyObject *comps = PyList_New(self->n_comp);
-    PyObject *last = PyTuple_New(8);
-    if (out == NULL || assist == NULL || comps == NULL || last == NULL) goto fail;
+    /* _prev = out = (cl, cr); _last = (push_missing, assist, comps, gl, hl, gr, hr, saturated),
+     * in the containers allocated before the walk */
+    if (fill_pair(b->out, cl, cr) < 0 || fill_pair(b->assist, al, ar) < 0) return -1;
     for (int i = 0; i < self->n_comp; i++) {
-        PyObject *t = pair(ct[i][0], ct[i][1]);
-        if (t == NULL) goto fail;
-        PyList_SET_ITEM(comps, i, t);
+        if (fill_pair(b->pair[i], ct[i][0], ct[i][1]) < 0) return -1;
+        PyList_SET_ITEM(b->comps, i, b->pair[i]);
+        b->pair[i] = NULL;
     }
-    PyObject *items[8] = {Py_NewRef(Py_False), assist, comps, PyFloat_FromDouble(gl),
+    PyObject *items[8] = {Py_NewRef(Py_False), b->assist, b->comps, PyFloat_FromDouble(gl),
                           PyFloat_FromDouble(hl), PyFloat_FromDouble(gr),
                           PyFloat_FromDouble(hr), Py_NewRef(saturated ? Py_True : Py_False)};
-    assist = comps = NULL; /* now in items */
+    b->assist = b->comps = NULL; /* now in items */
     int ok = 1;
     for (int i = 0; i < 8; i++) {
         if (items[i] == NULL) ok = 0;
-        PyTuple_SET_ITEM(last, i, items[i] != NULL ? items[i] : Py_NewRef(Py_None));
+        PyTuple_SET_ITEM(b->last, i, items[i] != NULL ? items[i] : Py_NewRef(Py_None));
     }
-    if (!ok || put_obj(dc, K_LAST, last) < 0 || put_obj(dc, K_PREV, out) < 0) goto fail;
-    Py_DECREF(last);
-    return out;
-fail:
-    Py_XDECREF(out);
-    Py_XDECREF(assist);
-    Py_XDECREF(comps);
-    Py_XDECREF(last);
-    return NULL;
+    if (!ok || put_obj(dc, K_LAST, b->last) < 0 || put_obj(dc, K_PREV, b->out) < 0) return -1;
+    return 0;
 }
 
 static PyTypeObject PaperKernelType = {

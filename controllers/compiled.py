@@ -251,8 +251,11 @@ def _configuration(ctrl) -> tuple[tuple, tuple, tuple, dict]:
     watched = tuple(o for o in (law if type(law) is ConstantRatio else None, limit,
                                 *(c.params for c in comps if type(c) is GravityCompensator))
                     if o is not None)
-    checked = (*present, *((limit,) if limit is not None else ()))
-    types = tuple((o, _METHODS[type(o)]) for o in checked)
+    checked = list(present)
+    for o in watched:  # the watched objects' classes too (a property added over a field)
+        if all(o is not c for c in checked):
+            checked.append(o)
+    types = tuple((o, _METHODS.get(type(o), ())) for o in checked)
     return parts, watched, types, cfg
 
 

@@ -620,6 +620,8 @@ def test_kernel_arguments_and_failed_rebuild():
     with pytest.raises(ValueError, match="not reset"):  # a part without its state entries
         kernel.__init__((*parts[:2], object.__new__(type(parts[2])), *parts[3:]), watched,
                         types, functions, cfg, math.nan, 7)
+    with pytest.raises(TypeError, match="pairs"):
+        kernel.__init__(parts, watched, (1,), functions, cfg, math.nan, 7)
     with pytest.raises(TypeError, match="must be dict"):  # not a (dict, str, object) triple
         kernel.__init__(parts, watched, types, ((1, 2, 3),), cfg, math.nan, 7)
     with pytest.raises(TypeError):
@@ -750,3 +752,58 @@ def test_freed_without_the_collector_and_a_kernel_outliving_it():
         gc.enable()
     with pytest.raises(RuntimeError, match="gone"):
         kernel(obs)
+
+
+def test_class_changes_that_keep_the_methods_are_checked(monkeypatch):
+    """Asserts that a class change the tag check lets through only when harmless is caught:
+    a property added over an instance entry the Python path reads (it wins over the instance
+    dict) and a descriptor put over a method that gives the original when looked up on the
+    class; both hand back (the new tag is not adopted)."""
+    from controllers.assistance import PowerAssist
+    from controllers.composed import PaperController
+
+    env = WheelchairEnv()
+    obs, _ = env.reset(seed=0)
+    fast, slow, counter = _pair("paper", env.chair, env.control_dt)
+    for c in (fast, slow):
+        c.torques(obs)
+    monkeypatch.setattr(PaperController, "_peak", property(lambda self: 0.5), raising=False)
+    assert _bits(fast.torques(obs)) == _bits(slow.torques(obs))
+    assert counter.ran == 0
+    monkeypatch.undo()
+    fast, slow, counter = _pair("paper", env.chair, env.control_dt)
+    for c in (fast, slow):
+        c.torques(obs)
+    original = PowerAssist.torque
+
+    class Sneaky:
+        def __get__(self, obj, cls=None):
+            if obj is None:
+                return original
+            return lambda *a, **k: (0.0, 0.0)
+
+    monkeypatch.setattr(PowerAssist, "torque", Sneaky())
+    assert _bits(fast.torques(obs)) == _bits(slow.torques(obs))
+    assert counter.ran == 0
+
+
+def test_a_finalizer_in_the_state_cannot_crash_the_step():
+    """Asserts that a state value whose __del__ replaces the controller's __dict__ (run when
+    the step replaces the value) does not crash the step or a collection after it: the old
+    values are released only once the step is done, and the next step hands back."""
+    env = WheelchairEnv()
+    obs, _ = env.reset(seed=0)
+    ctrl = make_controller("paper", env.chair, env.control_dt)
+    ctrl.torques(obs)
+    counter = ctrl._kernel = _Counting(ctrl._kernel)
+
+    class Evil:
+        def __del__(self):
+            ctrl.__dict__ = dict(ctrl.__dict__)
+
+    ctrl._v = Evil()
+    ctrl.torques(obs)  # runs (the value is replaced), then Evil's __del__
+    assert counter.ran == 1
+    ctrl.torques(obs)  # the dict was replaced: handed back
+    assert counter.ran == 1
+    gc.collect()
