@@ -640,14 +640,17 @@ static inline int get(const Part *p, int key, double *out) {
 static inline int started(const Part *p) { return p->cur[K_STARTED] == Py_True ? 0 : BAIL; }
 
 /* Walk the part's dict: BAIL unless it is the same dict with the same keys in the same order
- * and every configuration entry the same object; the state entries into cur. */
+ * and every configuration entry the same object; the state entries into cur. (The
+ * controller's dict, borrowed, step() has already compared with its current one and holds.) */
 static inline int walk(Part *p) {
     PyObject *d = p->dict;
+    if (!p->borrowed) { /* __dict__ not replaced */
+        PyObject *now = PyObject_GenericGetDict(p->obj, NULL);
+        if (now == NULL) return -1;
+        Py_DECREF(now);
+        if (now != d) return BAIL;
+    }
     if (PyDict_GET_SIZE(d) != p->n) return BAIL;
-    PyObject *now = PyObject_GenericGetDict(p->obj, NULL); /* __dict__ not replaced */
-    if (now == NULL) return -1;
-    Py_DECREF(now);
-    if (now != d) return BAIL;
     Py_ssize_t pos = 0, j = 0;
     PyObject *key, *value;
     while (PyDict_Next(d, &pos, &key, &value)) {
@@ -851,13 +854,6 @@ static inline void lateral_applied(const Comp *c, CompState *s, double left, dou
 }
 
 /* ---- the step ------------------------------------------------------------------------- */
-
-#define TRY(expr)                                                                            \
-    do {                                                                                     \
-        int rc_ = (expr);                                                                    \
-        if (rc_ < 0) return NULL;                                                            \
-        if (rc_ > 0) Py_RETURN_NONE;                                                         \
-    } while (0)
 
 /* A class check that failed on its tag: adopt the new tag when nothing that matters changed
  * (TypeCheck). Raw lookups only: no code runs. 0 or BAIL. */
@@ -1085,7 +1081,6 @@ static int core(PaperKernel *self, PyObject *ctrl, PyObject *observation, Box *b
 
     /* the speed source */
     double v = NAN, enc_theta = 0.0, enc_w = 0.0;
-    int enc_first = 0;
     const Part *ps_ = &self->part[P_SPEED];
     PyObject *dsp = ps_->dict;
     if (self->has_limit) {
@@ -1107,7 +1102,6 @@ static int core(PaperKernel *self, PyObject *ctrl, PyObject *observation, Box *b
             enc_theta = theta;
             if (prev != prev) {
                 enc_w = 0.0;
-                enc_first = 1;
             } else {
                 double raw = (theta - prev) / ((double)periods * self->enc_dt);
                 double a = self->enc_a;
@@ -1116,7 +1110,6 @@ static int core(PaperKernel *self, PyObject *ctrl, PyObject *observation, Box *b
             v = self->radius * enc_w;
         }
     }
-    (void)enc_first;
 
     /* the assistance: PowerAssist.torque */
     double yl, yr, ptl, ptr;

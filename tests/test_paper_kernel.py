@@ -367,8 +367,12 @@ def test_no_leaks():
     del ctrl
     gc.collect()
     assert ref() is None
-    ctrl = make_controller("paper", env.chair, env.control_dt)
-    ctrl.torques(obs)
+    _assert_no_block_growth(make_controller("paper", env.chair, env.control_dt), obs)
+
+
+def _assert_no_block_growth(ctrl, obs) -> None:
+    """Assert that 5000 steps after 1000 warm-up steps leave the allocated block count within
+    50 of where it was (a reference leaked per step would add thousands)."""
     torques = ctrl.torques
     for _ in range(1000):
         torques(obs)
@@ -636,16 +640,7 @@ def test_no_leaks_other_controllers(name):
     allocated block count where it was."""
     env = WheelchairEnv()
     obs, _ = env.reset(seed=0)
-    ctrl = make_controller(name, env.chair, env.control_dt)
-    torques = ctrl.torques
-    for _ in range(1000):
-        torques(obs)
-    gc.collect()
-    blocks = sys.getallocatedblocks()
-    for _ in range(5000):
-        torques(obs)
-    gc.collect()
-    assert sys.getallocatedblocks() - blocks < 50
+    _assert_no_block_growth(make_controller(name, env.chair, env.control_dt), obs)
 
 
 def test_switch_before_reset_and_old_pickles():
