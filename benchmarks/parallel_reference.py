@@ -2,9 +2,12 @@
 
 The best ``--jobs 2`` can do is what the machine gives two processes doing pure physics at
 once: two vCPUs of a VM may share a physical core or cache and memory bandwidth, so that ratio
-is below 2 (1.75-1.9× measured on this project's 2-core VM). ``benchmarks/sweep.py`` and
-``benchmarks/tasks.py`` print it next to their own ratio, measured in the same run, so the two
-can be compared under the same load.
+is below 2. ``benchmarks/sweep.py`` and ``benchmarks/tasks.py`` print it next to their own
+ratio, measured in the same run, so the two can be compared under the same load, in two forms:
+:func:`matched_bare_ratio`, one sample per round as long as the round's one-process run (the
+fair reference: this project's 2-core VM has phases of seconds to minutes in which bare physics
+gets 1.35-1.5×, and others in which it gets 1.8-2.0×), and :func:`hardware_line`, the best of
+three short samples (the ceiling in the VM's good moments).
 
 Bare ``mj_step`` has a tiny working set; a run of this testbed also has the interpreter, numpy
 and the controller in the caches. :func:`same_work_ratio` is the reference for that: the
@@ -73,6 +76,35 @@ def bare_step_ratio(steps: int = BARE_STEPS,
         serial = min(serial, _bare_run(model, data, steps) + _bare_run(model, data, steps))
         parallel = min(parallel, _parallel(model, data, steps))
     return serial, parallel, serial / parallel
+
+
+MATCHED_MAX_S = 30.0
+"""Longest one-process run of :func:`matched_bare_ratio`, s: the VM's phases last seconds to
+minutes, so 30 s integrates them as a longer run would, and a round of the 120-episode bench
+benchmark (≈ 60-80 s per ``--jobs 1`` run) does not grow by another two minutes."""
+
+
+def matched_bare_ratio(serial_s: float) -> float:
+    """Two processes of bare ``mj_step`` against one, sized so that the one-process run lasts
+    about ``serial_s`` seconds (at most :data:`MATCHED_MAX_S`); one sample, like each round of
+    a benchmark.
+
+    The reference for a benchmark round that lasts that long. :func:`bare_step_ratio`'s short
+    best-of-three samples (≈ 0.3 s each) catch the VM's good moments; a run of several seconds
+    integrates its slow phases (measured here: 1.35-1.53× over 4 s halves in one slow phase,
+    while best-of-three short samples still read 1.7-1.9×).
+    """
+    model, data = _bare_model()
+    calibration = 2000
+    steps = _matched_steps(serial_s, _bare_run(model, data, calibration) / calibration)
+    serial = _bare_run(model, data, steps) + _bare_run(model, data, steps)
+    return serial / _parallel(model, data, steps)
+
+
+def _matched_steps(serial_s: float, per_step_s: float) -> int:
+    """Steps per process so that the one-process run (two such runs in a row) lasts
+    ``serial_s`` (at most :data:`MATCHED_MAX_S`, at least :data:`BARE_STEPS` steps)."""
+    return max(BARE_STEPS, round(min(serial_s, MATCHED_MAX_S) / (2.0 * per_step_s)))
 
 
 def _parallel(model: mujoco.MjModel, data: mujoco.MjData, steps: int) -> float:
@@ -150,16 +182,17 @@ def same_work_ratio(work: Callable[[Sequence[Any]], object], items: Sequence[Any
 
 def alternating_rounds(what: str, run: Callable[[int], object], jobs: int, rounds: int,
                        reference: Callable[[], float]) -> None:
-    """Time ``run(1)`` against ``run(jobs)``, then ``reference()`` (a same-work ratio), in each
-    of ``rounds`` rounds; print each round and the medians.
+    """Time ``run(1)`` against ``run(jobs)``, then ``reference()`` (a same-work ratio) and
+    :func:`matched_bare_ratio` (bare physics as long as ``run(1)``), in each of ``rounds``
+    rounds; print each round and the medians.
 
     ``run(j)`` does the benchmark's whole workload with ``j`` jobs and returns something the
     two runs must agree on exactly (rows, or the repr of the results); a difference stops the
-    benchmark. Rounds alternate the three measurements because this VM's two-process
+    benchmark. Rounds alternate the four measurements because this VM's two-process
     throughput swings within minutes: each round compares like with like, and the median
     keeps one bad phase from deciding.
     """
-    ratios, references = [], []
+    ratios, references, bares = [], [], []
     for r in range(rounds):
         walls, cpus, results = {}, {}, {}
         for j in (1, jobs):
@@ -173,14 +206,17 @@ def alternating_rounds(what: str, run: Callable[[int], object], jobs: int, round
         c1 = cpus[1][0]
         parent, workers = cpus[jobs]
         ratio = reference()
+        bare = matched_bare_ratio(t1)
         ratios.append(t1 / tn)
         references.append(ratio)
+        bares.append(bare)
         print(f"round {r + 1}: --jobs 1 {t1:.2f} s, --jobs {jobs} {tn:.2f} s, speed-up "
               f"{t1 / tn:.2f}× | CPU: --jobs 1 {c1:.2f} s, workers {workers:.2f} s "
               f"({workers / c1:.3f}×), parent {parent:.2f} s | same-work reference "
-              f"{ratio:.2f}×")
+              f"{ratio:.2f}×, bare mj_step of the same length {bare:.2f}×")
     print(f"median of {rounds} rounds: {what} speed-up {statistics.median(ratios):.2f}× "
-          f"(target ≥ 1.8×), same-work reference {statistics.median(references):.2f}×")
+          f"(target ≥ 1.8×), same-work reference {statistics.median(references):.2f}×, bare "
+          f"mj_step of the same length {statistics.median(bares):.2f}×")
 
 
 @dataclass

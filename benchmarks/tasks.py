@@ -2,24 +2,32 @@
 
 Part 1 steps each task through ``gymnasium.make`` (TimeLimit/OrderEnforcing/PassiveEnvChecker
 wrappers included, as users run it) with motors off, and the ``paper`` controller's cost on top.
-Part 2 times ``scenarios.bench_command.bench`` (all six tasks × the given policies × episodes,
-full-length by default: 6 × 2 × 1 = 12 episodes, ≈ 12 s on one idle core) with ``--jobs 1``
-and with ``--jobs 2`` on the same workload, checks that the results are identical and prints
-both wall times, their ratio and the CPU seconds of each (parent for ``--jobs 1``, workers for
-``--jobs 2``); then, in the same round, the same-work reference (the same episodes, half each
-in two independent processes, no pool: what the machine gives this work). Rounds alternate the
-measurements (this VM's two-process throughput swings within minutes, see
-``benchmarks/sweep.py``); the median of the rounds is the result, next to the bare ``mj_step``
-two-process ratio. Whole episodes run in worker processes, so the target on 2 free cores is a
-speed-up ≥ 1.8× (issue 5). The modules an episode needs are imported before any timing starts.
+Part 2 times ``scenarios.bench_command.bench`` with ``--jobs 1`` and with ``--jobs 2`` on the
+same workload, by default ``wheelchair-testbed bench``'s own (all six tasks × the four
+baselines × 5 full-length episodes = 120 episodes, ≈ 60-80 s on one core); it checks that the
+results are identical and prints both wall times, their ratio and the CPU seconds of each
+(parent for ``--jobs 1``, workers for ``--jobs 2``). Then, in the same round, two references:
+the same-work reference (the same episodes, half each in two independent processes, no pool:
+what the machine gives this work) and bare ``mj_step`` in two processes for as long as the
+``--jobs 1`` run (:func:`benchmarks.parallel_reference.matched_bare_ratio`). Rounds alternate
+the measurements (this VM's two-process throughput swings within minutes, see
+``benchmarks/sweep.py``); the median of the rounds is the result. Whole episodes run in worker
+processes, so the target on 2 free cores is a speed-up ≥ 1.8× (issue 5). The modules an episode
+needs are imported before any timing starts.
+
+Why the default workload: a pool's last episode runs alone on one core while the other idles.
+With ``--episodes 1 --policies none paper`` (12 episodes of 0.4-1.5 s, the quick check) that
+tail is ≈ 5 % of the ``--jobs 2`` wall time; over ``bench``'s 120 default episodes it is
+≈ 0.5 %, as in real use.
 
 Part 3 times ``AsyncVectorEnv`` per step against the single env: its inter-process traffic
 costs more than one 1 kHz step, so vectorisation is for API compatibility and processes running
 whole episodes are for speed.
 
 Run from the repository root: ``python benchmarks/tasks.py [--steps N] [--episodes N]
-[--bench-steps N] [--rounds N] [--skip-steps]`` (or ``python -m benchmarks.tasks``); ≈ 3 min
-in all on 2 idle cores. Wall times are only meaningful on an otherwise idle machine.
+[--policies NAME ...] [--bench-steps N] [--rounds N] [--skip-steps]`` (or ``python -m
+benchmarks.tasks``); ≈ 15 min in all on 2 idle cores (≈ 3 min with ``--episodes 1 --policies
+none paper``). Wall times are only meaningful on an otherwise idle machine.
 """
 
 from __future__ import annotations
@@ -30,8 +38,8 @@ import time
 import gymnasium as gym
 import numpy as np
 
-from scenarios.bench_command import bench
-from scenarios.eval_policies import make_policy
+from scenarios.bench_command import DEFAULT_EPISODES, bench
+from scenarios.eval_policies import BASELINES, make_policy
 from scenarios.evaluation import run_units, unit_cost
 from scenarios.pool import WARM_MODULES, start_method, warm_up
 from wheelchair_env.tasks import TASK_IDS, register_tasks
@@ -97,11 +105,13 @@ def bench_speedup(policies: list[str], episodes: int, steps: int | None, rounds:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--steps", type=int, default=5000, help="steps per task (part 1)")
-    parser.add_argument("--episodes", type=int, default=1,
-                        help="bench episodes per task and policy (part 2)")
+    parser.add_argument("--episodes", type=int, default=DEFAULT_EPISODES,
+                        help=f"bench episodes per task and policy (part 2; default "
+                             f"{DEFAULT_EPISODES}, as bench)")
     parser.add_argument("--bench-steps", type=int, default=None,
                         help="max steps per bench episode (part 2; default: full length)")
-    parser.add_argument("--policies", nargs="+", default=["none", "paper"])
+    parser.add_argument("--policies", nargs="+", default=list(BASELINES),
+                        help="bench policies (part 2; default: the four baselines, as bench)")
     parser.add_argument("--rounds", type=int, default=3,
                         help="alternating rounds of part 2 (median kept)")
     parser.add_argument("--skip-steps", action="store_true",
