@@ -8,9 +8,11 @@ of 10 s simulated) with ``--jobs 1`` and with ``--jobs N``, each into a fresh ou
 ratio and the CPU seconds of each (the parent's for ``--jobs 1``, the workers' for ``--jobs
 N``: their excess is the cost of running side by side). Then, in the same round, the
 same-work reference (:func:`benchmarks.parallel_reference.same_work_ratio`): the same runs,
-half in each of two independent forked processes, no pool — what the machine gives this work.
-The last line has the median of the rounds' ratios, and the ratio of two processes of bare
-``mj_step`` (the tiny-working-set ceiling).
+half in each of two independent forked processes, no pool — what the machine gives this work —
+and two processes of bare ``mj_step`` for as long as the ``--jobs 1`` run
+(:func:`benchmarks.parallel_reference.matched_bare_ratio`). The last lines have the medians of
+the rounds' ratios, and the best of three short samples of bare ``mj_step`` in two processes
+(the ceiling in the VM's good moments).
 
 Why rounds: the 2-vCPU VM this is measured on has phases in which two processes get 1.4× and
 others in which they get 1.9× (the bare and same-work references swing the same way within

@@ -17,8 +17,9 @@ needs are imported before any timing starts.
 
 Why the default workload: a pool's last episode runs alone on one core while the other idles.
 With ``--episodes 1 --policies none paper`` (12 episodes of 0.4-1.5 s, the quick check) that
-tail is ≈ 5 % of the ``--jobs 2`` wall time; over ``bench``'s 120 default episodes it is
-≈ 0.5 %, as in real use.
+tail (``--jobs 2`` wall time less half the workers' CPU seconds) was 5-6.5 % of the ``--jobs
+2`` wall time in five rounds; over ``bench``'s 120 default episodes it was 0.6-1 %, as in real
+use.
 
 Part 3 times ``AsyncVectorEnv`` per step against the single env: its inter-process traffic
 costs more than one 1 kHz step, so vectorisation is for API compatibility and processes running
