@@ -13,7 +13,10 @@ Bare ``mj_step`` has a tiny working set; a run of this testbed also has the inte
 and the controller in the caches. :func:`same_work_ratio` is the reference for that: the
 benchmark's own work split in two halves, run one after the other in this process and then by
 two independent forked processes at once (no pool, no inter-process traffic, no shared
-results): the ratio no scheduler of that work can beat on this machine.
+results). Its halves are fixed before it runs, balanced by an estimate of each item's cost
+(for ``bench``, the episode's spec length; episodes that end early make that estimate wrong),
+so a pool that hands out the next item as a worker frees can beat it: over ``bench``'s 120
+default episodes it did, by ≈ 0.13× (1.62× against 1.49×, median of three rounds).
 
 Also CPU-time accounting helpers: wall ratios are meaningless while other jobs share the
 machine; CPU seconds are steadier (sharing a core with them still inflates CPU seconds).
