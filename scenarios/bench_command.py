@@ -28,8 +28,8 @@ from scenarios.evaluation import (
     EvaluationResult,
     run_units,
 )
-from scenarios.leaderboard import rows, to_markdown, write_leaderboard
-from scenarios.paths import check_output_dir
+from scenarios.leaderboard import LEADERBOARD_FILES, rows, to_markdown, write_leaderboard
+from scenarios.paths import check_output_dir, check_output_file
 from wheelchair_env.errors import ConfigError, check_choice, check_int
 from wheelchair_env.tasks.specs import TASK_IDS
 
@@ -58,24 +58,54 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode (default 0)")
     p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
     p.add_argument("--max-episode-steps", type=int, default=None,
-                   help="shorten every episode to this many steps (quick runs)")
+                   help="episode length in steps for every task, in place of each task's "
+                        "own (quick runs; a longer value lengthens the episodes)")
     p.add_argument("--out", default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT})")
     p.set_defaults(func=run)
     return p
 
 
+CLI_NAMES: dict[str, str] = {
+    "tasks": "--tasks", "policies": "--policies", "episodes": "--episodes", "seed": "--seed",
+    "jobs": "--jobs", "max_episode_steps": "--max-episode-steps"}
+"""The command-line option of each argument of :func:`bench`, for error messages."""
+
+_PY_NAMES: dict[str, str] = {k: k for k in CLI_NAMES}
+
+
+def check_bench_args(tasks: Sequence[str], policies: Sequence[str], episodes: int, seed: int,
+                     jobs: int, max_episode_steps: int | None,
+                     names: dict[str, str] = _PY_NAMES) -> None:
+    """Validate :func:`bench`'s arguments; ``names`` gives the name each error shows
+    (:data:`CLI_NAMES` for the command line).
+
+    Raises:
+        ConfigError: an unknown or repeated task or policy (a repeat would be run twice and
+            give two rows of one task and policy), or a count out of its range.
+    """
+    for field, given, choices in (("tasks", tasks, TASK_IDS), ("policies", policies, BASELINES)):
+        for k, v in enumerate(given):
+            check_choice(names[field], v, choices)
+            if v in given[:k]:
+                raise ConfigError(names[field], v, "each one once (it is given twice)")
+        if not given:
+            raise ConfigError(names[field], list(given), "at least one of " + ", ".join(choices))
+    check_int(names["episodes"], episodes, 1, MAX_EPISODES)
+    check_int(names["seed"], seed, 0, MAX_SEED - episodes + 1)  # episode i uses seed + i
+    check_int(names["jobs"], jobs, 1, MAX_JOBS)
+    if max_episode_steps is not None:
+        check_int(names["max_episode_steps"], max_episode_steps, 1, MAX_EPISODE_STEPS)
+
+
 def bench(tasks: Sequence[str], policies: Sequence[str], episodes: int, seed: int = 0,
           jobs: int = 1, max_episode_steps: int | None = None) -> list[EvaluationResult]:
-    """Evaluate every policy on every task; results in (task, policy) order."""
-    for t in tasks:
-        check_choice("tasks", t, TASK_IDS)
-    for p in policies:
-        check_choice("policies", p, BASELINES)
-    check_int("episodes", episodes, 1, MAX_EPISODES)
-    check_int("seed", seed, 0, MAX_SEED - episodes + 1)  # episode i uses seed + i
-    check_int("jobs", jobs, 1, MAX_JOBS)
-    if max_episode_steps is not None:
-        check_int("max_episode_steps", max_episode_steps, 1, MAX_EPISODE_STEPS)
+    """Evaluate every policy on every task; results in (task, policy) order.
+
+    Raises:
+        ConfigError: see :func:`check_bench_args`.
+    """
+    tasks, policies = list(tasks), list(policies)
+    check_bench_args(tasks, policies, episodes, seed, jobs, max_episode_steps)
     keys = [(t, p) for t in tasks for p in policies]
     units = [(p, t, seed + i, max_episode_steps, {}) for t, p in keys for i in range(episodes)]
     done = run_units(units, jobs)
@@ -88,7 +118,11 @@ def run(args: argparse.Namespace) -> int:
     """Run the bench for parsed ``args``; prints the leaderboard; returns the exit status."""
     t0 = time.perf_counter()
     try:
-        check_output_dir("--out", args.out)
+        check_bench_args(list(args.tasks), list(args.policies), args.episodes, args.seed,
+                         args.jobs, args.max_episode_steps, CLI_NAMES)
+        out = check_output_dir("--out", args.out)
+        for name in LEADERBOARD_FILES.values():
+            check_output_file("--out", out / name)
         results = bench(args.tasks, args.policies, args.episodes, args.seed, args.jobs,
                         args.max_episode_steps)
     except ConfigError as e:

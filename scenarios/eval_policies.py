@@ -13,7 +13,12 @@ episode's drawn chair in ``env.unwrapped.chair``) and ``__call__(observation) ->
 * any ``obs -> action`` callable (:class:`CallablePolicy`).
 
 For ``jobs > 1`` the policy is pickled into worker processes: pass a name, or an object of an
-importable class / a module-level function.
+importable class / a module-level function (checked before any episode runs). Results are the
+same for any ``jobs`` when what a policy does in an episode follows from its ``reset(env,
+seed)`` and the observations: a policy that draws from a process-global generator
+(``np.random``, torch) or carries state from one episode to the next depends on which episodes
+share a process (the baselines, :class:`RandomPolicy` and a sampling :class:`SB3Policy` are
+seeded per episode).
 """
 
 from __future__ import annotations
@@ -46,6 +51,26 @@ class EvalPolicy(Protocol):
         """The action for one observation."""
 
 
+_FLOAT_ACTION_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
+
+
+def as_action(action: Any) -> np.ndarray:
+    """A policy's output as the env takes it: a float32 or float64 array as it is, anything
+    else (a list, a tuple, an integer array) as float64, so an adapted policy steps the env
+    exactly as the same output passed to ``env.step`` does (a float32 cast would round a
+    float64 action, and turn a finite out-of-range value into inf).
+
+    Raises:
+        ConfigError: a complex or non-numeric action (``action``).
+    """
+    if type(action) is np.ndarray and action.dtype in _FLOAT_ACTION_DTYPES:
+        return action
+    a = np.asarray(action)
+    if a.dtype.kind not in "biuf":
+        raise ConfigError("action", action, "real numbers (got dtype " + str(a.dtype) + ")")
+    return a.astype(np.float64)
+
+
 class CallablePolicy:
     """Any ``obs -> action`` function; its ``reset(env, seed)`` is called if it has one.
 
@@ -64,7 +89,7 @@ class CallablePolicy:
             hook(env, seed)
 
     def __call__(self, observation: Any) -> np.ndarray:
-        return np.asarray(self.fn(observation), dtype=np.float32)
+        return as_action(self.fn(observation))
 
 
 class ControllerPolicy:
@@ -104,6 +129,12 @@ class SB3Policy:
     """A Stable-Baselines3-style model: ``model.predict(obs, state=, episode_start=,
     deterministic=) -> (action, state)``; recurrent state is kept within an episode.
 
+    With ``deterministic=False`` the model samples its actions from process-global random
+    generators (SB3: torch's and NumPy's); at every reset the model is then seeded from the
+    episode seed with its ``set_random_seed(seed)`` (SB3 models have it), so the sampled
+    episodes are reproducible and do not depend on how ``jobs`` splits them. A model without
+    that method is not seeded: its sampled episodes then depend on the process they run in.
+
     Args:
         model: the model.
         deterministic: passed to ``predict``. Default True (evaluation).
@@ -131,6 +162,9 @@ class SB3Policy:
         self._space = space if flatten else None
         self._state = None
         self._start = True
+        seeder = getattr(self.model, "set_random_seed", None)
+        if not self.deterministic and callable(seeder):
+            seeder(int(seed))
 
     def __call__(self, observation: Any) -> np.ndarray:
         x = spaces.flatten(self._space, observation) if self._space is not None else observation
@@ -138,7 +172,7 @@ class SB3Policy:
             x, state=self._state, episode_start=np.array([self._start]),
             deterministic=self.deterministic)
         self._start = False
-        return np.asarray(action, dtype=np.float32)
+        return as_action(action)
 
 
 class RandomPolicy:
@@ -202,4 +236,4 @@ def policy_name(policy: Any) -> str:
 
 
 __all__ = ["BASELINES", "CallablePolicy", "ControllerPolicy", "EvalPolicy",
-           "RandomPolicy", "SB3Policy", "make_policy", "policy_name"]
+           "RandomPolicy", "SB3Policy", "as_action", "make_policy", "policy_name"]

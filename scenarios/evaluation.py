@@ -22,6 +22,7 @@ running whole episodes are for speed.
 from __future__ import annotations
 
 import math
+import pickle
 from collections.abc import Mapping, Sequence
 from concurrent.futures import as_completed
 from dataclasses import dataclass, field
@@ -233,6 +234,21 @@ def unit_cost(unit: tuple) -> int:
     return spec.max_episode_steps if spec is not None else 0
 
 
+def _check_picklable(units: Sequence[tuple]) -> None:
+    """Refuse, before anything runs, a policy that cannot go to a worker process."""
+    seen: set[int] = set()
+    for policy, *_ in units:
+        if isinstance(policy, str) or id(policy) in seen:
+            continue
+        seen.add(id(policy))
+        try:
+            pickle.dumps(policy)
+        except Exception as e:  # PicklingError, AttributeError, TypeError (locals, lambdas)
+            raise ConfigError("policy", policy, "a picklable policy for jobs > 1 (a baseline "
+                              "name, a module-level function, an instance of an importable "
+                              f"class), or jobs=1 ({type(e).__name__}: {e})") from None
+
+
 def run_units(units: Sequence[tuple], jobs: int = 1) -> list[EpisodeResult]:
     """Run ``(policy, env_id, seed, max_episode_steps, env_kwargs)`` episodes; results in the
     order given.
@@ -254,6 +270,7 @@ def run_units(units: Sequence[tuple], jobs: int = 1) -> list[EpisodeResult]:
             cache.close()
     from scenarios.pool import process_pool
 
+    _check_picklable(units)
     # Longest first; the sort is stable, so equal lengths keep the given order.
     order = sorted(range(len(units)), key=lambda i: -unit_cost(units[i]))
     out: list[EpisodeResult | None] = [None] * len(units)

@@ -13,6 +13,9 @@ from __future__ import annotations
 
 import csv
 import io
+import math
+import os
+import tempfile
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
@@ -26,19 +29,31 @@ CSV_COLUMNS: tuple[str, ...] = (
 )
 """Columns of ``leaderboard.csv``."""
 
+LEADERBOARD_FILES: dict[str, str] = {"markdown": "leaderboard.md", "csv": "leaderboard.csv",
+                                     "episodes": "episodes.csv"}
+"""The files :func:`write_leaderboard` writes, by key."""
+
 _MD_HEADER = ("rank", "policy", "return (mean ± population std)", "success", "tipped",
               "rider work J", "roll-back m", "heading drift (abs) rad", "max speed m/s",
               "distance m")
 
 
+def _order(s: dict) -> tuple:
+    mean = s["return_mean"]
+    if math.isfinite(mean):
+        return (0, -mean, s["policy"])
+    return (1, 0.0, s["policy"])  # NaN or ±inf: unranked, after every finite mean
+
+
 def rows(results: Iterable[EvaluationResult]) -> list[dict]:
-    """Summary rows, grouped by task (first-seen order), best mean return first."""
+    """Summary rows, grouped by task (first-seen order), best mean return first; rows whose
+    mean return is not finite come last, unranked."""
     by_task: dict[str, list[dict]] = {}
     for r in results:
         by_task.setdefault(r.env_id, []).append(r.summary())
     out = []
     for task_rows in by_task.values():
-        out.extend(sorted(task_rows, key=lambda s: (-s["return_mean"], s["policy"])))
+        out.extend(sorted(task_rows, key=_order))
     return out
 
 
@@ -63,7 +78,8 @@ def to_markdown(summary_rows: Sequence[dict], *, title: str = "Leaderboard",
             rank = place
             last_mean = s["return_mean"]
         cells = (
-            str(rank), f"`{s['policy']}`", fmt_mean_std(s["return_mean"], s["return_std"]),
+            str(rank) if math.isfinite(s["return_mean"]) else "–", f"`{s['policy']}`",
+            fmt_mean_std(s["return_mean"], s["return_std"]),
             f"{s['success_rate']:.0%}", f"{s['tip_rate']:.0%}", f"{s['rider_work_j_mean']:.0f}",
             f"{s['rollback_m_mean']:.2f}", f"{s['abs_heading_drift_rad_mean']:.3f}",
             f"{s['max_speed_m_s_mean']:.2f}", f"{s['distance_m_mean']:.2f}",
@@ -100,15 +116,28 @@ def write_leaderboard(results: Sequence[EvaluationResult], out_dir: str | Path, 
                       note: str = "") -> dict[str, Path]:
     """Write ``leaderboard.md``, ``leaderboard.csv`` and ``episodes.csv`` into ``out_dir``.
 
+    Each is written to a temporary file in ``out_dir`` first; only when all three are complete
+    do they replace the files of an earlier bench (a failure leaves those as they were).
+
     Returns:
         ``{"markdown": path, "csv": path, "episodes": path}``.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     summary = rows(results)
-    paths = {"markdown": out / "leaderboard.md", "csv": out / "leaderboard.csv",
-             "episodes": out / "episodes.csv"}
-    paths["markdown"].write_text(to_markdown(summary, note=note), encoding="utf-8")
-    paths["csv"].write_text(to_csv(summary), encoding="utf-8")
-    paths["episodes"].write_text(episodes_csv(results), encoding="utf-8")
+    texts = {"markdown": to_markdown(summary, note=note), "csv": to_csv(summary),
+             "episodes": episodes_csv(results)}
+    paths = {key: out / name for key, name in LEADERBOARD_FILES.items()}
+    temps: list[Path] = []
+    try:  # all three written in full before any replaces an older one
+        for key, text in texts.items():
+            fd, tmp = tempfile.mkstemp(dir=out, prefix=f".{paths[key].name}.", suffix=".tmp")
+            temps.append(Path(tmp))
+            with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
+                f.write(text)
+        for key, tmp in zip(texts, temps, strict=True):
+            os.replace(tmp, paths[key])
+    finally:
+        for tmp in temps:
+            tmp.unlink(missing_ok=True)
     return paths

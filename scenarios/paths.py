@@ -32,6 +32,8 @@ def check_output_dir(option: str, path: str | Path, given: str | Path | None = N
     """
     p = Path(path)
     shown = str(path if given is None else given)
+    if not str(path).strip():
+        raise ConfigError(option, shown, "a non-empty path")
     base = _existing_ancestor(p)
     if not base.is_dir():
         what = "is a file" if base == p.absolute() else f"is under {base}, a file"

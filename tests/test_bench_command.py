@@ -73,20 +73,23 @@ def test_unknown_task_exits_with_status_2_and_names_the_choices(tmp_path, capsys
     assert "WheelchairHillClimb-v0" in err and err.startswith("wheelchair-testbed: error: ")
 
 
-@pytest.mark.parametrize("option, value, needle", [
-    ("--seed", "-1", "seed = -1"),
-    ("--max-episode-steps", "0", "max_episode_steps = 0"),
-    ("--max-episode-steps", "-5", "max_episode_steps = -5"),
-    ("--jobs", "0", "jobs = 0"),
-    ("--episodes", "0", "episodes = 0"),
+@pytest.mark.parametrize("extra, needle", [
+    (["--seed", "-1"], "--seed = -1"),
+    (["--max-episode-steps", "0"], "--max-episode-steps = 0"),
+    (["--max-episode-steps", "-5"], "--max-episode-steps = -5"),
+    (["--jobs", "0"], "--jobs = 0"),
+    (["--episodes", "0"], "--episodes = 0"),
+    (["--policies", "none", "paper", "paper"], "--policies = 'paper'"),
+    (["--tasks", TASKS[0], TASKS[1], TASKS[0]], "--tasks = 'WheelchairTipOver-v0'"),
 ])
-def test_bad_numbers_exit_2_with_one_line_before_anything_runs(tmp_path, capsys, option, value,
-                                                               needle):
-    """Asserts that a negative seed or a non-positive step/job/episode count is one line
-    (wheelchair-testbed: error: ...), exit 2, no folder (they gave gymnasium tracebacks)."""
+def test_bad_arguments_exit_2_with_one_line_before_anything_runs(tmp_path, capsys, extra,
+                                                                 needle):
+    """Asserts that a negative seed, a non-positive step/job/episode count or a task or
+    policy given twice (it ran twice and gave two rows of one pair) is one line naming the
+    option (wheelchair-testbed: error: --jobs = ...), exit 2, no folder."""
     out = tmp_path / "never"
     args = _parse(["bench", "--tasks", TASKS[0], "--policies", "none", "--episodes", "1",
-                   "--max-episode-steps", STEPS, option, value, "--out", str(out)])
+                   "--max-episode-steps", STEPS, *extra, "--out", str(out)])
     assert bench_command.run(args) == 2
     err = capsys.readouterr().err
     assert err.startswith("wheelchair-testbed: error: ") and needle in err
@@ -100,6 +103,74 @@ def test_an_out_path_under_a_file_exits_2_before_the_bench_runs(tmp_path, capsys
                    "--max-episode-steps", STEPS, "--out", str(tmp_path / "f" / "b")])
     assert bench_command.run(args) == 2
     assert "--out" in capsys.readouterr().err
+
+
+def test_an_out_folder_whose_leaderboard_name_is_taken_by_a_folder_exits_2_first(tmp_path,
+                                                                               capsys):
+    """Asserts that --out whose leaderboard.csv is a folder is refused before any episode
+    runs and nothing is written (it failed after the run, with leaderboard.md replaced and
+    an older episodes.csv kept beside it)."""
+    (tmp_path / "leaderboard.csv").mkdir()
+    (tmp_path / "episodes.csv").write_text("old\n")
+    args = _parse(["bench", "--tasks", TASKS[0], "--policies", "none", "--episodes", "1",
+                   "--max-episode-steps", STEPS, "--out", str(tmp_path)])
+    assert bench_command.run(args) == 2
+    err = capsys.readouterr().err
+    assert "--out" in err and "leaderboard.csv" in err and len(err.strip().splitlines()) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["episodes.csv", "leaderboard.csv"]
+    assert (tmp_path / "episodes.csv").read_text() == "old\n"
+
+
+def test_an_empty_out_is_refused(tmp_path, capsys, monkeypatch):
+    """Asserts that --out "" is an error (it wrote the leaderboard into the working folder)."""
+    monkeypatch.chdir(tmp_path)
+    args = _parse(["bench", "--tasks", TASKS[0], "--policies", "none", "--episodes", "1",
+                   "--max-episode-steps", STEPS, "--out", ""])
+    assert bench_command.run(args) == 2
+    assert "--out = ''" in capsys.readouterr().err and not list(tmp_path.iterdir())
+
+
+def test_a_failed_write_keeps_the_earlier_leaderboard_whole(tmp_path, monkeypatch):
+    """Asserts that when writing fails part-way the three files of an earlier bench are left
+    as they were and no temporary file remains (they were replaced one after another)."""
+    from scenarios import leaderboard
+
+    args = _parse(["bench", "--tasks", TASKS[0], "--policies", "none", "--episodes", "1",
+                   "--max-episode-steps", STEPS, "--out", str(tmp_path)])
+    assert bench_command.run(args) == 0
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    assert sorted(before) == ["episodes.csv", "leaderboard.csv", "leaderboard.md"]
+
+    def fail(results):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(leaderboard, "episodes_csv", fail)
+    args = _parse(["bench", "--tasks", TASKS[0], "--policies", "random", "--episodes", "1",
+                   "--max-episode-steps", STEPS, "--out", str(tmp_path)])
+    with pytest.raises(OSError, match="disk full"):
+        bench_command.run(args)
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+
+
+@pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")  # std of inf
+def test_a_row_with_a_non_finite_mean_return_comes_last_unranked():
+    """Asserts that NaN and inf mean returns sort after every finite one and show no rank
+    (a NaN in the sort left the rows in input order: 1 ranked above 2 and 3)."""
+    from scenarios.evaluation import EpisodeResult, EvaluationResult
+    from scenarios.leaderboard import rows, to_markdown
+    from wheelchair_env.tasks.episode_stats import EPISODE_METRICS
+
+    def result(policy, ret):
+        ep = EpisodeResult(seed=0, episode_return=ret, length=1, success=True,
+                           terminated=False, metrics=dict.fromkeys(EPISODE_METRICS, 0.0))
+        return EvaluationResult(env_id="T-v0", policy=policy, seed=0, episodes=(ep,))
+
+    got = rows([result(p, r) for p, r in [("a", 1.0), ("b", float("nan")), ("c", 2.0),
+                                          ("d", 0.5), ("e", float("inf")), ("f", 3.0)]])
+    assert [r["policy"] for r in got] == ["f", "c", "a", "d", "b", "e"]
+    ranks = [line.split("|")[1].strip() for line in to_markdown(got).splitlines()
+             if line.startswith("| ") and "`" in line]
+    assert ranks == ["1", "2", "3", "4", "–", "–"]
 
 
 def _row(policy: str, mean: float) -> dict:

@@ -180,6 +180,65 @@ class _FakeSB3Model:
         return np.full(2, 0.1, np.float32), (0 if state is None else state + 1)
 
 
+class _SamplingSB3Model:
+    """SB3-shaped and stochastic: with deterministic=False it samples from NumPy's global
+    generator, as SB3 samples from torch's; set_random_seed seeds it, as SB3's does."""
+
+    observation_space = spaces.Box(-np.inf, np.inf, (10,))
+
+    def set_random_seed(self, seed):
+        np.random.seed(seed)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=False):
+        a = np.zeros(2) if deterministic else np.random.uniform(-1.0, 1.0, 2)
+        return a.astype(np.float32), state
+
+
+def test_a_sampling_sb3_model_is_seeded_per_episode_so_jobs_do_not_change_it():
+    """Asserts that a model sampling from a process-global generator gives the same episodes
+    with jobs=1 and jobs=2 and from any global state beforehand (unseeded, its episodes 2-4
+    differed between jobs=1 and jobs=2), and that the episodes differ from one another."""
+    runs = []
+    for jobs, global_seed in ((1, 0), (2, 0), (1, 123)):
+        np.random.seed(global_seed)
+        r = evaluate(SB3Policy(_SamplingSB3Model(), deterministic=False), TASK, episodes=3,
+                     seed=0, max_episode_steps=50, jobs=jobs)
+        runs.append([e.episode_return for e in r.episodes])
+    assert runs[0] == runs[1] == runs[2]
+    assert len(set(runs[0])) == 3
+
+
+def test_a_float64_action_steps_the_env_as_the_same_action_passed_to_step():
+    """Asserts that an adapted callable's float64 or list action is not rounded to float32
+    (its return differed from a plain env.step loop in the 9th digit), that a finite action
+    beyond the bounds is clipped as env.step clips it (a float32 cast made 1e40 inf, an
+    error), and that a complex action is refused naming the action."""
+    import gymnasium as gym
+
+    from scenarios.eval_policies import CallablePolicy
+
+    env = gym.make(TASK, max_episode_steps=40)
+    for action in ([0.1, 0.1], np.array([0.1, 0.1]), np.array([1e40, -0.3])):
+        env.reset(seed=0)
+        total, done = 0.0, False
+        while not done:
+            _, reward, term, trunc, _ = env.step(action)
+            total += float(reward)
+            done = term or trunc
+        r = evaluate(lambda obs, a=action: a, TASK, episodes=1, seed=0, max_episode_steps=40)
+        assert r.episodes[0].episode_return == total
+    with pytest.raises(ConfigError, match="action"):
+        CallablePolicy(lambda obs: np.array([0.1 + 1j, 0.0]))(None)
+
+
+def test_a_policy_that_cannot_be_pickled_is_refused_before_a_pool_starts():
+    """Asserts that jobs=2 with a lambda raises a ConfigError naming the policy and jobs=1
+    (it raised a bare PicklingError from inside the pool), and that jobs=1 runs it."""
+    with pytest.raises(ConfigError, match=r"policy = .*jobs=1"):
+        evaluate(lambda obs: [0.0, 0.0], TASK, episodes=2, max_episode_steps=5, jobs=2)
+    assert evaluate(lambda obs: [0.0, 0.0], TASK, episodes=2, max_episode_steps=5).episodes
+
+
 def test_sb3_adapter_flattens_observations_and_threads_recurrent_state():
     """Asserts that SB3Policy flattens Dict obs for a Box model and passes state/episode_start."""
     model = _FakeSB3Model()
