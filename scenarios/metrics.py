@@ -11,7 +11,7 @@ hold them directly. The definitions (signs as SPEC §2: pitch + nose-up, distanc
 ============================== ==================================================================
 name                           meaning
 ============================== ==================================================================
-tipped                         the chair went over backwards (env's ``tipped``), bool
+tipped                         the chair fell (env's ``tipped``: past θtip, or forwards), bool
 tip_time_s                     time of the first tipped step, s; None if it did not tip
 max_pitch_rad                  largest frame pitch θp from the horizon, rad
 min_separatrix_margin_rad_s    min over the run of −k·φ − ωp (true φ, ωp), rad/s: the closest

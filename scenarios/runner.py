@@ -142,12 +142,16 @@ def run_scenario(scenario: Scenario, params: dict | None = None, *, body_every: 
         s["ctrl_region"][i] = codes[rec.region]
         for k in OBS_KEYS:
             s["obs_" + k][i] = obs[k]
-        if bodies is not None:
+        if bodies is not None and "physics_error" not in info:  # not MuJoCo's reset pose
             bodies.sample(i, info["time_s"])
         if terminated:
             error = info.get("physics_error")
             break
-    series = {k: v[: i + 1] for k, v in s.items()}
+    # A step that ended on a MuJoCo warning describes the pose MuJoCo reset the simulation
+    # to, not the failed state: the series ends at the last valid step (one row kept when
+    # the very first step failed, so that every series has a row).
+    end = i if error is not None and i > 0 else i + 1
+    series = {k: v[:end] for k, v in s.items()}
     chair = ChairInfo(ch.k_rad_s, ch.theta_tip_rad, ch.wheel_radius_m, ch.peak_motor_torque_nm,
                       ch.wheel_axis_inertia_kgm2, ch.wheel_axis_damping_nms)
     metrics = {"scenario": scenario.name, "controller": scenario.controller,

@@ -414,12 +414,19 @@ def test_reset_options_start_the_chair_rolling_at_the_given_speed_and_heading():
     ({"initial_speed_m_s": "fast"}, "options.initial_speed_m_s"),
     ({"initial_speed_m_s": True}, "options.initial_speed_m_s"),
     ({"initial_heading_rad": None}, "options.initial_heading_rad"),
+    (5, "options = 5"),  # these raised TypeError / ValueError naming nothing
+    ("abc", "options = 'abc'"),
+    ({1: 0.2, "bogus": 1}, "options.1"),
 ])
 def test_bad_reset_options_raise_config_error_naming_the_key(options, field):
-    """Asserts that an unknown or out-of-range reset option is refused, naming it."""
+    """Asserts that an unknown or out-of-range reset option, or options that are not a dict,
+    are refused, naming them, before the generator is seeded (it was seeded first)."""
     env = WheelchairEnv()
+    env.reset(seed=1)
+    state = env.np_random.bit_generator.state
     with pytest.raises(ConfigError, match=field):
-        env.reset(seed=0, options=options)
+        env.reset(seed=5, options=options)
+    assert env.np_random_seed == 1 and env.np_random.bit_generator.state == state
 
 
 def test_observation_and_info_describe_the_state_after_the_step():

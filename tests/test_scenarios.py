@@ -277,3 +277,31 @@ def test_controller_estimates_are_stored_with_the_truth_of_the_same_instant():
     same = float(np.sqrt(np.mean((est[1:] - truth[1:]) ** 2)))
     shifted = float(np.sqrt(np.mean((est[1:] - truth[:-1]) ** 2)))
     assert same < 0.5 * shifted
+
+
+def test_a_run_that_ends_on_a_physics_error_keeps_the_last_valid_state():
+    """Asserts that when a step ends on a MuJoCo warning the series and metrics end at the
+    step before it (its row was MuJoCo's reset pose: distance back to the start), and the
+    warning is reported."""
+    from scenarios.runner import make_env
+
+    s, v = apply_params(load("hold-on-hill"), [("duration_s", "1.0")])
+    env = make_env(s)
+    u = env.unwrapped
+    step, calls = u.step, [0]
+
+    def failing_step(action):  # the 301st step starts from a NaN velocity
+        calls[0] += 1
+        if calls[0] == 301:
+            u.data.qvel[0] = np.nan
+        return step(action)
+
+    u.step = failing_step
+    r = run_scenario(s, v, body_every=10, env=env)
+    m = r.metrics
+    assert m["physics_error"] and len(r.series["time_s"]) == 300
+    assert m["simulated_s"] == pytest.approx(0.3)
+    short = run_scenario(*apply_params(load("hold-on-hill"), [("duration_s", "0.3")]))
+    for k in ("distance_m", "final_speed_m_s", "max_pitch_rad", "rider_work_j"):
+        assert m[k] == short.metrics[k], k  # the same 300 valid steps
+    assert r.body_time_s[-1] <= 0.3

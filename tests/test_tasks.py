@@ -312,30 +312,80 @@ def test_episode_stats_rollback_is_the_largest_retreat_from_the_furthest_point()
     assert m["heading_drift_rad"] == pytest.approx(2 * np.pi - 6.2)  # wrapped to ±π
 
 
+@pytest.mark.parametrize("seed", [7, None])
 @pytest.mark.parametrize("options, field", [
     ({"initial_speed_m_s": 9.0}, "options.initial_speed_m_s"),
     ({"push_phase_s": -1.0}, "options.push_phase_s"),
     ({"push_phase_s": "x"}, "options.push_phase_s"),
     ({"rider": "heavy"}, "options.rider"),
     ({"rider": RiderConfig(mass_kg=90.0), "push_phase_s": math.inf}, "options.push_phase_s"),
+    # refused only once the model has the rider, after the draw (the generator moved on)
+    ({"rider": RiderConfig(mass_kg=20.0, com_forward_m=0.0, com_height_m=0.7)},
+     "terrain slope"),
+    ({"rider": RiderConfig(mass_kg=200.0, com_forward_m=-0.1)}, "rider.com_forward_m"),
+    (5, "options = 5"),  # these three raised TypeError / ValueError naming nothing
+    ("abc", "options = 'abc'"),
+    ({1: 0.2, "bogus": 1}, "options.1"),
 ])
-def test_a_refused_task_reset_names_the_option_and_changes_nothing(options, field):
+def test_a_refused_task_reset_names_the_option_and_changes_nothing(options, field, seed):
     """Asserts a bad reset option raises a ConfigError naming it, and leaves the rider, the
-    push, the state and the generator as they were: the next unseeded reset equals that of a
-    twin env that never saw the refused one."""
+    push, the state and the generator as they were, seeded or not: the next unseeded reset
+    equals that of a twin env that never saw the refused one."""
     env = gym.make("WheelchairHillClimb-v0", max_episode_steps=SHORT).unwrapped
     twin = gym.make("WheelchairHillClimb-v0", max_episode_steps=SHORT).unwrapped
     env.reset(seed=1)
     twin.reset(seed=1)
     before = (env.physics.config.rider, env.push_model, env.data.qpos.copy())
     with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
-        env.reset(seed=7, options=options)
+        env.reset(seed=seed, options=options)
+    assert env.np_random_seed == twin.np_random_seed == 1
     assert (env.physics.config.rider, env.push_model) == before[:2]
     np.testing.assert_array_equal(env.data.qpos, before[2])
     obs, info = env.reset()
     obs_twin, info_twin = twin.reset()
     np.testing.assert_array_equal(obs["gyro"], obs_twin["gyro"])
     assert info["rider_mass_kg"] == info_twin["rider_mass_kg"]
+
+
+def _step_into_a_physics_error(env, steps):
+    """Step ``steps`` times with motors off, then once from a NaN velocity (MuJoCo warns and
+    resets the state); returns that step's outputs."""
+    zero = np.zeros(2, np.float32)
+    for _ in range(steps):
+        env.step(zero)
+    env.unwrapped.data.qvel[0] = np.nan
+    return env.step(zero)
+
+
+def test_a_step_that_ends_on_a_physics_error_credits_nothing():
+    """Asserts that the step ending on a MuJoCo warning terminates with no reward, no success
+    and the episode's metrics of the last valid step: MuJoCo has reset the state it reports
+    (after 2 s of creep on HoldOnHill the step scored a creep penalty of the distance back to
+    the model's initial pose, and a success)."""
+    env = gym.make("WheelchairHoldOnHill-v0")
+    env.reset(seed=0)
+    stats = env.unwrapped.episode_stats
+    zero = np.zeros(2, np.float32)
+    for _ in range(2000):
+        env.step(zero)
+    before = stats.metrics()
+    env.unwrapped.data.qvel[0] = np.nan
+    _, reward, terminated, _, info = env.step(zero)
+    assert "physics_error" in info and terminated
+    assert reward == 0.0 and all(v == 0.0 for k, v in info.items() if k.startswith("reward_"))
+    assert info["is_success"] is False
+    after = stats.metrics()
+    assert after.pop("simulated_s") == pytest.approx(before.pop("simulated_s") + 0.001)
+    assert after == before and before["distance_m"] < -0.01  # it had crept: the stats kept it
+
+
+def test_the_base_env_credits_no_progress_for_a_physics_error_step():
+    """Asserts that WheelchairEnv's reward_progress is 0 on the step MuJoCo reset (it was the
+    distance back to the model's initial pose)."""
+    env = WheelchairEnv(terrain="ramp", push="none")
+    env.reset(seed=0)
+    _, _, terminated, _, info = _step_into_a_physics_error(env, 2000)
+    assert terminated and "physics_error" in info and info["reward_progress"] == 0.0
 
 
 def test_push_phase_is_refused_in_a_task_without_strokes():

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import operator
 import struct
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -65,17 +65,32 @@ def _truth_ids(ph: ChairPhysics) -> tuple[int, ...]:
             *range(ph.accel.start, ph.accel.stop))
 
 
+def reset_options(options: Any, allowed: Sequence[str]) -> dict[str, Any]:
+    """``reset``'s ``options`` as a dict whose keys are all in ``allowed``.
+
+    Raises:
+        ConfigError: ``options`` is not a mapping or None (``options``), or it has a key not in
+            ``allowed`` (``options.<key>``, the first such key in the given order).
+    """
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise ConfigError("options", options, "a dict of reset options (keys "
+                          + ", ".join(allowed) + ") or None")
+    opts = dict(options)
+    for key in opts:
+        if key not in allowed:
+            raise ConfigError(f"options.{key}", opts[key], "keys " + ", ".join(allowed))
+    return opts
+
+
 def start_options(options: Mapping[str, Any] | None) -> tuple[float, float]:
     """(speed, m/s; heading, rad) of a rolling start from ``reset``'s options, validated.
 
     Raises:
         ConfigError: an unknown key, a value that is not a number, or out of range.
     """
-    opts = dict(options or {})
-    unknown = sorted(set(opts) - set(RESET_OPTIONS))
-    if unknown:
-        raise ConfigError(f"options.{unknown[0]}", opts[unknown[0]],
-                          "keys " + ", ".join(RESET_OPTIONS))
+    opts = reset_options(options, RESET_OPTIONS)
     speed = check_number("options.initial_speed_m_s", opts.get("initial_speed_m_s", 0.0),
                          -MAX_INITIAL_SPEED_M_S, MAX_INITIAL_SPEED_M_S, "m/s")
     heading = check_number("options.initial_heading_rad", opts.get("initial_heading_rad", 0.0),
@@ -134,6 +149,9 @@ class WheelchairEnv(gym.Env):
     ``terminated`` when the chair has tipped (θp > θtip + 0.35 rad, or the push handles,
     backrest, footrest or rider's head touch the ground) or on a MuJoCo warning (bad
     qpos/qvel/qacc, contact or constraint buffer full; ``info["physics_error"]`` names it).
+    MuJoCo has then reset the simulation to the model's initial pose: the observation and the
+    state fields of that step's ``info`` describe that pose, not the failed state, and the step
+    credits no progress (``reward_progress`` is 0).
     ``truncated`` when the rear axle leaves the built terrain where it has an edge (more than
     ``behind_m``, 10 m by default, behind the start, or past the end of a finite one; the
     single-plane presets flat, ramp and cross_slope have none): ``info["off_terrain"]`` is then
@@ -372,8 +390,8 @@ class WheelchairEnv(gym.Env):
                 about the surface normal (+ left, |h| ≤ π/2) and set rolling at ``v`` m/s
                 (+ forward, |v| ≤ 3 m/s), wheels rolling without slip.
         """
+        speed, heading = start_options(options)  # first: a refused reset changes nothing
         super().reset(seed=seed)
-        speed, heading = start_options(options)
         self.physics.place_at_start(0.0)
         rolling = speed != 0.0 or heading != 0.0
         # At rest, the first observation is of the parked chair (brakes on, at rest: what the
@@ -611,8 +629,11 @@ class WheelchairEnv(gym.Env):
         f2 = r1 * n1 - r4 * n0
         vx, vy, vz = self._root_vel.tolist()
         forward = (vx * f0 + vy * f1 + vz * f2) / _sqrt(f0 * f0 + f1 * f1 + f2 * f2)
-        progress = distance - self._distance
-        self._distance = distance
+        if error is None:
+            progress = distance - self._distance
+            self._distance = distance
+        else:  # MuJoCo reset the state to qpos0: no progress from the failed state to that
+            progress = 0.0
         p0, p1 = self._push
         w0 = p0 * rel0  # rider power per wheel, W, only positive work counts
         w1 = p1 * rel1

@@ -103,10 +103,13 @@ def _task_doc(spec: TaskSpec, description: str) -> str:
     ``info["is_success"]``: not tipped and {crit or "nothing more"} (scenario metric names).
 {_start_text(spec)}
     ## Episode End
-    ``terminated`` when the chair tips over backwards (the env's test) or on a MuJoCo
-    warning{finish}. Truncated after {spec.max_episode_steps} steps
-    ({spec.episode_s:g} s at {CONTROL_HZ} Hz), and when the rear axle leaves the built terrain
-    (``info["off_terrain"]``; more than 10 m behind the start where the terrain ends there).
+    ``terminated`` when the chair falls (the env's test: pitch past θtip backwards, or the
+    backrest, footrest or rider's head on the ground, as in a fall forwards) or on a MuJoCo
+    warning{finish}; a step that ends on a MuJoCo warning credits no progress, no rider effort
+    and no success (MuJoCo has reset the state it reports). Truncated after
+    {spec.max_episode_steps} steps ({spec.episode_s:g} s at {CONTROL_HZ} Hz), and when the rear
+    axle leaves the built terrain (``info["off_terrain"]``; more than 10 m behind the start
+    where the terrain ends there).
 {_ARGS}"""
 
 

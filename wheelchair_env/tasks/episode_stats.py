@@ -31,7 +31,8 @@ class EpisodeStats:
         motor_work_j: positive mechanical work of both hub motors, Σ max(0, τ·ω_rel)·dt, J.
         max_speed_m_s: largest |forward speed|, m/s.
         heading_drift_rad: heading now minus at the start, rad, + left, wrapped to ±π.
-        tipped: the chair went over backwards, bool.
+        tipped: the chair fell, bool: tipped backwards past θtip, or a part that only a fall
+            puts on the ground (backrest, footrest, the rider's head) touched it, as forwards.
         simulated_s: simulated time since reset, s.
 
     Args:
@@ -58,7 +59,15 @@ class EpisodeStats:
         self.steps = 0
 
     def update(self, info: Mapping[str, Any]) -> float:
-        """Add one step; returns the distance travelled in it, m (+ forward)."""
+        """Add one step; returns the distance travelled in it, m (+ forward).
+
+        A step that ended on a MuJoCo warning (``info["physics_error"]``) counts as a step and
+        adds nothing else: its ``info`` describes the pose MuJoCo reset the simulation to, not
+        the failed state, so the metrics stay those of the last valid step.
+        """
+        if "physics_error" in info:
+            self.steps += 1
+            return 0.0
         d = float(info["distance_m"]) - self.distance0_m
         delta = d - self.distance_m
         self.distance_m = d

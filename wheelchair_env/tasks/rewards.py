@@ -93,7 +93,8 @@ class RiderEffort(RewardTerm):
 
 @dataclass(frozen=True)
 class Tip(RewardTerm):
-    """``−penalty`` once, on the step the chair tips (the episode then terminates).
+    """``−penalty`` once, on the step the chair falls (``info["tipped"]``: backwards past
+    θtip, or forwards onto the footrest; the episode then terminates).
 
     Attributes:
         penalty: dimensionless. Default 100: more than any task's attainable progress, so no

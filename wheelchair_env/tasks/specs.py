@@ -60,8 +60,9 @@ class TaskSpec:
         reward_terms: the additive terms; ``reward = Σ terms``.
         success: when an episode counts as a success.
         episode_s: episode length, s (``max_episode_steps = episode_s · CONTROL_HZ``).
-        finish_distance_m: terminate (successfully) once this far along the path, m; None: run
-            until tipped or truncated.
+        finish_distance_m: terminate once this far along the path, m; None: run until tipped
+            or truncated. Whether that is a success is up to ``success`` alone (the registered
+            Course finishes and succeeds at the same 12.5 m).
         randomization: the starting-state ranges.
     """
 

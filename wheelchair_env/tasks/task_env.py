@@ -19,7 +19,7 @@ import gymnasium as gym
 
 from wheelchair_env.chair_config import ChairConfig, RiderConfig
 from wheelchair_env.env import RESET_OPTIONS as ROLLING_START_OPTIONS
-from wheelchair_env.env import WheelchairEnv, start_options
+from wheelchair_env.env import WheelchairEnv, reset_options, start_options
 from wheelchair_env.errors import ConfigError, check_number, check_range
 from wheelchair_env.push import PushStrokes
 from wheelchair_env.sensors import SensorConfig
@@ -88,11 +88,7 @@ class WheelchairTaskEnv(WheelchairEnv):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         # Every option is checked before anything is changed (the generator included): a
         # refused reset changes nothing, and the next reset draws as if it had not happened.
-        opts = dict(options or {})
-        unknown = sorted(set(opts) - set(RESET_OPTIONS))
-        if unknown:
-            raise ConfigError(f"options.{unknown[0]}", opts[unknown[0]],
-                              "keys " + ", ".join(RESET_OPTIONS))
+        opts = reset_options(options, RESET_OPTIONS)
         start_options({k: opts[k] for k in ROLLING_START_OPTIONS if k in opts})
         push = self.task.push
         strokes = isinstance(push, PushStrokes)
@@ -105,6 +101,10 @@ class WheelchairTaskEnv(WheelchairEnv):
         if "rider" in opts and not isinstance(opts["rider"], RiderConfig):
             raise ConfigError("options.rider", opts["rider"], "a RiderConfig")
 
+        # Whether the terrain can hold a given rider is known only once the model has it
+        # (set_rider below), after the generator has drawn: a refusal puts it back.
+        generator, generator_seed = self._np_random, self._np_random_seed
+        state = None if generator is None else generator.bit_generator.state
         gym.Env.reset(self, seed=seed)  # seeds np_random; the draws below come from it
         draw = self.task.randomization.draw(self.np_random, self.reset_noise_scale)
         phase = draw.push_phase_fraction * push.period_s if strokes else 0.0
@@ -116,7 +116,13 @@ class WheelchairTaskEnv(WheelchairEnv):
                        initial_heading_rad=heading)
         push_model = replace(push, phase_s=phase) if strokes else None
         if draw.rider != self.physics.config.rider:
-            self.set_rider(draw.rider)  # refused (nothing changed) if the terrain cannot hold it
+            try:
+                self.set_rider(draw.rider)  # refused (nothing changed) if the terrain cannot
+            except ConfigError:             # hold it
+                self._np_random, self._np_random_seed = generator, generator_seed
+                if generator is not None:
+                    generator.bit_generator.state = state
+                raise
         if push_model is not None:
             self.push_model = push_model
         self.start = draw
@@ -137,13 +143,14 @@ class WheelchairTaskEnv(WheelchairEnv):
     def step(self, action):
         obs, _, terminated, truncated, info = super().step(action)
         stats = self.episode_stats
-        delta = stats.update(info)
+        delta = stats.update(info)  # 0 on a physics error: the stats keep the last valid state
         motor = info["motor_torque_nm"]
         peak = self.chair.peak_motor_torque_nm
+        error = "physics_error" in info
         view = StepView(
             delta_distance_m=delta,
-            speed_m_s=float(info["forward_speed_m_s"]),
-            rider_power_w=float(info["rider_power_w"]),
+            speed_m_s=0.0 if error else float(info["forward_speed_m_s"]),
+            rider_power_w=0.0 if error else float(info["rider_power_w"]),
             motor_fraction=(float(motor[0]) / peak, float(motor[1]) / peak),
             heading_drift_rad=stats.heading_drift_rad,
             tipped=bool(info["tipped"]),
@@ -158,5 +165,5 @@ class WheelchairTaskEnv(WheelchairEnv):
             reward += r
         finish = self.task.finish_distance_m
         finished = finish is not None and stats.distance_m >= finish
-        info["is_success"] = self.task.success(stats)
+        info["is_success"] = not error and self.task.success(stats)
         return obs, reward, bool(terminated or finished), truncated, info
