@@ -83,7 +83,8 @@ def check_bench_args(tasks: Sequence[str], policies: Sequence[str], episodes: in
         ConfigError: an unknown or repeated task or policy (a repeat would be run twice and
             give two rows of one task and policy), or a count out of its range.
     """
-    for field, given, choices in (("tasks", tasks, TASK_IDS), ("policies", policies, BASELINES)):
+    for field, given, choices in (("tasks", list(tasks), TASK_IDS),
+                                  ("policies", list(policies), BASELINES)):
         for k, v in enumerate(given):
             check_choice(names[field], v, choices)
             if v in given[:k]:

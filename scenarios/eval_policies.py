@@ -66,9 +66,14 @@ def as_action(action: Any) -> np.ndarray:
     if type(action) is np.ndarray and action.dtype in _FLOAT_ACTION_DTYPES:
         return action
     a = np.asarray(action)
-    if a.dtype.kind not in "biuf":
-        raise ConfigError("action", action, "real numbers (got dtype " + str(a.dtype) + ")")
-    return a.astype(np.float64)
+    if a.dtype.kind in "biuf":
+        return a.astype(np.float64)
+    if a.dtype.kind == "O":  # Python numbers of other types (Fraction, Decimal), as env.step
+        try:
+            return np.asarray(a, dtype=np.float64)
+        except (TypeError, ValueError):
+            pass
+    raise ConfigError("action", action, f"real numbers (got dtype {a.dtype})")
 
 
 class CallablePolicy:
@@ -131,7 +136,7 @@ class SB3Policy:
 
     With ``deterministic=False`` the model samples its actions from process-global random
     generators (SB3: torch's and NumPy's); at every reset the model is then seeded from the
-    episode seed with its ``set_random_seed(seed)`` (SB3 models have it), so the sampled
+    episode seed with its ``set_random_seed(seed mod 2**32)`` (SB3 models have it), so the sampled
     episodes are reproducible and do not depend on how ``jobs`` splits them. A model without
     that method is not seeded: its sampled episodes then depend on the process they run in.
 
@@ -164,7 +169,7 @@ class SB3Policy:
         self._start = True
         seeder = getattr(self.model, "set_random_seed", None)
         if not self.deterministic and callable(seeder):
-            seeder(int(seed))
+            seeder(int(seed) % 2**32)  # SB3 seeds NumPy's legacy generator: below 2**32
 
     def __call__(self, observation: Any) -> np.ndarray:
         x = spaces.flatten(self._space, observation) if self._space is not None else observation

@@ -22,10 +22,10 @@ running whole episodes are for speed.
 from __future__ import annotations
 
 import math
-import pickle
 from collections.abc import Mapping, Sequence
 from concurrent.futures import as_completed
 from dataclasses import dataclass, field
+from multiprocessing.reduction import ForkingPickler
 from typing import Any
 
 import gymnasium as gym
@@ -242,7 +242,7 @@ def _check_picklable(units: Sequence[tuple]) -> None:
             continue
         seen.add(id(policy))
         try:
-            pickle.dumps(policy)
+            ForkingPickler.dumps(policy)  # what the pool sends it with
         except Exception as e:  # PicklingError, AttributeError, TypeError (locals, lambdas)
             raise ConfigError("policy", policy, "a picklable policy for jobs > 1 (a baseline "
                               "name, a module-level function, an instance of an importable "

@@ -15,7 +15,7 @@ import csv
 import io
 import math
 import os
-import tempfile
+import secrets
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
@@ -116,8 +116,11 @@ def write_leaderboard(results: Sequence[EvaluationResult], out_dir: str | Path, 
                       note: str = "") -> dict[str, Path]:
     """Write ``leaderboard.md``, ``leaderboard.csv`` and ``episodes.csv`` into ``out_dir``.
 
-    Each is written to a temporary file in ``out_dir`` first; only when all three are complete
-    do they replace the files of an earlier bench (a failure leaves those as they were).
+    Each is written to a temporary file beside it first (created as ``open`` would, so the
+    umask sets its mode; a symlinked file's target is what gets replaced); only when all three
+    are complete do they replace the files of an earlier bench, so a failure while writing
+    leaves those as they were. (A rename refused after that, e.g. a folder where a file should
+    be, which ``bench`` checks before running, would leave the earlier ones replaced.)
 
     Returns:
         ``{"markdown": path, "csv": path, "episodes": path}``.
@@ -128,15 +131,18 @@ def write_leaderboard(results: Sequence[EvaluationResult], out_dir: str | Path, 
     texts = {"markdown": to_markdown(summary, note=note), "csv": to_csv(summary),
              "episodes": episodes_csv(results)}
     paths = {key: out / name for key, name in LEADERBOARD_FILES.items()}
+    targets = {key: p.resolve() if p.is_symlink() else p for key, p in paths.items()}
     temps: list[Path] = []
     try:  # all three written in full before any replaces an older one
         for key, text in texts.items():
-            fd, tmp = tempfile.mkstemp(dir=out, prefix=f".{paths[key].name}.", suffix=".tmp")
-            temps.append(Path(tmp))
+            target = targets[key]
+            tmp = target.with_name(f".{target.name}.{secrets.token_hex(6)}.tmp")
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)  # mode: the umask's
+            temps.append(tmp)
             with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
                 f.write(text)
         for key, tmp in zip(texts, temps, strict=True):
-            os.replace(tmp, paths[key])
+            os.replace(tmp, targets[key])
     finally:
         for tmp in temps:
             tmp.unlink(missing_ok=True)

@@ -152,6 +152,34 @@ def test_a_failed_write_keeps_the_earlier_leaderboard_whole(tmp_path, monkeypatc
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
 
 
+def test_leaderboard_files_get_the_umask_mode_and_a_symlinked_file_keeps_its_link(tmp_path):
+    """Asserts that the files are created as open() creates them (0644 under umask 022; the
+    temporary-file writing made them 0600) and that a symlinked leaderboard.md has its target
+    replaced, the link kept (as writing through it did)."""
+    import os
+
+    from scenarios.evaluation import evaluate
+    from scenarios.leaderboard import write_leaderboard
+
+    results = [evaluate("none", TASKS[0], episodes=1, max_episode_steps=int(STEPS))]
+    target = tmp_path / "kept" / "board.md"
+    target.parent.mkdir()
+    target.write_text("old\n")
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "leaderboard.md").symlink_to(target)
+    old_mask = os.umask(0o022)
+    try:
+        paths = write_leaderboard(results, out)
+    finally:
+        os.umask(old_mask)
+    assert (out / "leaderboard.md").is_symlink() and "### " in target.read_text()
+    for p in paths.values():
+        assert p.stat().st_mode & 0o777 == 0o644, p
+    assert sorted(q.name for q in out.iterdir()) == ["episodes.csv", "leaderboard.csv",
+                                                     "leaderboard.md"]
+
+
 @pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")  # std of inf
 def test_a_row_with_a_non_finite_mean_return_comes_last_unranked():
     """Asserts that NaN and inf mean returns sort after every finite one and show no rank

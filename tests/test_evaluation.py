@@ -208,17 +208,55 @@ def test_a_sampling_sb3_model_is_seeded_per_episode_so_jobs_do_not_change_it():
     assert len(set(runs[0])) == 3
 
 
+def test_a_sampling_sb3_model_takes_episode_seeds_beyond_32_bits():
+    """Asserts that an episode seed ≥ 2**32 (evaluate allows up to 2**63 - 1) reaches the
+    model's set_random_seed within NumPy's legacy range (it raised ValueError)."""
+    r = evaluate(SB3Policy(_SamplingSB3Model(), deterministic=False), TASK, episodes=2,
+                 seed=2**32 - 1, max_episode_steps=5)
+    assert [e.seed for e in r.episodes] == [2**32 - 1, 2**32]
+
+
+class _SocketHoldingPolicy:
+    """A policy the pool can send (multiprocessing pickles sockets) and plain pickle cannot."""
+
+    def __init__(self) -> None:
+        import socket
+
+        self.ends = socket.socketpair()
+
+    def __call__(self, observation):
+        return [0.0, 0.0]
+
+
+def test_a_policy_the_pool_can_send_is_not_refused():
+    """Asserts that the picklability check uses the pool's own pickler: a policy holding a
+    socket (refused by pickle.dumps, sent by multiprocessing) runs with jobs=2."""
+    import pickle
+
+    policy = _SocketHoldingPolicy()
+    with pytest.raises(TypeError):
+        pickle.dumps(policy)
+    r = evaluate(policy, TASK, episodes=2, max_episode_steps=5, jobs=2)
+    assert [e.length for e in r.episodes] == [5, 5]
+    for end in policy.ends:
+        end.close()
+
+
 def test_a_float64_action_steps_the_env_as_the_same_action_passed_to_step():
     """Asserts that an adapted callable's float64 or list action is not rounded to float32
     (its return differed from a plain env.step loop in the 9th digit), that a finite action
     beyond the bounds is clipped as env.step clips it (a float32 cast made 1e40 inf, an
-    error), and that a complex action is refused naming the action."""
+    error), that Python numbers of other types pass as they do to env.step, and that a
+    complex action is refused naming the action."""
     import gymnasium as gym
 
     from scenarios.eval_policies import CallablePolicy
 
     env = gym.make(TASK, max_episode_steps=40)
-    for action in ([0.1, 0.1], np.array([0.1, 0.1]), np.array([1e40, -0.3])):
+    from fractions import Fraction
+
+    for action in ([0.1, 0.1], np.array([0.1, 0.1]), np.array([1e40, -0.3]),
+                   [Fraction(1, 10), Fraction(-3, 10)], np.array([0.2, 0.1], dtype=object)):
         env.reset(seed=0)
         total, done = 0.0, False
         while not done:

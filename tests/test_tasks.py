@@ -357,26 +357,46 @@ def _step_into_a_physics_error(env, steps):
     return env.step(zero)
 
 
-def test_a_step_that_ends_on_a_physics_error_credits_nothing():
-    """Asserts that the step ending on a MuJoCo warning terminates with no reward, no success
-    and the episode's metrics of the last valid step: MuJoCo has reset the state it reports
-    (after 2 s of creep on HoldOnHill the step scored a creep penalty of the distance back to
-    the model's initial pose, and a success)."""
+def test_a_step_that_ends_on_a_physics_error_credits_no_progress_and_no_success():
+    """Asserts that the step ending on a MuJoCo warning terminates with no progress, creep,
+    rider effort or success, charges the action's motor effort, and leaves the episode's
+    metrics at the last valid step: MuJoCo has reset the state it reports (after 5 s of creep
+    on HoldOnHill the step scored the creep back to the initial pose, and a success). After
+    0.1 s the last valid state is a success (barely crept): the error step is not."""
+    action = np.array([0.3, 0.3], np.float32)
     env = gym.make("WheelchairHoldOnHill-v0")
     env.reset(seed=0)
     stats = env.unwrapped.episode_stats
-    zero = np.zeros(2, np.float32)
-    for _ in range(2000):
-        env.step(zero)
+    for _ in range(100):
+        _, _, _, _, info = env.step(action)
+    assert info["is_success"] is True
     before = stats.metrics()
     env.unwrapped.data.qvel[0] = np.nan
-    _, reward, terminated, _, info = env.step(zero)
-    assert "physics_error" in info and terminated
-    assert reward == 0.0 and all(v == 0.0 for k, v in info.items() if k.startswith("reward_"))
-    assert info["is_success"] is False
+    _, reward, terminated, _, info = env.step(action)
+    assert "physics_error" in info and terminated and info["is_success"] is False
+    assert info["reward_creep"] == 0.0 and reward == info["reward_motor_effort"] < 0.0
     after = stats.metrics()
     assert after.pop("simulated_s") == pytest.approx(before.pop("simulated_s") + 0.001)
-    assert after == before and before["distance_m"] < -0.01  # it had crept: the stats kept it
+    assert after == before and before["distance_m"] != 0.0  # the stats kept the valid state
+
+
+def test_custom_rider_ranges_are_checked_when_the_env_is_made():
+    """Asserts that ranges reaching past a valid rider are refused by Randomization, and
+    ranges with a rider the terrain cannot hold by the env's construction, naming
+    randomization (they were refused only at the reset that drew such a rider; an unseeded
+    reset then retried with the same draw)."""
+    from wheelchair_env.tasks.randomization import Randomization
+
+    with pytest.raises(ConfigError, match=r"randomization \(its extreme rider.mass_kg\)"):
+        Randomization(nominal_rider=RiderConfig(mass_kg=60.0), rider_mass_kg=50.0)
+    wide = Randomization(nominal_rider=RiderConfig(mass_kg=60.0, com_forward_m=0.06),
+                         rider_com_forward_m=0.05, rider_com_height_m=0.1)
+    with pytest.raises(ConfigError, match="randomization = 'the extreme rider"):
+        gym.make("WheelchairHillClimb-v0", randomization=wide)
+    ok = gym.make("WheelchairHillClimb-v0", randomization=Randomization(rider_mass_kg=10.0))
+    assert ok.unwrapped.physics.config.rider == RiderConfig()  # nominal again after the check
+    _, info = ok.reset(seed=0)
+    assert 65.0 <= info["rider_mass_kg"] <= 85.0
 
 
 def test_the_base_env_credits_no_progress_for_a_physics_error_step():

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from wheelchair_env.chair_config import RiderConfig
-from wheelchair_env.errors import check_range
+from wheelchair_env.errors import ConfigError, check_range
 
 
 @dataclass(frozen=True)
@@ -54,6 +54,14 @@ class Randomization:
         check_range("randomization.initial_speed_m_s", self.initial_speed_m_s, 0.0, 0.5, "m/s")
         check_range("randomization.initial_heading_rad", self.initial_heading_rad, 0.0, 0.2,
                     "rad")
+        if not isinstance(self.nominal_rider, RiderConfig):
+            raise ConfigError("randomization.nominal_rider", self.nominal_rider, "a RiderConfig")
+        try:  # every draw is a valid rider iff the extreme ones are (each field's own range)
+            self.rider_corners()
+        except ConfigError as e:
+            raise ConfigError(f"randomization (its extreme {e.field})", e.value,
+                              f"ranges around the nominal rider that stay within {e.allowed}"
+                              ) from None
 
     def rider_corners(self) -> list[RiderConfig]:
         """The eight extreme riders of the ranges (scale 1), for stability checks."""

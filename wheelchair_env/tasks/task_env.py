@@ -79,9 +79,27 @@ class WheelchairTaskEnv(WheelchairEnv):
             render_mode=render_mode, width=width, height=height,
         )
         self.task = spec
+        if randomization is not None or not isinstance(task, str):
+            self._check_riders_supported()  # the registered tasks' ranges are tested
         self.reset_noise_scale = float(reset_noise_scale)
         self.episode_stats = EpisodeStats(self.control_dt)
         self.start: EpisodeDraw | None = None
+
+    def _check_riders_supported(self) -> None:
+        """Refuse ranges whose extreme riders this terrain cannot hold (each would be refused
+        at the reset that drew it; ≈ 4 ms per rider, so only for custom ranges)."""
+        nominal = self.physics.config.rider
+        try:
+            for rider in self.task.randomization.rider_corners():
+                try:
+                    self.set_rider(rider)
+                except ConfigError as e:
+                    raise ConfigError(
+                        "randomization", f"the extreme rider {rider.mass_kg:g} kg, CoM "
+                        f"{rider.com_forward_m:g} m ahead, {rider.com_height_m:g} m up",
+                        f"ranges whose every rider this task's terrain holds ({e})") from None
+        finally:
+            self.set_rider(nominal)
 
     # --- Gymnasium API ------------------------------------------------------------------
 
@@ -102,7 +120,10 @@ class WheelchairTaskEnv(WheelchairEnv):
             raise ConfigError("options.rider", opts["rider"], "a RiderConfig")
 
         # Whether the terrain can hold a given rider is known only once the model has it
-        # (set_rider below), after the generator has drawn: a refusal puts it back.
+        # (set_rider below), after the generator has drawn: refusing a rider given in
+        # ``options`` puts the generator back. A refused *drawn* rider (a custom
+        # randomization reaching past what the terrain holds) leaves it advanced, so that the
+        # next unseeded reset draws another rider instead of the same one again.
         generator, generator_seed = self._np_random, self._np_random_seed
         state = None if generator is None else generator.bit_generator.state
         gym.Env.reset(self, seed=seed)  # seeds np_random; the draws below come from it
@@ -119,9 +140,10 @@ class WheelchairTaskEnv(WheelchairEnv):
             try:
                 self.set_rider(draw.rider)  # refused (nothing changed) if the terrain cannot
             except ConfigError:             # hold it
-                self._np_random, self._np_random_seed = generator, generator_seed
-                if generator is not None:
-                    generator.bit_generator.state = state
+                if "rider" in opts:
+                    self._np_random, self._np_random_seed = generator, generator_seed
+                    if generator is not None:
+                        generator.bit_generator.state = state
                 raise
         if push_model is not None:
             self.push_model = push_model
@@ -146,11 +168,11 @@ class WheelchairTaskEnv(WheelchairEnv):
         delta = stats.update(info)  # 0 on a physics error: the stats keep the last valid state
         motor = info["motor_torque_nm"]
         peak = self.chair.peak_motor_torque_nm
-        error = "physics_error" in info
+        error = "physics_error" in info  # MuJoCo's reset pose is at rest: speed, power 0
         view = StepView(
             delta_distance_m=delta,
-            speed_m_s=0.0 if error else float(info["forward_speed_m_s"]),
-            rider_power_w=0.0 if error else float(info["rider_power_w"]),
+            speed_m_s=float(info["forward_speed_m_s"]),
+            rider_power_w=float(info["rider_power_w"]),
             motor_fraction=(float(motor[0]) / peak, float(motor[1]) / peak),
             heading_drift_rad=stats.heading_drift_rad,
             tipped=bool(info["tipped"]),
