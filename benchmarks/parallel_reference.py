@@ -16,7 +16,7 @@ two independent forked processes at once (no pool, no inter-process traffic, no 
 results). Its halves are fixed before it runs, balanced by an estimate of each item's cost
 (for ``bench``, the episode's spec length; episodes that end early make that estimate wrong),
 so a pool that hands out the next item as a worker frees can beat it: over ``bench``'s 120
-default episodes it did, by ≈ 0.13× (1.62× against 1.49×, median of three rounds).
+default episodes it did in four of six rounds (by up to 0.47×).
 
 Also CPU-time accounting helpers: wall ratios are meaningless while other jobs share the
 machine; CPU seconds are steadier (sharing a core with them still inflates CPU seconds).
