@@ -107,6 +107,12 @@ def bench(tasks: Sequence[str], policies: Sequence[str], episodes: int, seed: in
     """
     tasks, policies = list(tasks), list(policies)
     check_bench_args(tasks, policies, episodes, seed, jobs, max_episode_steps)
+    return _bench(tasks, policies, episodes, seed, jobs, max_episode_steps)
+
+
+def _bench(tasks: list[str], policies: list[str], episodes: int, seed: int, jobs: int,
+           max_episode_steps: int | None) -> list[EvaluationResult]:
+    """:func:`bench` on arguments :func:`check_bench_args` has accepted."""
     keys = [(t, p) for t in tasks for p in policies]
     units = [(p, t, seed + i, max_episode_steps, {}) for t, p in keys for i in range(episodes)]
     done = run_units(units, jobs)
@@ -119,13 +125,14 @@ def run(args: argparse.Namespace) -> int:
     """Run the bench for parsed ``args``; prints the leaderboard; returns the exit status."""
     t0 = time.perf_counter()
     try:
-        check_bench_args(list(args.tasks), list(args.policies), args.episodes, args.seed,
-                         args.jobs, args.max_episode_steps, CLI_NAMES)
+        tasks, policies = list(args.tasks), list(args.policies)
+        check_bench_args(tasks, policies, args.episodes, args.seed, args.jobs,
+                         args.max_episode_steps, CLI_NAMES)
         out = check_output_dir("--out", args.out)
         for name in LEADERBOARD_FILES.values():
             check_output_file("--out", out / name)
-        results = bench(args.tasks, args.policies, args.episodes, args.seed, args.jobs,
-                        args.max_episode_steps)
+        results = _bench(tasks, policies, args.episodes, args.seed, args.jobs,
+                         args.max_episode_steps)
     except ConfigError as e:
         print(f"{PROG}: error: {e}", file=sys.stderr)
         return 2

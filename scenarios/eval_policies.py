@@ -52,6 +52,8 @@ class EvalPolicy(Protocol):
 
 
 _FLOAT_ACTION_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
+"""The dtypes ``WheelchairEnv.step`` takes as they are (its ``_FLOAT_DTYPES``; not imported
+from there, which would load MuJoCo with this pure-Python module)."""
 
 
 def as_action(action: Any) -> np.ndarray:

@@ -125,7 +125,8 @@ class WheelchairTaskEnv(WheelchairEnv):
         # randomization reaching past what the terrain holds) leaves it advanced, so that the
         # next unseeded reset draws another rider instead of the same one again.
         generator, generator_seed = self._np_random, self._np_random_seed
-        state = None if generator is None else generator.bit_generator.state
+        given = "rider" in opts  # only then is there a state to put back
+        state = generator.bit_generator.state if given and generator is not None else None
         gym.Env.reset(self, seed=seed)  # seeds np_random; the draws below come from it
         draw = self.task.randomization.draw(self.np_random, self.reset_noise_scale)
         phase = draw.push_phase_fraction * push.period_s if strokes else 0.0
@@ -140,7 +141,7 @@ class WheelchairTaskEnv(WheelchairEnv):
             try:
                 self.set_rider(draw.rider)  # refused (nothing changed) if the terrain cannot
             except ConfigError:             # hold it
-                if "rider" in opts:
+                if given:
                     self._np_random, self._np_random_seed = generator, generator_seed
                     if generator is not None:
                         generator.bit_generator.state = state
