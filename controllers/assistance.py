@@ -20,10 +20,8 @@ chair (3 of 3 seeds, ``gravity=False``). Assist cut by the α law is gone, not p
 constant α (conventional unit) the fade is monotone anyway, so nothing changes there.
 Cost with a steadily *held* push: rim noise makes about half the steps "fading" (x < y), and a
 noise dip of α on such a step is kept until the next rising step (a millisecond or so later),
-so the dips do not accumulate: measured in the env (8 N·m held on both rims for 2.5 s, flat,
-1 kHz, the α law's gyro-noise dips down to α = 2.5) the mean assist was 23.68 N·m with the
-monotone fade against 23.94 without (−1.1 %). With a noise-free held push the lag rises toward
-x at every step and the fade never applies.
+so the dips do not accumulate (about 1 % less mean assist on a held push, in the env). With a
+noise-free held push the lag rises toward x at every step and the fade never applies.
 
 **[decision] assisted-speed limit** (:class:`AssistSpeedLimit`, not in the paper). Real
 power-assist units cut assistance above a legal speed: Japanese power-assisted wheelchairs
@@ -43,6 +41,9 @@ speed without it. The same factor also scales the compensators' torque along the
 The lag is discretised exactly for a push held over each control period:
 y[k] = a·y[k−1] + (1 − a)·x[k], a = exp(−dt/τ), with x[k] the push measured at step k (the push
 applied over the period that just ended), so y[k] is the continuous lag's value at t_k.
+
+Every part works on a batch of N chairs (:mod:`controllers.batch_math`): per-chair values are
+arrays of shape (N,) or (N, 2) (left, right), the branches masks.
 """
 
 from __future__ import annotations
@@ -51,7 +52,10 @@ import math
 from dataclasses import dataclass
 from typing import Protocol
 
-from controllers.phase_plane import alpha_law
+import numpy as np
+
+from controllers import phase_plane
+from controllers.batch_math import as_chairs, per_chair
 from wheelchair_env.errors import ConfigError, check_range
 
 _INF = math.inf
@@ -67,13 +71,11 @@ class LagParams:
         switch_deadband_nm: a push of magnitude at most this, N·m, never selects the rise time
             constant (it only fades the lag). Default 1.0 N·m = 5 σ of the env's push-rim
             noise (``SensorConfig.pushrim_noise_std_nm`` = 0.2 N·m), crossed by noise about
-            once in 3·10⁶ samples (2.5 σ, 0.5 N·m, still let 0.6 % of the samples through and
-            the fade ran 12 % fast over 1 s in the unit test). Without it, each noise
-            sample of sign opposite to a fading lag reads as "an opposite push" and takes a
-            rise-τ step, so the fade ran at ≈ 2·τrise instead of τfall and the two wheels'
-            fades differed by several N·m of assist (measured: 3.5 N·m peak difference on flat
-            ground with a symmetric push), which steered the chair. 1 N·m is far below
-            any deliberate push (10-25 N·m peaks), so a real push still rises at once.
+            once in 3·10⁶ samples. Without it, each noise sample of sign opposite to a fading
+            lag reads as "an opposite push" and takes a rise-τ step, so the fade runs at
+            ≈ 2·τrise instead of τfall and the two wheels' fades differ by several N·m of
+            assist, which steers the chair. 1 N·m is far below any deliberate push
+            (10-25 N·m peaks), so a real push still rises at once.
         monotone_fade: whether the assist of a wheel may only shrink in magnitude while its lag
             fades (module docstring). Default True.
     """
@@ -93,40 +95,45 @@ class LagParams:
             raise ConfigError("monotone_fade", self.monotone_fade, "True or False")
 
 
-def lag_coefficients(params: LagParams, dt: float) -> tuple[float, float, float, float, float]:
-    """(deadband N·m, a_rise, 1 − a_rise, a_fall, 1 − a_fall) of :class:`SwitchedLag` at period
-    dt (s): a = exp(−dt/τ), y[k] = a·y[k−1] + (1 − a)·x[k] (module docstring)."""
-    a_rise = math.exp(-dt / params.rise_time_constant_s)
-    a_fall = math.exp(-dt / params.fall_time_constant_s)
-    return params.switch_deadband_nm, a_rise, 1.0 - a_rise, a_fall, 1.0 - a_fall
-
-
 class SwitchedLag:
-    """One wheel's eq. 8 lag with the rise/fall switch (exact at the period).
+    """Eq. 8's lag with the rise/fall switch, exact at the period, on any shape of pushes
+    ((N, 2): N chairs, left and right; a scalar: one wheel).
+
+    y[k] = a·y[k−1] + (1 − a)·x[k], a = exp(−dt/τ), τ = τrise on a rising step, else τfall.
+
+    Args:
+        params: :class:`LagParams`.
+        dt: control period, s.
 
     Attributes:
-        coefficients: :func:`lag_coefficients`.
-        y: the lagged push, N·m.
-        rising: whether the last step used the rise time constant.
+        y: the lagged push, N·m (0 before the first step).
+        rising: whether the last step used the rise time constant (same shape as y).
     """
 
     def __init__(self, params: LagParams, dt: float) -> None:
-        self.coefficients = lag_coefficients(params, dt)
-        self.y = 0.0
-        self.rising = False
+        self.params = params
+        self._deadband = params.switch_deadband_nm
+        self._a_rise = math.exp(-dt / params.rise_time_constant_s)
+        self._a_fall = math.exp(-dt / params.fall_time_constant_s)
+        self.reset()
 
-    def step(self, x: float) -> float:
-        """Advance with the push x (N·m) and return the lagged push (N·m).
+    def reset(self) -> None:
+        """Back to rest (y = 0)."""
+        self.y = np.float64(0.0)
+        self.rising = np.False_
 
-        Rising when x·(x − y) > 0 and |x| > ``switch_deadband_nm``: the output moves toward x
+    def step(self, x):
+        """Advance with the push x (N·m) and return the lagged push (N·m, x's shape).
+
+        Rising where x·(x − y) > 0 and |x| > ``switch_deadband_nm``: the output moves toward x
         in x's direction (growing in magnitude, or crossing zero toward an opposite push);
         a push inside the deadband (sensor noise about zero) only lets the lag fade.
         """
-        db, a_rise, b_rise, a_fall, b_fall = self.coefficients
-        y = self.y
-        rising = self.rising = (x > db or x < -db) and x * (x - y) > 0.0
-        y = self.y = a_rise * y + b_rise * x if rising else a_fall * y + b_fall * x
-        return y
+        x = np.asarray(x, dtype=float)
+        rising = self.rising = (np.abs(x) > self._deadband) & (x * (x - self.y) > 0.0)
+        a = np.where(rising, self._a_rise, self._a_fall)
+        self.y = a * self.y + (1.0 - a) * x
+        return self.y
 
 
 @dataclass(frozen=True)
@@ -138,8 +145,7 @@ class AssistSpeedLimit:
 
     Attributes:
         full_assist_below_m_s: v₁, m/s. Default 1.2 m/s (4.3 km/h): full assistance up to a
-            brisk walking pace, so everyday propulsion (0.9-1.4 m/s, the rider alone on the
-            env's default strokes reaches 1.4) is assisted almost fully.
+            brisk walking pace, so everyday propulsion (0.9-1.4 m/s) is assisted almost fully.
         no_assist_above_m_s: v₂, m/s (> v₁). Default 1.67 m/s = 6 km/h: the legal speed of a
             wheelchair in Japan (JIS T 9208, Road Traffic Act) and the EN 12184 class A/B
             assistance cut-off.
@@ -153,25 +159,23 @@ class AssistSpeedLimit:
         check_range("no_assist_above_m_s", self.no_assist_above_m_s,
                     self.full_assist_below_m_s, 10.0, "m/s", low_inclusive=False)
 
-    def factor(self, speed_m_s: float) -> float:
-        """g(v) ∈ [0, 1], dimensionless, for a forward speed v (m/s, either sign)."""
-        v = abs(speed_m_s)
+    def factor(self, speed_m_s):
+        """g(v) ∈ [0, 1], dimensionless, for forward speeds v (m/s, either sign; scalar or
+        array: the same shape back, a numpy scalar for a scalar)."""
+        v = np.abs(np.asarray(speed_m_s, dtype=float))
         lo, hi = self.full_assist_below_m_s, self.no_assist_above_m_s
-        if v <= lo:
-            return 1.0
-        if v < hi:
-            return (hi - v) / (hi - lo)
-        return 0.0  # at or above v₂, and NaN (comparisons false above: v ≤ lo fails)
+        # at or above v₂, and NaN, give 0 (both comparisons are false)
+        return np.where(v <= lo, 1.0, np.where(v < hi, (hi - v) / (hi - lo), 0.0))[()]
 
 
 class RatioLaw(Protocol):
-    """An assistance-ratio law: α from the observer's estimate (or None without observer)."""
+    """An assistance-ratio law: α per chair from the observer's estimate (or None)."""
 
     def reset(self, chair) -> None:
-        """Take θtip, k, … from a ChairSummary."""
+        """Take θtip, k, … from a ChairSummary or a sequence of them."""
 
-    def ratio(self, estimate) -> float:
-        """α, dimensionless, ≥ 0."""
+    def ratio(self, estimate):
+        """α, dimensionless, ≥ 0: (N,) or a scalar for every chair."""
 
     @property
     def max_ratio(self) -> float:
@@ -185,8 +189,8 @@ class ConstantRatio:
 
     Attributes:
         alpha: assistance ratio, dimensionless. Default 3.0: the largest ratio in the paper's
-            plots, and the same as :attr:`PhasePlaneRatio.alpha_max`, so the two differ only in
-            the law.
+            plots, and the same as :attr:`PhasePlaneRatioParams.alpha_max`, so the two differ
+            only in the law.
     """
 
     alpha: float = 3.0
@@ -203,7 +207,7 @@ class ConstantRatio:
         """Nothing to take from the chair."""
 
     def ratio(self, estimate) -> float:
-        """α (constant)."""
+        """α (the same constant for every chair)."""
         return self.alpha
 
 
@@ -226,20 +230,23 @@ class PhasePlaneRatioParams:
 
 
 class PhasePlaneRatio:
-    """Eq. 9: α = α_max·exp(β ω̂p/φ̂), φ̂ = θ̂p − θtip, θtip from the chair summary.
+    """Eq. 9: α = α_max·exp(β ω̂p/φ̂), φ̂ = θ̂p − θtip, θtip per chair from the summaries.
+
+    Eq. 9 is :func:`controllers.phase_plane.alpha_law`, looked up on that module at every
+    :meth:`ratio` (so a replacement there takes effect at the next step).
 
     Attributes:
-        safety: eq. 9's normalised value s = exp(β ω̂p/φ̂) ∈ [0, 1] of the last :meth:`ratio`
-            (1 moving away from the balance point, 0 at or past it or without an estimate),
-            so α = α_max·s. It does not depend on α_max: with α_max = 0 (no assistance) the
-            anti-tip gate on the compensators still closes in region C.
+        theta_tip: θtip of each chair, rad, (N,).
+        safety: eq. 9's normalised value s = exp(β ω̂p/φ̂) ∈ [0, 1] of the last :meth:`ratio`,
+            (N,) (1 moving away from the balance point, 0 at or past it or without an
+            estimate), so α = α_max·s. It does not depend on α_max: with α_max = 0 (no
+            assistance) the anti-tip gate on the compensators still closes in region C.
     """
 
     def __init__(self, params: PhasePlaneRatioParams | None = None) -> None:
         self.params = params if params is not None else PhasePlaneRatioParams()
-        self.theta_tip = math.nan
-        self.safety = 0.0
-        self._alpha_max, self._beta = self.params.alpha_max, self.params.beta
+        self.theta_tip = np.full(1, math.nan)
+        self.safety = np.zeros(1)
 
     @property
     def max_ratio(self) -> float:
@@ -247,23 +254,24 @@ class PhasePlaneRatio:
         return self.params.alpha_max
 
     def reset(self, chair) -> None:
-        """θtip from the chair summary, rad."""
-        self.theta_tip = chair.theta_tip_rad
+        """θtip from the chair summaries, rad."""
+        chairs, _ = as_chairs(chair)
+        self.theta_tip = per_chair(chairs, "theta_tip_rad")
+        self.safety = np.zeros(len(chairs))
 
-    def ratio(self, estimate) -> float:
-        """α from the observer's θ̂p, ω̂p (0 when there is no estimate: safe)."""
+    def ratio(self, estimate) -> np.ndarray:
+        """α per chair from the observer's θ̂p, ω̂p (0 when there is no estimate: safe)."""
         if estimate is None:
-            self.safety = 0.0
-            return 0.0
-        # φ̂ = θ̂p − θtip (phase_plane.balance_offset, written out: this runs every period);
-        # α_max·s is alpha_law(…, α_max, …) to the bit (1.0·exp(x) = exp(x))
-        s = self.safety = alpha_law(estimate.theta_p - self.theta_tip, estimate.omega_p, 1.0,
-                                    self._beta)
-        return self._alpha_max * s
+            self.safety = np.zeros_like(self.theta_tip)
+            return self.safety
+        # α = α_max·s with s = alpha_law(…, 1, …): α_max·exp(x) either way, to the bit
+        phi = phase_plane.balance_offset(estimate.theta_p, self.theta_tip)
+        self.safety = phase_plane.alpha_law(phi, estimate.omega_p, 1.0, self.params.beta)
+        return self.params.alpha_max * self.safety
 
 
 class PowerAssist:
-    """Eq. 8 per wheel with a ratio law: T_assist,i = α · L(s) T_human,i.
+    """Eq. 8 per wheel with a ratio law: T_assist,i = α · L(s) T_human,i, for N chairs.
 
     With a speed limit, a wheel's assist that drives along the motion (T·v > 0) is multiplied by
     g(v) (:class:`AssistSpeedLimit`) before the monotone fade, so assist cut by the limit is
@@ -275,7 +283,7 @@ class PowerAssist:
         speed_limit: :class:`AssistSpeedLimit`, or None (default) for eq. 8 alone (the
             factory's named units all have one).
 
-    Attributes (of the last :meth:`torque`):
+    Attributes (of the last :meth:`torque`, each (N,)):
         alpha: α of the ratio law, dimensionless.
         safety: s ∈ [0, 1]: the law's own ``safety`` when it has one (eq. 9's normalised
             value, :attr:`PhasePlaneRatio.safety`: 1 in normal stance, → 0 as the chair heads
@@ -290,69 +298,52 @@ class PowerAssist:
         self.law = law
         self.lag_params = lag if lag is not None else LagParams()
         self.speed_limit = speed_limit
-        self._lag = lag_coefficients(self.lag_params, 1.0)
-        self._monotone = self.lag_params.monotone_fade
+        self.lag = SwitchedLag(self.lag_params, 1.0)
         self._has_safety = hasattr(law, "safety")
         self._top = law.max_ratio
+        self._ones = np.ones(1)
         self._reset_state()
 
     def _reset_state(self) -> None:
-        self._yl = self._yr = 0.0  # the lags' outputs, N·m
-        self._tl = self._tr = 0.0  # the last assist torques, N·m
-        self.alpha = 0.0
-        self.safety = 0.0 if self._has_safety or self._top > 0.0 else 1.0
-        self.speed_factor = 1.0
+        n = len(self._ones)
+        self.lag.reset()
+        self._last = np.zeros((n, 2))  # the last assist torques, N·m
+        self.alpha = np.zeros(n)
+        self.safety = np.full(n, 0.0 if self._has_safety or self._top > 0.0 else 1.0)
+        self.speed_factor = np.ones(n)
 
     def reset(self, chair, dt: float) -> None:
-        """Rebuild the lags at period dt (s) and reset the law for ``chair``."""
-        self._lag = lag_coefficients(self.lag_params, dt)
+        """Rebuild the lags at period dt (s) and reset the law for ``chair`` (one or N)."""
+        chairs, _ = as_chairs(chair)
+        self._ones = np.ones(len(chairs))
+        self.lag = SwitchedLag(self.lag_params, dt)
         self.law.reset(chair)
         self._top = self.law.max_ratio
         self._reset_state()
 
-    def torque(self, push: tuple[float, float], estimate, speed_m_s: float = math.nan
-               ) -> tuple[float, float]:
-        """Assist torques (left, right), N·m, + forward.
+    def torque(self, push: np.ndarray, estimate, speed_m_s=math.nan) -> np.ndarray:
+        """Assist torques (N, 2) (left, right), N·m, + forward.
 
         Args:
-            push: the measured hand-rim torques (left, right), N·m, + forward.
+            push: the measured hand-rim torques (N, 2) (left, right), N·m, + forward.
             estimate: the observer, or None (for the ratio law).
-            speed_m_s: the unit's forward speed, m/s, + forward (used only with a speed limit;
-                NaN, the default, then gives no assistance along either direction).
+            speed_m_s: the unit's forward speed, m/s, + forward, (N,) (used only with a speed
+                limit; NaN, the default, then gives no assistance along either direction).
         """
-        xl, xr = push
-        # each wheel's lag: SwitchedLag.step written out for both (the same operations)
-        db, a_rise, b_rise, a_fall, b_fall = self._lag
-        yl, yr = self._yl, self._yr
-        rise_l = (xl > db or xl < -db) and xl * (xl - yl) > 0.0
-        rise_r = (xr > db or xr < -db) and xr * (xr - yr) > 0.0
-        yl = self._yl = a_rise * yl + b_rise * xl if rise_l else a_fall * yl + b_fall * xl
-        yr = self._yr = a_rise * yr + b_rise * xr if rise_r else a_fall * yr + b_fall * xr
-        law = self.law
-        a = self.alpha = law.ratio(estimate)
+        lagged = self.lag.step(push)
+        alpha = self.alpha = self._ones * self.law.ratio(estimate)
         if self._has_safety:
-            self.safety = law.safety
-        else:
-            top = self._top
-            self.safety = a / top if top > 0.0 else 1.0
-        tl, tr = a * yl, a * yr
-        lim = self.speed_limit
-        if lim is not None:
-            g = self.speed_factor = lim.factor(speed_m_s)
-            if g < 1.0:
-                v = speed_m_s
-                if not tl * v < 0.0:  # along the motion (or unknown speed): tapered
-                    tl *= g
-                if not tr * v < 0.0:
-                    tr *= g
-        if self._monotone:
-            if not rise_l:
-                pl = self._tl
-                if abs(tl) > abs(pl):
-                    tl = math.copysign(pl, tl)
-            if not rise_r:
-                pr = self._tr
-                if abs(tr) > abs(pr):
-                    tr = math.copysign(pr, tr)
-        self._tl, self._tr = tl, tr
-        return tl, tr
+            self.safety = self.law.safety
+        elif self._top > 0.0:
+            self.safety = alpha / self._top
+        torque = alpha[:, None] * lagged
+        if self.speed_limit is not None:
+            speed = self._ones * speed_m_s
+            g = self.speed_factor = self._ones * self.speed_limit.factor(speed)
+            # along the motion (or unknown speed): tapered; against it (braking): kept
+            torque = np.where(torque * speed[:, None] < 0.0, torque, torque * g[:, None])
+        if self.lag_params.monotone_fade:  # while fading, |T| never grows (module docstring)
+            grows = ~self.lag.rising & (np.abs(torque) > np.abs(self._last))
+            torque = np.where(grows, np.copysign(self._last, torque), torque)
+        self._last = torque
+        return torque

@@ -1,7 +1,10 @@
 """The controller interface and its logging record.
 
-A controller sees only the observation, the control period and the chair summary
+A controller sees only the observation, the control period and the chair summaries
 (:class:`wheelchair_env.chair_summary.ChairSummary`); it never imports MuJoCo.
+
+Batch-first: :meth:`Controller.reset` takes one chair (unbatched) or a sequence of N chairs
+(batched, each with its own parameters); see :class:`Controller`.
 """
 
 from __future__ import annotations
@@ -10,6 +13,7 @@ import math
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -20,6 +24,11 @@ _ZERO2 = (0.0, 0.0)
 @dataclass(frozen=True)
 class ControllerRecord:
     """Snapshot of a controller's internals after its last ``act()``, for logging.
+
+    Unbatched (reset with one chair): each field is a Python float, bool or str, and each pair
+    a tuple (left, right). Batched (reset with N chairs): each field is a numpy array with
+    leading axis N: floats and bools (N,), pairs (N, 2), ``region`` (N,) of "A"/"B"/"C"/"",
+    ``missing`` (N, 4) bool.
 
     Estimates are NaN when the controller has no observer. Torques are (left, right), N·m,
     + forward.
@@ -53,31 +62,48 @@ class ControllerRecord:
         missing: (gyro, encoder, accelerometer, push) missing at this step (NaN/inf).
     """
 
-    theta_p: float = _NAN
-    omega_p: float = _NAN
-    omega_f: float = _NAN
-    d_p: float = _NAN
-    d_f: float = _NAN
-    d_wheels: tuple[float, float] = (_NAN, _NAN)
-    phi: float = _NAN
-    alpha: float = _NAN
-    speed_m_s: float = _NAN
-    speed_factor: float = 1.0
-    region: str = ""
-    gate: tuple[float, float] = (1.0, 1.0)
-    torque_assist: tuple[float, float] = _ZERO2
-    torque_assist_commanded: tuple[float, float] = _ZERO2
-    torque_gravity: tuple[float, float] = _ZERO2
-    torque_lateral: tuple[float, float] = _ZERO2
-    torque_total: tuple[float, float] = _ZERO2
-    saturated: bool = False
-    missing: tuple[bool, bool, bool, bool] = (False, False, False, False)
+    theta_p: Any = _NAN
+    omega_p: Any = _NAN
+    omega_f: Any = _NAN
+    d_p: Any = _NAN
+    d_f: Any = _NAN
+    d_wheels: Any = (_NAN, _NAN)
+    phi: Any = _NAN
+    alpha: Any = _NAN
+    speed_m_s: Any = _NAN
+    speed_factor: Any = 1.0
+    region: Any = ""
+    gate: Any = (1.0, 1.0)
+    torque_assist: Any = _ZERO2
+    torque_assist_commanded: Any = _ZERO2
+    torque_gravity: Any = _ZERO2
+    torque_lateral: Any = _ZERO2
+    torque_total: Any = _ZERO2
+    saturated: Any = False
+    missing: Any = (False, False, False, False)
+
+    @classmethod
+    def from_batch(cls, fields: Mapping[str, np.ndarray], batched: bool) -> ControllerRecord:
+        """The record of a batch (each value with leading axis N), or, unbatched, of its one
+        chair as Python numbers: (1,) → float/bool/str, (1, k) → a tuple."""
+        if batched:
+            return cls(**fields)
+        one = {}
+        for name, value in fields.items():
+            row = value[0].tolist()
+            one[name] = tuple(row) if isinstance(row, list) else row
+        return cls(**one)
 
 
 class Controller(ABC):
-    """Maps measurements to hub-motor torques.
+    """Maps measurements to hub-motor torques, for one chair or a batch of N.
 
-    Call :meth:`reset` before the first :meth:`act` of every episode.
+    Call :meth:`reset` before the first :meth:`act` of every episode. Reset with one
+    :class:`ChairSummary`, :meth:`act` takes the single env's observation (``encoder`` (2,),
+    ``gyro`` (3,), ``accelerometer`` (3,), ``pushrim_torque`` (2,)) and returns (2,); reset with
+    a sequence of N summaries (chairs may differ), it takes the same keys with a leading batch
+    axis, (N, 2), (N, 3), (N, 3), (N, 2), and returns (N, 2). Chair i of a batch gets exactly
+    the numbers it would get alone. An observation of the other kind raises ValueError.
     """
 
     @abstractmethod
@@ -85,19 +111,14 @@ class Controller(ABC):
         """Prepare for an episode.
 
         Args:
-            chair: the chair summary (every physical number comes from here).
+            chair: the chair summary, or a sequence of them (every physical number comes from
+                here).
             dt: control period, s.
         """
 
     @abstractmethod
     def act(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
-        """Motor torques (left, right), N·m, + forward, shape (2,)."""
-
-    def torques(self, observation: Mapping[str, np.ndarray]) -> tuple[float, float]:
-        """:meth:`act` as two Python floats (left, right), N·m; controllers may override it
-        with a cheaper path (:func:`~controllers.policy.as_policy` calls this one)."""
-        left, right = self.act(observation).tolist()
-        return left, right
+        """Motor torques (left, right), N·m, + forward: (2,) unbatched, (N, 2) batched."""
 
     @property
     @abstractmethod

@@ -6,9 +6,9 @@
 assistance; the paper studies it and the gravity compensator separately. Combined, the
 compensator undid it: in a caster lift the real wheels accelerate less than the nominal model
 Pn driven by the push, so C(Pn r − ω̂f) adds *forward* torque, whose reaction pitches the frame
-further nose-up; held at a curb the same loop amplifies the push by up to Bd/B ≈ 44. Measured
-on the 1:12 ramp with 30 N·m strokes (``WheelchairHillClimb-v0``): +6…+22 N·m per wheel in
-region C with α = 0, 3 of 3 seeds tipped. So the law's safety factor s ∈ [0, 1], eq. 9's
+further nose-up (on the 1:12 ramp with 30 N·m strokes it drove the chair over in region C with
+α = 0); held at a curb the same loop amplifies the push by up to Bd/B ≈ 44. So the law's
+safety factor s ∈ [0, 1], eq. 9's
 normalised value exp(β ω̂p/φ̂) (= α/α_max, but defined for α_max = 0 too: 0 at or past the
 balance point; :attr:`PowerAssist.safety`; with a constant ratio, which has none, the
 ``gate_law``'s) scales the *forward* part of each wheel's compensation
@@ -40,13 +40,16 @@ left of it (speed limit and motor room; only on steps where they cut), so that i
 model can track it (anti-windup, see :mod:`controllers.gravity`). The anti-tip gate is not
 reported: it is a deliberate scaling, and in normal stance the gyro noise on ω̂p keeps
 s = α/α_max at ≈ 0.9-1; a nominal model that tracked that small persistent cut leaked toward
-the measured speed, and on the 5° ramp the chair crept back at 0.87 rad/s instead of
-d/(B+Bd) = 0.64 (measured).
+the measured speed, and on the 5° ramp the chair crept back faster than d/(B+Bd).
 
 Timing. At step k the observation holds the sensors at t_k and the push applied over
 [t_{k−1}, t_k]; the observer is advanced with the total torque of that period (that push plus the
 motor torque commanded at step k−1, as clipped here), then the parts compute the torque held
 over [t_k, t_{k+1}].
+
+Batch. Every step is done for N chairs at once, (N,) and (N, 2) arrays, each decision above a
+mask per chair and wheel (:mod:`controllers.batch_math`); one chair is the batch of one, and
+chair i of a batch gets exactly the numbers it gets alone.
 """
 
 from __future__ import annotations
@@ -58,35 +61,34 @@ import numpy as np
 
 from controllers.assistance import PowerAssist
 from controllers.base import Controller, ControllerRecord
+from controllers.batch_math import as_chairs, per_chair
 from controllers.measurements import read_signals
 from controllers.observer import KalmanObserver
 from controllers.phase_plane import balance_offset, region
 from controllers.speed import EncoderSpeed, ObserverSpeed, SpeedSource
 from wheelchair_env.errors import ConfigError
 
-_NAN = float("nan")
-_array = np.array
-
 
 class Compensator(Protocol):
-    """A torque added to the assistance from the observer's estimate."""
+    """A torque added to the assistance from the observer's estimate, for N chairs."""
 
     name: str
 
     def reset(self, chair, dt: float) -> None:
-        """Prepare for ``chair`` at period ``dt`` (s)."""
+        """Prepare for ``chair`` (one or a sequence of N) at period ``dt`` (s)."""
 
-    def torque(self, estimate, push: tuple[float, float], assist: tuple[float, float]
-               ) -> tuple[float, float]:
-        """(left, right) torque, N·m, + forward, from the estimate, the measured push (applied
-        over the period that just ended) and this step's assistance (the 2-DOF reference).
+    def torque(self, estimate, push: np.ndarray, assist: np.ndarray) -> np.ndarray:
+        """(N, 2) (left, right) torque, N·m, + forward, from the estimate, the measured push
+        (N, 2) (applied over the period that just ended) and this step's assistance (N, 2)
+        (the 2-DOF reference).
 
         A compensator may also define ``applied(left, right)``: called after each
-        :meth:`torque` with what the motors actually deliver of it, N·m (module docstring)."""
+        :meth:`torque` with what the motors actually deliver of it, N·m, (N,) each (module
+        docstring); a chair given its whole torque must be left unchanged by it."""
 
 
 class PaperController(Controller):
-    """Observer + assistance + compensators (SPEC §3-§6).
+    """Observer + assistance + compensators (SPEC §3-§6), for one chair or a batch.
 
     Args:
         observer: the estimator, or None (then the assistance law gets no estimate and no
@@ -105,9 +107,8 @@ class PaperController(Controller):
             pitch, and its safety of 1 would let the compensators drive the chair over the
             balance point.
 
-    Where the optional C extension was built, :meth:`torques` runs each step in C
-    (:mod:`controllers.compiled`: the same numbers bit for bit, on the parts' own state) for
-    the set-ups it covers; :attr:`kernel_in_use` says whether it does.
+    Attributes:
+        gate_compensators: whether the anti-tip gate is on (may be changed between steps).
     """
 
     def __init__(self, observer: KalmanObserver | None, assistance: PowerAssist,
@@ -119,7 +120,7 @@ class PaperController(Controller):
         self.observer = observer
         self.assistance = assistance
         self.compensators = tuple(compensators)
-        self._gate = gate_compensators
+        self.gate_compensators = gate_compensators
         if speed is None:
             speed = ObserverSpeed() if observer is not None else EncoderSpeed()
         self.speed = speed
@@ -128,21 +129,20 @@ class PaperController(Controller):
                               "(e.g. PhasePlaneRatio) or None")
         self.gate_law = gate_law
         self._limited = assistance.speed_limit is not None
-        self._applied = tuple(getattr(c, "applied", None) for c in self.compensators)
-        self._speed_cut = tuple(getattr(c, "reports_speed_limit", True)
-                                for c in self.compensators)
-        self._v = float("nan")
-        self._chair = None
-        self._peak = 0.0
-        self._prev = (0.0, 0.0)
-        self._last = ()
-        self._kernel = None  # the compiled step (controllers.compiled), built at reset
-        self._use_kernel = True
+        self._batched = False
+        self._n = 0  # chairs; 0 before the first reset
+        self._theta_tip = self._k = self._peak = np.zeros(0)
+        self._prev = np.zeros((0, 2))
+        self._last: dict | None = None
 
     def reset(self, chair, dt: float) -> None:
-        """Reset every part for ``chair`` at period ``dt`` (s)."""
-        self._chair = chair
-        self._peak = chair.peak_motor_torque_nm
+        """Reset every part for ``chair`` (one ChairSummary, or a sequence of N) at period
+        ``dt`` (s)."""
+        chairs, self._batched = as_chairs(chair)
+        self._n = len(chairs)
+        self._theta_tip = per_chair(chairs, "theta_tip_rad")
+        self._k = per_chair(chairs, "k_rad_s")
+        self._peak = per_chair(chairs, "peak_motor_torque_nm")
         if self.observer is not None:
             self.observer.reset(chair, dt)
         self.assistance.reset(chair, dt)
@@ -151,189 +151,121 @@ class PaperController(Controller):
         self.speed.reset(chair, dt)
         for c in self.compensators:
             c.reset(chair, dt)
-        self._v = float("nan")
-        self._prev = (0.0, 0.0)
-        self._last = ()
-        self._rebuild_kernel()
+        self._prev = np.zeros((self._n, 2))
+        self._last = None
 
     @property
-    def gate_compensators(self) -> bool:
-        """Whether each wheel's forward compensation is scaled by the safety factor (module
-        docstring); setting it takes effect at the next step."""
-        return self._gate
-
-    @gate_compensators.setter
-    def gate_compensators(self, on: bool) -> None:
-        self._gate = on
-        self._rebuild_kernel()
-
-    @property
-    def kernel_in_use(self) -> bool:
-        """True when :meth:`torques` runs the compiled step (:mod:`controllers.compiled`), with
-        the Python path for any step it hands back; False on the Python path alone. Same
-        numbers bit for bit either way. Set False to run the Python path; setting True (the
-        default) after a reset raises RuntimeError where the kernel was not built or does
-        not cover this set-up (before the first reset it takes effect there). To time the
-        Python path, switch the kernel off before the first reset: building it materialises
-        the parts' instance dicts, and CPython's attribute access is slower on those (≈ 1.8×
-        for the Python path's ``act()``; what runs without a C compiler never pays it)."""
-        return self._kernel is not None
-
-    @kernel_in_use.setter
-    def kernel_in_use(self, on: bool) -> None:
-        if not isinstance(on, bool):
-            raise ConfigError("kernel_in_use", on, "True or False")
-        self._use_kernel = on
-        self._rebuild_kernel()
-        if on and self._kernel is None and self._chair is not None:
-            from controllers import compiled
-
-            raise RuntimeError("the controller kernel cannot run: "
-                               + compiled.unsupported(self))
-
-    def _rebuild_kernel(self) -> None:
-        """Build the compiled step for the current set-up (None where it does not cover it,
-        when switched off, or before the first reset)."""
-        self._kernel = None
-        if self._use_kernel and self._chair is not None:
-            from controllers import compiled
-
-            self._kernel = compiled.build(self)
-
-    def __getstate__(self) -> dict:
-        """Pickle without the kernel (a C object); :meth:`__setstate__` builds it again."""
-        state = self.__dict__.copy()
-        state["_kernel"] = None
-        return state
-
-    def __setstate__(self, state: dict) -> None:
-        state.setdefault("_use_kernel", True)
-        if "gate_compensators" in state:  # pickled before gate_compensators was a property
-            state["_gate"] = state.pop("gate_compensators")
-        self.__dict__.update(state)
-        self._rebuild_kernel()
+    def batched(self) -> bool:
+        """Whether the last reset was with a sequence of chairs."""
+        return self._batched
 
     def act(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
-        """Motor torques (left, right), N·m, + forward, as a float64 array (:meth:`torques`)."""
-        return _array(self.torques(observation))
+        """Motor torques (left, right), N·m, + forward: (2,) unbatched, (N, 2) batched.
 
-    def torques(self, observation: Mapping[str, np.ndarray]) -> tuple[float, float]:
-        """Motor torques (left, right), N·m, + forward, as Python floats.
-
-        Hot path on plain floats: no per-step dataclass, dict or array; :attr:`record` builds
-        the snapshot from what is kept here only when it is read. With the compiled step
-        (:attr:`kernel_in_use`) this runs in C; a step it hands back runs below.
+        Raises:
+            RuntimeError: before the first :meth:`reset`.
+            ValueError: for an observation of the other kind (unbatched after a batched reset
+                with N > 1, or the reverse).
         """
-        kernel = self._kernel
-        if kernel is not None:
-            out = kernel(observation)
-            if out is not None:
-                return out
-        w, el, er, a, pl, pr, push_missing = read_signals(observation)
+        if self._n == 0:
+            raise RuntimeError("PaperController.act before reset(chair, dt)")
+        sig = read_signals(observation, self._n, self._batched)
+        push = sig.push
         est = self.observer
         if est is not None:
-            prev_l, prev_r = self._prev
-            tl, tr = pl + prev_l, pr + prev_r
-            est.step_values(w, el, er, a, tl + tr, 0.5 * (tl - tr))
-        push = (pl, pr)
-        v = self._v = self.speed.update(el, er, est) if self._limited else _NAN
+            # the torque of the period that just ended: that push + the motor command held
+            total = push + self._prev
+            est.update(sig.gyro_pitch_rate, sig.encoder, sig.accel_forward,
+                       total[:, 0] + total[:, 1], 0.5 * (total[:, 0] - total[:, 1]))
+        speed = self.speed.update(sig.encoder, est) if self._limited else np.nan
         pa = self.assistance
-        assist = pa.torque(push, est, v)
-        comps = []
-        sl = sr = 0.0
-        for c in self.compensators:
-            t = c.torque(est, push, assist)
-            comps.append(t)
-            sl += t[0]
-            sr += t[1]
-        gl = gr = 1.0  # anti-tip gate
-        if self._gate and (sl > 0.0 or sr > 0.0):
-            gate_law = self.gate_law
-            if gate_law is None:
-                s = pa.safety
+        assist = pa.torque(push, est, speed)
+        parts = [c.torque(est, push, assist) for c in self.compensators]
+        comp = np.zeros((self._n, 2))
+        for part in parts:
+            comp = comp + part
+        # the anti-tip gate: forward compensation times the safety factor s
+        gate = 1.0
+        if self.gate_compensators and parts:
+            if self.gate_law is None:
+                safety = pa.safety
             else:
-                gate_law.ratio(est)
-                s = gate_law.safety
-            gl = s if sl > 0.0 else 1.0
-            gr = s if sr > 0.0 else 1.0
-        hl = hr = 1.0  # hard limits: speed limit, motor room (reported to the compensators)
+                self.gate_law.ratio(est)
+                safety = self.gate_law.safety
+            gate = np.where(comp > 0.0, safety[:, None], 1.0)
+        # hard limits (reported to the compensators): the speed limit along the motion
+        # (or at an unknown speed) ...
+        hard = np.ones((self._n, 2))
         if self._limited:
-            g = pa.speed_factor
-            if g < 1.0:  # along the motion (or unknown speed): tapered like the assistance
-                if not sl * v < 0.0:
-                    hl = g
-                if not sr * v < 0.0:
-                    hr = g
-        al, ar = assist
-        ul = al + gl * hl * sl
-        ur = ar + gr * hr * sr
-        peak = self._peak
-        cl_ = peak if ul > peak else (-peak if ul < -peak else ul)
-        cr_ = peak if ur > peak else (-peak if ur < -peak else ur)
-        saturated = cl_ != ul or cr_ != ur
-        ml = mr = 1.0  # share of the compensation the motors deliver (motor room)
-        if saturated:
-            ml = _delivered(cl_, al, gl * hl * sl, peak)
-            mr = _delivered(cr_, ar, gr * hr * sr, peak)
-            hl *= ml
-            hr *= mr
-        if hl != 1.0 or hr != 1.0:
-            motor_cut = saturated and (ml != 1.0 or mr != 1.0)
-            for hook, speed_cut, (cl, cr) in zip(self._applied, self._speed_cut, comps,
-                                                 strict=True):
-                if hook is not None:
-                    if speed_cut:
-                        hook(hl * cl, hr * cr)
-                    elif motor_cut:
-                        hook(ml * cl, mr * cr)
-        self._prev = out = (cl_, cr_)
-        self._last = (push_missing, assist, comps, gl, hl, gr, hr, saturated)
-        return out
+            hard = np.where(comp * speed[:, None] < 0.0, 1.0, pa.speed_factor[:, None])
+        gated = gate * hard * comp
+        wanted = assist + gated
+        peak = self._peak[:, None]
+        total = np.minimum(np.maximum(wanted, -peak), peak)
+        saturated = (total[:, 0] != wanted[:, 0]) | (total[:, 1] != wanted[:, 1])
+        # ... and the motor room: the share of the compensation the motors deliver once the
+        # assistance, itself clipped to ± peak, has had its part (only on a saturated chair)
+        room = np.ones((self._n, 2))
+        if saturated.any():
+            given = np.minimum(np.maximum(assist, -peak), peak)
+            share = np.divide(total - given, gated, out=np.ones((self._n, 2)),
+                              where=gated != 0.0)
+            room = np.where(saturated[:, None], np.minimum(np.maximum(share, 0.0), 1.0), 1.0)
+            hard = hard * room
+        if parts and (hard != 1.0).any():
+            for c, part in zip(self.compensators, parts, strict=True):
+                applied = getattr(c, "applied", None)
+                if applied is None:
+                    continue
+                # the gravity compensator is told of both hard limits, the lateral one only of
+                # the motor room (its reports_speed_limit); a chair not cut is told its torque
+                factor = hard if getattr(c, "reports_speed_limit", True) else room
+                delivered = factor * part
+                applied(delivered[:, 0], delivered[:, 1])
+        self._prev = total
+        self._last = {"push_missing": sig.push_missing, "assist": assist, "parts": parts,
+                      "factor": gate * hard, "saturated": saturated, "speed": speed}
+        return total if self._batched else total[0].copy()
 
     @property
     def record(self) -> ControllerRecord:
-        """Snapshot built on demand (cheap ``act()``, logging pays only when it reads)."""
-        if not self._last:
+        """Snapshot of the last :meth:`act`, built when read (see :class:`ControllerRecord`
+        for the unbatched and batched forms)."""
+        last = self._last
+        if last is None:
             return ControllerRecord()
-        push_missing, assist, torques, gl, hl, gr, hr, saturated = self._last
-        gl *= hl  # the factor on each wheel's compensation, as applied
-        gr *= hr
-        peak = self._peak
-        al, ar = assist  # the assistance has priority: delivered = clipped to ± peak
-        delivered = (peak if al > peak else (-peak if al < -peak else al),
-                     peak if ar > peak else (-peak if ar < -peak else ar))
-        comps = {c.name: (gl * t[0], gr * t[1])
-                 for c, t in zip(self.compensators, torques, strict=True)}
-        extra = {}
-        missing = (False, False, False)
+        n = self._n
+        factor = np.broadcast_to(last["factor"], (n, 2))  # on each wheel's compensation
+        peak = self._peak[:, None]
+        assist = last["assist"]
+        applied = {c.name: factor * part
+                   for c, part in zip(self.compensators, last["parts"], strict=True)}
+        zeros = np.zeros((n, 2))
+        fields = dict(
+            alpha=self.assistance.alpha,
+            speed_m_s=np.broadcast_to(last["speed"], (n,)),
+            speed_factor=self.assistance.speed_factor,
+            gate=factor,
+            torque_assist=np.minimum(np.maximum(assist, -peak), peak),  # delivered first
+            torque_assist_commanded=assist,
+            torque_gravity=applied.get("gravity", zeros),
+            torque_lateral=applied.get("lateral", zeros),
+            torque_total=self._prev,
+            saturated=last["saturated"],
+        )
         est = self.observer
         if est is not None:
-            phi = balance_offset(est.theta_p, self._chair.theta_tip_rad)
-            extra = dict(theta_p=est.theta_p, omega_p=est.omega_p, omega_f=est.omega_f,
-                         d_p=est.d_p, d_f=est.d_f, d_wheels=est.d_wheels, phi=phi,
-                         region=region(phi, est.omega_p, self._chair.k_rad_s))
-            missing = est.missing
-        return ControllerRecord(
-            alpha=self.assistance.alpha,
-            speed_m_s=self._v,
-            speed_factor=self.assistance.speed_factor,
-            gate=(gl, gr),
-            torque_assist=delivered,
-            torque_assist_commanded=assist,
-            torque_gravity=comps.get("gravity", (0.0, 0.0)),
-            torque_lateral=comps.get("lateral", (0.0, 0.0)),
-            torque_total=self._prev,
-            saturated=saturated,
-            missing=(*missing, push_missing),
-            **extra,
-        )
-
-
-def _delivered(total: float, assist: float, comp: float, peak: float) -> float:
-    """Share in [0, 1] of a wheel's compensation ``comp`` (N·m) that the clipped ``total`` (N·m)
-    delivers once the assistance, itself clipped to ±``peak`` (N·m), has had its part."""
-    if comp == 0.0:
-        return 1.0
-    a = peak if assist > peak else (-peak if assist < -peak else assist)
-    f = (total - a) / comp
-    return 0.0 if f < 0.0 else (1.0 if f > 1.0 else f)
+            x = est.state.reshape(n, 6)
+            theta_p, omega_p = x[:, 2], x[:, 0]
+            phi = balance_offset(theta_p, self._theta_tip)
+            fields.update(theta_p=theta_p, omega_p=omega_p, omega_f=x[:, 1], d_p=x[:, 4],
+                          d_f=x[:, 5], d_wheels=np.reshape(est.d_wheels, (n, 2)), phi=phi,
+                          region=np.asarray(region(phi, omega_p, self._k)))
+            missing = np.reshape(est.missing, (n, 3))
+        else:  # no estimate: NaN, and no region
+            nan = np.full(n, np.nan)
+            fields.update(theta_p=nan, omega_p=nan, omega_f=nan, d_p=nan, d_f=nan,
+                          d_wheels=np.full((n, 2), np.nan), phi=nan, region=np.full(n, ""))
+            missing = np.zeros((n, 3), dtype=bool)
+        fields["missing"] = np.concatenate((missing, last["push_missing"][:, None]), axis=1)
+        return ControllerRecord.from_batch(fields, self._batched)

@@ -140,10 +140,13 @@ CONTROLLERS: Mapping[str, Callable[..., PaperController]] = {
 def make_controller(name: str, chair=None, dt: float | None = None, **params) -> PaperController:
     """Build a named controller; reset it when ``chair`` and ``dt`` are both given.
 
+    The controller works on one chair or a batch (:class:`~controllers.base.Controller`); it is
+    reset with whatever ``chair`` is, and may be reset later with another chair or batch.
+
     Args:
         name: ``"none"`` (no assistance), ``"conventional"`` (eq. 8, constant α, ignores slope and
             pitch) or ``"paper"`` (observer + α law + gravity + lateral compensation).
-        chair: optional ChairSummary.
+        chair: optional ChairSummary, or a sequence of N (a batch; chairs may differ).
         dt: control period, s (needed with ``chair``).
         **params: tuning of the named controller (see each factory); unknown names raise
             :class:`ConfigError` listing the allowed ones.

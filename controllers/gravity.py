@@ -20,12 +20,10 @@ within the observer's disturbance bandwidth (tens of Hz with the default tuning,
 (d̂f is held between samples); the output at step k uses d̂f[k], so it is causal.
 The compensation is split equally between the wheels.
 
-**[decision] anti-windup.** Held against a curb (``terrain="step"``, 30 N·m strokes) the chair
-does not move while Pn, driven by push + assist, keeps accelerating: the direct form's
-u = C(Pn r − ω̂f) wound up to 1200 N·m per wheel within 8 s (the motors saturated at 40 N·m
-throughout, between strokes too, and would have kept pushing for Pn's J/B after the
-rider stopped: Jf/Bf = 9.65/0.9 ≈ 10.7 s for the env's chair, 9.6/0.5 ≈ 19 s for the synthetic
-chair of :mod:`controllers.synthetic`). Two standard measures, both on the direct form:
+**[decision] anti-windup.** Held against a curb the chair does not move while Pn, driven by
+push + assist, keeps accelerating: the direct form's u = C(Pn r − ω̂f) winds up without bound
+(the motors saturated throughout, between strokes too, and would keep pushing for Pn's J/B,
+10-20 s, after the rider stopped). Two standard measures, both on the direct form:
 
 * the compensation is clamped to ± ``peak_motor_torque_nm`` per wheel (what a motor can give);
 * back-calculation: whenever less than the law's u is delivered (this clamp, or what
@@ -60,6 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import cont2discrete, tf2ss
 
+from controllers.batch_math import as_chairs, matvec, per_chair
 from controllers.linear_model import discretize_wheel
 from wheelchair_env.errors import ConfigError, check_choice, check_range
 
@@ -160,32 +159,38 @@ def disturbance_response(J: float, B: float, p: GravityParams) -> tuple[np.ndarr
 
 
 class AttenuationFilter:
-    """F(z): the ZOH discretisation of F(s) = C Pn/(1 + C Pn) for one axis, output −F·d̂.
+    """F(z) for N chairs: the ZOH discretisation of F(s) = C Pn/(1 + C Pn), output −F·d̂.
+
+    State z (N, m), per chair z ← A z + B d̂, y = C z + D d̂ (A (N, m, m), B and C (N, m),
+    D (N,)); m is the same for every chair (Jd, Bd, Kd are shared).
 
     Args:
-        J: nominal inertia of the axis, kg·m².
-        B: nominal damping of the axis, N·m·s/rad.
+        J: nominal inertia of the axis per chair, kg·m², (N,) (or a float: one chair).
+        B: nominal damping of the axis per chair, N·m·s/rad, (N,) (or a float).
         params: Jd, Bd, Kd (:class:`GravityParams`; the nominal fields are ignored here).
         dt: period, s.
     """
 
-    def __init__(self, J: float, B: float, params: GravityParams, dt: float) -> None:
-        num, den = attenuation_filter(J, B, params)
-        if not np.any(num):  # C = 0: no compensation
-            self._A, self._B, self._C, self._D = np.zeros((1, 1)), np.zeros(1), np.zeros(1), 0.0
-        else:
+    def __init__(self, J, B, params: GravityParams, dt: float) -> None:
+        J, B = np.atleast_1d(np.asarray(J, dtype=float)), np.atleast_1d(np.asarray(B, dtype=float))
+        models = []
+        for j, b in zip(J.tolist(), B.tolist(), strict=True):
+            num, den = attenuation_filter(j, b, params)
+            if not np.any(num):  # C = 0: no compensation
+                models.append((np.zeros((1, 1)), np.zeros(1), np.zeros(1), 0.0))
+                continue
             A, Bm, C, D = tf2ss(num, den)
             Ad, Bd, Cd, Dd, _ = cont2discrete((A, Bm, C, D), dt, method="zoh")
-            self._A, self._B = Ad, Bd[:, 0]
-            self._C, self._D = Cd[0], float(Dd[0, 0])
-        self._z = np.zeros(self._A.shape[0])
+            models.append((Ad, Bd[:, 0], Cd[0], float(Dd[0, 0])))
+        self._A, self._B, self._C, self._D = (np.array(m) for m in zip(*models, strict=True))
+        self._z = np.zeros(self._B.shape)
 
-    def step(self, d_hat: float) -> float:
-        """Advance with d̂ (N·m; NaN read as 0) and return the compensation −F·d̂, N·m."""
-        if not math.isfinite(d_hat):
-            d_hat = 0.0
-        y = float(self._C @ self._z) + self._D * d_hat
-        self._z = self._A @ self._z + self._B * d_hat
+    def step(self, d_hat):
+        """Advance with d̂ (N·m, (N,); NaN read as 0) and return the compensation −F·d̂, N·m,
+        (N,)."""
+        d_hat = np.where(np.isfinite(d_hat), d_hat, 0.0)
+        y = matvec(self._C[:, None, :], self._z)[:, 0] + self._D * d_hat
+        self._z = matvec(self._A, self._z) + self._B * d_hat[:, None]
         return -y
 
 
@@ -253,7 +258,7 @@ def check_direct_loop(J: float, B: float, dt: float, bd: float, jd: float, kd: f
 
 
 class GravityCompensator:
-    """Gravity compensation, motor torque added to the assistance (module docstring).
+    """Gravity compensation, motor torque added to the assistance (module docstring), N chairs.
 
     Two realisations of the same 2-DOF law (``GravityParams.realisation``):
 
@@ -265,124 +270,126 @@ class GravityCompensator:
 
     Both give eq. 11 when the chair behaves like Pn. They differ in the real chair: the
     disturbance form leaves the plant's own damping B (≈ 1 N·m·s/rad) in charge of the creep
-    speed, so a 0.3 N·m bias of d̂f moves the creep by 0.3/B ≈ 0.3 rad/s; in the env on a 5° ramp
-    it crept at 2.5 rad/s instead of d/(B+Bd) ≈ 0.64 rad/s. The direct form feeds back the
+    speed, so a 0.3 N·m bias of d̂f moves the creep by 0.3/B ≈ 0.3 rad/s (in the env on a 5°
+    ramp it crept several times faster than d/(B+Bd)). The direct form feeds back the
     measured speed itself and creeps at d/(B_true + Bd) whatever small bias the observer has.
 
     Args:
         params: :class:`GravityParams`.
+
+    Attributes:
+        nominal: (J, B) of Pn per chair, kg·m² and N·m·s/rad, each (N,).
     """
 
     name = "gravity"
 
     def __init__(self, params: GravityParams | None = None) -> None:
         self.params = params if params is not None else GravityParams()
-        self.nominal = (math.nan, math.nan)
         self._filter: AttenuationFilter | None = None
-        # Pn discretised, as plain floats (hot path): (a, c, gω, gθ) of
-        # linear_model.discretize_wheel, state (ωn, θn)
-        self._pn = (1.0, 0.0, 0.0, 0.0)
-        self._wn, self._thn = 0.0, 0.0
-        self._e_prev = 0.0
-        self._r_prev = 0.0
-        # C(s) = Jd s + Bd + Kd/s (the frozen params, bound for the hot path)
-        self._bd = self.params.damping_nms
-        self._jd = self.params.inertia_kgm2
-        self._kd = self.params.stiffness_nm_rad
         self._direct = self.params.realisation == "direct"
-        self._started = False
-        self._limit = math.inf  # |u| limit, N·m (both wheels)
-        self._peak = math.inf  # per wheel, N·m
-        self._u = 0.0  # the last u returned (clamped), N·m
-        self._w_hat = 0.0  # ω̂f and the Kd term of the last step (for the back-calculation)
-        self._k_term = 0.0
-        self._e_before = 0.0  # e of the step before the last
-        self._d_pole, self._d_span, self._d_gain = 0.0, 1.0, 0.0  # the Jd·s term (reset)
-        self._d_term = self._d_before = 0.0  # its output at the last and the step before, N·m
+        self._start(np.full(1, math.inf), (1.0, 0.0, 0.0, 0.0), 1e-3)
+        self.nominal = (np.full(1, math.nan), np.full(1, math.nan))
 
-    def reset(self, chair, dt: float) -> None:
-        """Discretise Pn (and F) at period dt (s); nominal J, B default to the chair's Jf, Bf."""
+    def _start(self, peak: np.ndarray, pn, dt: float) -> None:
+        """The state at rest for chairs of motor limit ``peak`` (N·m, (N,)) and Pn ``pn``."""
         p = self.params
-        J = chair.wheel_axis_inertia_kgm2 if p.nominal_inertia_kgm2 is None \
-            else p.nominal_inertia_kgm2
-        B = chair.wheel_axis_damping_nms if p.nominal_damping_nms is None \
-            else p.nominal_damping_nms
-        self.nominal = (J, B)
-        if p.realisation == "direct":  # the discrete loop, with a gain margin
-            check_direct_loop(J, B, dt, p.damping_nms, p.inertia_kgm2, p.stiffness_nm_rad,
-                              p.derivative_filter_s)
-        self._filter = AttenuationFilter(J, B, p, dt)
-        self._pn = discretize_wheel(J, B, dt)
-        self._wn, self._thn = 0.0, 0.0
-        self._e_prev = 0.0
-        self._r_prev = 0.0
-        self._bd, self._jd, self._kd = p.damping_nms, p.inertia_kgm2, p.stiffness_nm_rad
+        n = len(peak)
+        zeros = np.zeros(n)
+        # Pn discretised per chair: (a, c, gω, gθ) of linear_model.discretize_wheel
+        self._pn = tuple(np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in pn)
+        self._wn, self._thn = zeros, zeros  # the nominal state (ωn, θn), rad/s, rad
+        self._r_prev = zeros  # the last assistance as the motors can give it, N·m
+        self._e_prev = self._e_before = zeros  # e at the last step and the one before, rad/s
+        self._d_term = self._d_before = zeros  # the Jd·s term at those steps, N·m
+        self._w_hat = self._k_term = zeros  # ω̂f and the Kd term of the last step
+        self._u = zeros  # the last u returned (clamped), N·m (both wheels)
+        self._started = False
         # Jd·s/(τ s + 1) by a backward difference: D = τ/(τ+dt)·D₋₁ + Jd/(τ+dt)·(e − e₋₁);
         # τ = 0 is the plain backward difference Jd (e − e₋₁)/dt, to the bit
         tau = p.derivative_filter_s
         self._d_pole = tau / (tau + dt)
         self._d_span = tau + dt
         self._d_gain = p.inertia_kgm2 / (tau + dt)
-        self._d_term = self._d_before = 0.0
-        self._started = False
-        if p.anti_windup:
-            self._peak = chair.peak_motor_torque_nm
-            self._limit = 2.0 * self._peak
-        else:
-            self._peak = self._limit = math.inf
-        self._u = 0.0
-        self._w_hat = 0.0
-        self._k_term = 0.0
-        self._e_before = 0.0
+        self._peak = peak if p.anti_windup else np.full(n, math.inf)  # per wheel, N·m
+        self._limit = 2.0 * self._peak  # |u|, both wheels, N·m
 
-    def total(self, d_hat: float) -> float:
-        """Disturbance form: advance F with d̂f (N·m), return −F·d̂f, N·m (+ forward)."""
-        return self._filter.step(d_hat)
+    def reset(self, chair, dt: float) -> None:
+        """Discretise Pn (and F) per chair at period dt (s); nominal J, B default to each
+        chair's Jf, Bf.
 
-    def _back_calculate(self, u_applied: float) -> None:
-        """Reset ωn so that the direct law gives ``u_applied`` (N·m) at the last step."""
+        Raises:
+            ConfigError: naming ``damping_nms``, ``inertia_kgm2`` or ``stiffness_nm_rad`` when
+                the direct form's discrete loop (:func:`check_direct_loop`) cannot carry them
+                for some chair at dt.
+        """
+        p = self.params
+        chairs, _ = as_chairs(chair)
+        J = per_chair(chairs, "wheel_axis_inertia_kgm2") if p.nominal_inertia_kgm2 is None \
+            else np.full(len(chairs), p.nominal_inertia_kgm2)
+        B = per_chair(chairs, "wheel_axis_damping_nms") if p.nominal_damping_nms is None \
+            else np.full(len(chairs), p.nominal_damping_nms)
+        self.nominal = (J, B)
+        if self._direct:  # the discrete loop, with a gain margin
+            for j, b in zip(J.tolist(), B.tolist(), strict=True):
+                check_direct_loop(j, b, dt, p.damping_nms, p.inertia_kgm2, p.stiffness_nm_rad,
+                                  p.derivative_filter_s)
+        self._filter = AttenuationFilter(J, B, p, dt)
+        pn = np.array([discretize_wheel(j, b, dt)
+                       for j, b in zip(J.tolist(), B.tolist(), strict=True)]).T
+        self._start(per_chair(chairs, "peak_motor_torque_nm"), pn, dt)
+
+    def total(self, d_hat):
+        """Disturbance form: advance F with d̂f (N·m, (N,)), return −F·d̂f, N·m (+ forward)."""
+        return self._filter.step(np.broadcast_to(np.asarray(d_hat, dtype=float),
+                                                 self._u.shape))
+
+    def _back_calculate(self, u_applied: np.ndarray, where: np.ndarray) -> None:
+        """Reset ωn so that the direct law gives ``u_applied`` (N·m) at the last step, for the
+        chairs in ``where`` (bool (N,)) whose ω̂f is finite."""
         g = self._d_gain
-        gain = self._bd + g
-        if gain <= 0.0 or not math.isfinite(self._w_hat):
+        gain = self.params.damping_nms + g
+        if gain <= 0.0:
             return
+        where = where & np.isfinite(self._w_hat)
         # u = Bd e + D + K with D = pole·D₋₁ + g (e − e₋₁): solved for e
         d_rest = self._d_pole * self._d_before - g * self._e_before
         e = (u_applied - self._k_term - d_rest) / gain
-        self._e_prev = e
-        self._d_term = d_rest + g * e
-        self._wn = self._w_hat + e
+        self._e_prev = np.where(where, e, self._e_prev)
+        self._d_term = np.where(where, d_rest + g * e, self._d_term)
+        self._wn = np.where(where, self._w_hat + e, self._wn)
 
-    def applied(self, left: float, right: float) -> None:
-        """What the motors delivered of the last :meth:`torque` (N·m per wheel): below it the
-        nominal model is back-calculated (module docstring, anti-windup)."""
+    def applied(self, left: np.ndarray, right: np.ndarray) -> None:
+        """What the motors delivered of the last :meth:`torque` (N·m per wheel, (N,) each):
+        where it is less than the law's, the nominal model is back-calculated (module
+        docstring, anti-windup). A chair given exactly its torque is left as it is."""
+        if not (self._direct and self.params.anti_windup):
+            return
         u_applied = left + right
-        if self._direct and u_applied != self._u and self.params.anti_windup:
-            self._back_calculate(u_applied)
-            self._u = u_applied
+        cut = u_applied != self._u
+        self._back_calculate(u_applied, cut)
+        self._u = np.where(cut, u_applied, self._u)
 
-    def torque(self, estimate, push=(0.0, 0.0), assist=(0.0, 0.0)) -> tuple[float, float]:
-        """Per-wheel compensation (left, right), N·m.
+    def torque(self, estimate, push: np.ndarray, assist: np.ndarray) -> np.ndarray:
+        """Per-wheel compensation (N, 2) (left, right), N·m.
 
         Args:
-            estimate: the observer (ω̂f, θ̂f, d̂f).
-            push: rider's torques applied over the period that just ended, N·m.
-            assist: this step's assistance, N·m (applied over the coming period).
+            estimate: the observer (ω̂f, θ̂f, d̂f; floats or (N,)).
+            push: rider's torques applied over the period that just ended, N·m, (N, 2).
+            assist: this step's assistance, N·m (applied over the coming period), (N, 2).
         """
+        p = self.params
         lim = self._limit
         if not self._direct:
-            u = self.total(estimate.d_f)
-            u = lim if u > lim else (-lim if u < -lim else u)
+            u = np.minimum(np.maximum(self.total(estimate.d_f), -lim), lim)
             self._u = u
-            return 0.5 * u, 0.5 * u
+            return np.stack((0.5 * u, 0.5 * u), axis=1)
         # direct form: u = C (Pn r − ω̂f) = Bd e + Jd ė + Kd ∫e, e = ωn − ω̂f
         omega_hat, theta_hat = estimate.omega_f, estimate.theta_f
         # r over the period that just ended: that push + last step's assist as the motors gave it
-        r = push[0] + push[1] + self._r_prev
-        peak = self._peak
-        al, ar = assist
-        al = peak if al > peak else (-peak if al < -peak else al)
-        ar = peak if ar > peak else (-peak if ar < -peak else ar)
-        self._r_prev = al + ar
+        r = push[:, 0] + push[:, 1] + self._r_prev
+        peak = self._peak[:, None]
+        given = np.minimum(np.maximum(assist, -peak), peak)
+        self._r_prev = given[:, 0] + given[:, 1]
         if not self._started:
             self._wn, self._thn = omega_hat, theta_hat
             self._started = True
@@ -393,22 +400,22 @@ class GravityCompensator:
             self._wn = a * wn + g_w * r
             self._thn = self._thn + c * wn + g_th * r
         e = self._wn - omega_hat
-        e_prev = self._e_before = self._e_prev
-        self._d_before = d_prev = self._d_term
-        d_term = self._d_term = self._d_pole * d_prev + self._jd * ((e - e_prev) / self._d_span)
+        self._e_before, self._d_before = self._e_prev, self._d_term
+        self._d_term = self._d_pole * self._d_before + p.inertia_kgm2 * (
+            (e - self._e_before) / self._d_span)
         self._e_prev = e
         self._w_hat = omega_hat
-        kd = self._kd
-        k_term = self._k_term = kd * (self._thn - theta_hat) if kd > 0.0 else 0.0
-        u = self._bd * e + d_term + k_term
-        if not -lim < u < lim:  # at or beyond the clamp, or NaN/inf (one test on the usual path)
-            if u - u != 0.0:  # NaN/inf estimate: no compensation, and none carried on
-                u = 0.0
-                if self._d_term - self._d_term != 0.0:
-                    self._d_term = 0.0
-            elif u > lim or u < -lim:
-                u = lim if u > lim else -lim
-                self._back_calculate(u)
+        if p.stiffness_nm_rad > 0.0:
+            self._k_term = p.stiffness_nm_rad * (self._thn - theta_hat)
+        u = p.damping_nms * e + self._d_term + self._k_term
+        # NaN/inf estimate: no compensation, and none carried on in the derivative term
+        bad = ~np.isfinite(u)
+        self._d_term = np.where(bad & ~np.isfinite(self._d_term), 0.0, self._d_term)
+        u = np.where(bad, 0.0, u)
+        over = (u > lim) | (u < -lim)  # beyond the clamp: clamp and back-calculate
+        if over.any():
+            u = np.where(over, np.copysign(lim, u), u)
+            self._back_calculate(u, over)
         self._u = u
         half = 0.5 * u  # split equally between the wheels
-        return half, half
+        return np.stack((half, half), axis=1)

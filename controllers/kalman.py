@@ -1,47 +1,39 @@
-"""Two interchangeable linear Kalman filters over the same discrete model (SPEC §3).
+"""Two linear Kalman filters over the same discrete model (SPEC §3).
 
 Model, discrete at the control period (exact, :mod:`controllers.linear_model`)::
 
     x[k] = F x[k−1] + G u[k−1] + w,   w ~ N(0, Q)
     z[k] = H x[k]   + D u[k−1] + v,   v ~ N(0, R)
 
-* :class:`TimeVaryingKalman` — the reference: ``filterpy.kalman.KalmanFilter`` (predict, then the
-  Joseph-form update ``P = (I−KH)P(I−KH)ᵀ + KRKᵀ``, which keeps P symmetric positive definite for
-  any gain), with P symmetrised after each step.
-* :class:`SteadyStateKalman` — the fast default: the gain of the converged filter, from the
-  discrete algebraic Riccati equation of the *same* (F, H, Q, R). One step is
-  x[k] = x⁻ + K (z[k] − H x⁻ − D u[k−1]) with the prior x⁻ = F x[k−1] + G u[k−1]
-  (equivalently x[k] = Ā x[k−1] + b̄ u[k−1] + K z[k], Ā = (I−KH)F, b̄ = (I−KH)G − KD).
-  :class:`~controllers.observer.KalmanObserver` writes this recursion out on Python floats for
-  its two models; the methods here are the generic numpy form on any (F, G, H, D).
+* :class:`SteadyStateKalman` — the default, for a batch of N chairs at once (each its own
+  model): the gain of the converged filter, from the discrete algebraic Riccati equation of the
+  *same* (F, H, Q, R). One step is
 
-Missing measurements (NaN/inf entries of z) are dropped from that step's update: the rows of H,
-D, R for the valid channels only; with none valid the step is predict-only. The steady-state
-filter uses, for each subset of valid channels, the optimal one-step gain from the steady-state
-prior covariance (precomputed for every subset).
+      x⁻ = F x + G u          (prior)
+      ν  = z − H x⁻ − D u     (innovation)
+      x  = x⁻ + K ν           (update)
+
+  with the matrix-vector products of :func:`controllers.batch_math.matvec`.
+* :class:`TimeVaryingKalman` — the reference, one chair: ``filterpy.kalman.KalmanFilter``
+  (predict, then the Joseph-form update ``P = (I−KH)P(I−KH)ᵀ + KRKᵀ``, which keeps P symmetric
+  positive definite for any gain), with P symmetrised after each step.
+
+Missing measurements (NaN/inf entries of z) are dropped from that step's update. The
+steady-state filter uses, for each subset of valid channels (a mask, bit i set when z[i] is
+finite), the optimal one-step gain from the steady-state prior covariance, precomputed for every
+subset and selected per chair; the gain columns and the innovations of missing channels are 0.
+With none valid the step is predict-only.
 """
 
 from __future__ import annotations
 
 import itertools
-import math
 
 import numpy as np
 from filterpy.kalman import KalmanFilter
 from scipy.linalg import solve_discrete_are
 
-
-def _mask(z: np.ndarray) -> int:
-    """Bit i set when z[i] is finite."""
-    m = 0
-    for i, v in enumerate(z.tolist()):
-        if math.isfinite(v):
-            m |= 1 << i
-    return m
-
-
-def _rows(mask: int, n: int) -> list[int]:
-    return [i for i in range(n) if mask >> i & 1]
+from controllers.batch_math import matvec
 
 
 def steady_state_prior_covariance(F, H, Q, R) -> np.ndarray:
@@ -56,75 +48,129 @@ def gain_from_prior(P: np.ndarray, H: np.ndarray, R: np.ndarray) -> np.ndarray:
     return np.linalg.solve(S.T, (P @ H.T).T).T
 
 
+def masked_gains(P: np.ndarray, H: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """Gains of every valid-channel subset from the prior covariance P of one chair.
+
+    Returns:
+        (2^nz, n, nz): entry ``mask`` is the gain of the channels whose bit is set in ``mask``,
+        with zero columns for the others (mask 0: a zero gain, predict only).
+    """
+    n, nz = P.shape[0], H.shape[0]
+    gains = np.zeros((1 << nz, n, nz))
+    for k in range(1, nz + 1):
+        for rows in itertools.combinations(range(nz), k):
+            r = list(rows)
+            gains[sum(1 << i for i in rows)][:, r] = gain_from_prior(P, H[r], R[np.ix_(r, r)])
+    return gains
+
+
 class SteadyStateKalman:
-    """Constant-gain Kalman filter (the converged gain of :class:`TimeVaryingKalman`).
+    """Constant-gain Kalman filter for N chairs (the converged gain of :class:`TimeVaryingKalman`).
 
     Args:
-        F, G, H, D, Q, R: discrete model (see module docstring); G, D have one column.
+        F, G, H, D, Q, R: the discrete model (module docstring) of one chair, F (n, n), G (n, 1),
+            H (nz, n), D (nz, 1), Q (n, n), R (nz, nz) (unbatched: the attributes below then
+            drop the batch axis), or of N chairs with a leading batch axis on each.
 
     Attributes:
-        gains: for each valid-channel mask (bit i set = z[i] finite), the gain of that subset
-            as an (n, nz) array whose columns of the missing channels are zero, so that
-            x[k] = x⁻ + gains[mask] · ν with the innovation ν of the valid channels and 0 in
-            the others (all channels missing: a zero gain, predict only).
-        gain: the gain with every channel valid, (n, nz).
-        valid_mask: the mask of the last step.
+        F, G, H, D: the model, (N, n, n), (N, n), (N, nz, n), (N, nz) (G, D as vectors).
+        prior_covariance: P∞ of the prior, (N, n, n).
+        gains: (N, 2^nz, n, nz), the gain of each valid-channel mask (bit i set = z[i] finite).
+        gain: the gain with every channel valid, (n, nz) unbatched, (N, n, nz) batched.
+        P: the converged posterior covariance, (n, n) unbatched, (N, n, n) batched.
+        valid_mask: the mask of the last step, an int unbatched, (N,) ints batched.
     """
 
     def __init__(self, F, G, H, D, Q, R) -> None:
-        n, nz = F.shape[0], H.shape[0]
-        self.n, self.nz = n, nz
-        self.F, self.G, self.H, self.D = F, G.reshape(n), H, D.reshape(nz)
-        self.prior_covariance = steady_state_prior_covariance(F, H, Q, R)
-        self.gains: dict[int, np.ndarray] = {}
-        for k in range(nz + 1):
-            for rows in itertools.combinations(range(nz), k):
-                mask = sum(1 << i for i in rows)
-                K = np.zeros((n, nz))
-                if rows:
-                    r = list(rows)
-                    K[:, r] = gain_from_prior(self.prior_covariance, H[r], R[np.ix_(r, r)])
-                self.gains[mask] = K
-        self._full = (1 << nz) - 1
-        self.gain = self.gains[self._full]
-        IKH = np.eye(n) - self.gain @ H
-        P = IKH @ self.prior_covariance @ IKH.T + self.gain @ R @ self.gain.T
-        self._posterior = 0.5 * (P + P.T)
-        self._x = np.zeros(n)
-        self.valid_mask = self._full
+        F = np.asarray(F, dtype=float)
+        self.batched = F.ndim == 3
+
+        def stack(m):
+            m = np.asarray(m, dtype=float)
+            return m if self.batched else m[None]
+
+        F, G, H, D, Q, R = (stack(m) for m in (F, G, H, D, Q, R))
+        self.N, self.n, self.nz = F.shape[0], F.shape[1], H.shape[1]
+        self.F, self.G, self.H, self.D = F, G.reshape(self.N, self.n), H, D.reshape(self.N,
+                                                                                   self.nz)
+        self.prior_covariance = np.array([steady_state_prior_covariance(*m)
+                                          for m in zip(F, H, Q, R, strict=True)])
+        self.gains = np.array([masked_gains(P, h, r)
+                               for P, h, r in zip(self.prior_covariance, H, R, strict=True)])
+        full = (1 << self.nz) - 1
+        posterior = []
+        for P, h, r, K in zip(self.prior_covariance, H, R, self.gains[:, full], strict=True):
+            IKH = np.eye(self.n) - K @ h
+            Pp = IKH @ P @ IKH.T + K @ r @ K.T  # Joseph form
+            posterior.append(0.5 * (Pp + Pp.T))
+        self._posterior = np.array(posterior)
+        self._chairs = np.arange(self.N)
+        self._bits = 1 << np.arange(self.nz)
+        self._x = np.zeros((self.N, self.n))
+        self._valid = np.ones((self.N, self.nz), dtype=bool)
+
+    def _out(self, a: np.ndarray):
+        return a if self.batched else a[0]
 
     @property
-    def x(self) -> np.ndarray:
-        """State estimate (n,), a copy."""
-        return self._x.copy()
+    def gain(self) -> np.ndarray:
+        """The gain with every channel valid."""
+        return self._out(self.gains[:, -1])
 
     @property
     def P(self) -> np.ndarray:
         """Posterior covariance of the converged filter (constant)."""
-        return self._posterior
+        return self._out(self._posterior)
 
-    def initialise(self, x0: np.ndarray) -> None:
-        """Set the state estimate."""
-        self._x = np.array(x0, dtype=float).reshape(self.n)
+    @property
+    def x(self) -> np.ndarray:
+        """State estimate, (n,) unbatched, (N, n) batched (a copy)."""
+        return self._out(self._x).copy()
 
-    def step(self, u: float, z: np.ndarray) -> None:
-        """Predict with u[k−1], update with z[k] (NaN entries dropped)."""
-        z = np.asarray(z, dtype=float)
-        mask = _mask(z)
-        self.valid_mask = mask
-        prior = self.F @ self._x + self.G * u
-        # ν = z − H x⁻ − D u on the valid channels, 0 on the others (their gain column is 0)
-        innovation = np.where(np.isfinite(z), z - self.H @ prior - self.D * u, 0.0)
-        self._x = prior + self.gains[mask] @ innovation
+    @property
+    def state(self) -> np.ndarray:
+        """State estimate, (N, n), the filter's own array (replaced, never written, by a step)."""
+        return self._x
 
-    def step_values(self, u: float, z: tuple[float, ...]) -> list[float]:
-        """:meth:`step` on a tuple of floats, returning the new estimate as a list."""
-        self.step(u, np.array(z, dtype=float))
-        return self._x.tolist()
+    @property
+    def valid(self) -> np.ndarray:
+        """(N, nz) whether each channel was valid (finite) at the last step."""
+        return self._valid
+
+    @property
+    def valid_mask(self):
+        """The valid-channel mask of the last step (bit i set = z[i] finite)."""
+        mask = (self._valid * self._bits).sum(axis=1)  # integer sum: exact in any order
+        return int(mask[0]) if not self.batched else mask
+
+    def initialise(self, x0) -> None:
+        """Set the state estimate, (n,) or (N, n)."""
+        self._x = np.array(np.broadcast_to(np.asarray(x0, dtype=float), (self.N, self.n)))
+        self._valid = np.ones((self.N, self.nz), dtype=bool)
+
+    def step(self, u, z) -> None:
+        """Predict with u[k−1] and update with z[k], NaN/inf entries of z dropped.
+
+        Args:
+            u: the input over the period that just ended, scalar or (N,).
+            z: the measurement, (nz,) or (N, nz).
+        """
+        u, z = np.asarray(u, dtype=float), np.asarray(z, dtype=float)
+        if u.shape != (self.N,):
+            u = np.broadcast_to(u, (self.N,))
+        if z.shape != (self.N, self.nz):
+            z = np.broadcast_to(z, (self.N, self.nz))
+        u = u[:, None]
+        valid = self._valid = np.isfinite(z)
+        mask = (valid * self._bits).sum(axis=1)
+        prior = matvec(self.F, self._x) + self.G * u  # x⁻ = F x + G u
+        innovation = z - matvec(self.H, prior) - self.D * u  # ν = z − H x⁻ − D u
+        innovation = np.where(valid, innovation, 0.0)  # missing: ν = 0 (and its gain column 0)
+        self._x = prior + matvec(self.gains[self._chairs, mask], innovation)  # x = x⁻ + K ν
 
 
 class TimeVaryingKalman:
-    """filterpy's Kalman filter on the same model (reference implementation).
+    """filterpy's Kalman filter on the same model, for one chair (reference implementation).
 
     Args:
         F, G, H, D, Q, R: discrete model (see module docstring).
@@ -143,7 +189,7 @@ class TimeVaryingKalman:
         kf.P = np.array(P0, dtype=float)
         self.kf = kf
         self.D = np.array(D, dtype=float).reshape(nz)
-        self.valid_mask = (1 << nz) - 1
+        self.valid = np.ones(nz, dtype=bool)
 
     @property
     def x(self) -> np.ndarray:
@@ -160,14 +206,14 @@ class TimeVaryingKalman:
         """Gain of the last full update (n, nz)."""
         return self.kf.K
 
+    @property
+    def valid_mask(self) -> int:
+        """The valid-channel mask of the last step (bit i set = z[i] finite)."""
+        return sum(1 << i for i, ok in enumerate(self.valid) if ok)
+
     def initialise(self, x0: np.ndarray) -> None:
         """Set the state estimate (covariance unchanged)."""
         self.kf.x = np.array(x0, dtype=float).reshape(self.n, 1)
-
-    def step_values(self, u: float, z: tuple[float, ...]) -> list[float]:
-        """:meth:`step` on plain floats, returning the new estimate as a list."""
-        self.step(u, np.array(z, dtype=float))
-        return self.x.tolist()
 
     def step(self, u: float, z: np.ndarray) -> None:
         """Predict with u[k−1], update with z[k] (NaN entries dropped)."""
@@ -175,10 +221,9 @@ class TimeVaryingKalman:
         kf = self.kf
         # x = F x + G u ;  P = F P Fᵀ + Q
         kf.predict(u=np.array([[u]]))
-        mask = _mask(z)
-        self.valid_mask = mask
-        r = _rows(mask, self.nz)
-        if not r:
+        self.valid = np.isfinite(z)
+        r = np.flatnonzero(self.valid)
+        if not r.size:
             kf.update(None)
         else:
             # y = (z − D u) − H x, Joseph-form covariance update inside filterpy

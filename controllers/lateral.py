@@ -61,6 +61,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
+from controllers.batch_math import as_chairs, per_chair
 from controllers.gravity import check_direct_loop
 from controllers.linear_model import discretize_wheel
 from wheelchair_env.errors import ConfigError, check_range
@@ -114,13 +117,13 @@ class LateralParams:
 
 
 class LateralCompensator:
-    """Differential torque from the differential-axis estimates (module docstring).
+    """Differential torque from the differential-axis estimates (module docstring), N chairs.
 
     Args:
         params: :class:`LateralParams`.
         anti_windup: the clamp, the back-calculation and the steering-only reference (module
-            docstring, "saturation and steering"). Default True; False gives the earlier
-            unbounded law (kept to show the wind-up; the factory's ``anti_windup`` sets both
+            docstring, "saturation and steering"). Default True; False gives the unbounded
+            law (kept to show the wind-up; the factory's ``anti_windup`` sets both
             compensators).
     """
 
@@ -133,98 +136,99 @@ class LateralCompensator:
             raise ConfigError("anti_windup", anti_windup, "True or False")
         self.params = params if params is not None else LateralParams()
         self.anti_windup = anti_windup
-        # PnΔ discretised, as plain floats (hot path): (a, c, gω, gθ) of
-        # linear_model.discretize_wheel, state (ωnΔ, θnΔ)
-        self._pn = (1.0, 0.0, 0.0, 0.0)
-        self._wn, self._thn = 0.0, 0.0
-        self._r_prev = 0.0
-        self._deadband = self.params.reference_deadband_nm
-        # CΔ = BdΔ + KdΔ/s (the frozen params, bound for the hot path)
-        self._kd, self._bd = self.params.stiffness_nm_rad, self.params.damping_nms
+        self._start(np.full(1, math.inf), (1.0, 0.0, 0.0, 0.0))
+
+    def _start(self, peak: np.ndarray, pn) -> None:
+        """The state at rest for chairs of motor limit ``peak`` (N·m, (N,)) and PnΔ ``pn``."""
+        n = len(peak)
+        zeros = np.zeros(n)
+        # PnΔ discretised per chair: (a, c, gω, gθ) of linear_model.discretize_wheel
+        self._pn = tuple(np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in pn)
+        self._wn, self._thn = zeros, zeros  # the nominal state (ωnΔ, θnΔ), rad/s, rad
+        self._r_prev = zeros  # the last assistance half-difference, N·m
         self._started = False
-        self._peak = math.inf  # |τΔ| limit, N·m (reset: the chair's peak motor torque)
-        self._u = 0.0  # the last τΔ returned, N·m
-        self._w_hat = self._th_hat = 0.0  # the estimates it was computed from
+        self._peak = peak if self.anti_windup else np.full(n, math.inf)  # |τΔ| limit, N·m
+        self._u = zeros  # the last τΔ returned, N·m
+        self._w_hat = self._th_hat = zeros  # the estimates it was computed from
 
     def reset(self, chair, dt: float) -> None:
-        """Discretise PnΔ (ωnΔ, θnΔ) at period dt (s): Jf/2 and Bf/2 + nominal_damping_nms.
+        """Discretise PnΔ (ωnΔ, θnΔ) per chair at period dt (s): Jf/2 and Bf/2 +
+        nominal_damping_nms.
 
         Raises:
             ConfigError: naming ``damping_nms`` or ``stiffness_nm_rad`` when the discrete loop
                 (:func:`~controllers.gravity.check_direct_loop`) cannot carry them at dt.
         """
-        j = chair.wheel_axis_inertia_kgm2 / 2.0
-        # the discrete loop τΔ = −KdΔ θΔ − BdΔ ωΔ on Jf/2, Bf/2 (the least damped axis the
-        # chair can be, scrub left out), with the gravity compensator's gain margin
-        check_direct_loop(j, chair.wheel_axis_damping_nms / 2.0, dt, self._bd, 0.0, self._kd)
-        b = chair.wheel_axis_damping_nms / 2.0 + self.params.nominal_damping_nms
-        self._pn = discretize_wheel(j, b, dt)
-        self._wn, self._thn = 0.0, 0.0
-        self._r_prev = 0.0
-        self._started = False
-        self._peak = chair.peak_motor_torque_nm if self.anti_windup else math.inf
-        self._u = 0.0
-        self._w_hat = self._th_hat = 0.0
+        p = self.params
+        chairs, _ = as_chairs(chair)
+        pn = []
+        for c in chairs:
+            j = c.wheel_axis_inertia_kgm2 / 2.0
+            # the discrete loop τΔ = −KdΔ θΔ − BdΔ ωΔ on Jf/2, Bf/2 (the least damped axis
+            # the chair can be, scrub left out), with the gravity compensator's gain margin
+            check_direct_loop(j, c.wheel_axis_damping_nms / 2.0, dt, p.damping_nms, 0.0,
+                              p.stiffness_nm_rad)
+            pn.append(discretize_wheel(j, c.wheel_axis_damping_nms / 2.0
+                                       + p.nominal_damping_nms, dt))
+        self._start(per_chair(chairs, "peak_motor_torque_nm"), np.array(pn).T)
 
-    def applied(self, left: float, right: float) -> None:
-        """What the motors delivered of the last :meth:`torque` (N·m per wheel).
+    def applied(self, left: np.ndarray, right: np.ndarray) -> None:
+        """What the motors delivered of the last :meth:`torque` (N·m per wheel, (N,) each).
 
         The delivered differential τΔ = (left − right)/2 is a share λ ∈ [0, 1] of the law's
-        τΔ; the nominal state's distance from the estimate is scaled by λ,
+        τΔ; where λ < 1 the nominal state's distance from the estimate is scaled by λ,
         (θnΔ, ωnΔ) ← (θ̂Δ, ω̂Δ) + λ (θnΔ − θ̂Δ, ωnΔ − ω̂Δ), so that the law (linear in that
         distance) gives exactly the delivered torque (back-calculation, module docstring).
         """
+        if not self.anti_windup:
+            return
         u = self._u
-        if u == 0.0 or not self.anti_windup:
-            return
-        lam = 0.5 * (left - right) / u
-        if lam >= 1.0:
-            return
-        lam = lam if lam > 0.0 else 0.0
-        self._rescale(lam)
-        self._u = lam * u
+        active = u != 0.0
+        share = np.divide(0.5 * (left - right), u, out=np.ones_like(u), where=active)
+        cut = active & (share < 1.0)
+        self._rescale(np.maximum(share, 0.0), cut)
+        self._u = np.where(cut, np.maximum(share, 0.0) * u, u)
 
-    def _rescale(self, lam: float) -> None:
-        w_hat, th_hat = self._w_hat, self._th_hat
-        self._wn = w_hat + lam * (self._wn - w_hat)
-        self._thn = th_hat + lam * (self._thn - th_hat)
+    def _rescale(self, share: np.ndarray, where: np.ndarray) -> None:
+        """(θnΔ, ωnΔ) ← (θ̂Δ, ω̂Δ) + share·(θnΔ − θ̂Δ, ωnΔ − ω̂Δ) for the chairs in ``where``."""
+        self._wn = np.where(where, self._w_hat + share * (self._wn - self._w_hat), self._wn)
+        self._thn = np.where(where, self._th_hat + share * (self._thn - self._th_hat),
+                             self._thn)
 
-    def torque(self, estimate, push: tuple[float, float], assist: tuple[float, float]
-               ) -> tuple[float, float]:
-        """(left, right) torques, N·m, + forward.
+    def torque(self, estimate, push: np.ndarray, assist: np.ndarray) -> np.ndarray:
+        """(N, 2) (left, right) torques, N·m, + forward: (τΔ, −τΔ).
 
         Args:
-            estimate: the observer (``omega_diff``, ``theta_diff``).
-            push: rider's torques applied over the period that just ended, N·m.
-            assist: this step's assistance torques, N·m (applied over the coming period).
+            estimate: the observer (``omega_diff``, ``theta_diff``; floats or (N,)).
+            push: rider's torques applied over the period that just ended, N·m, (N, 2).
+            assist: this step's assistance torques, N·m (applied over the coming period),
+                (N, 2).
         """
+        p = self.params
         w_hat, th_hat = estimate.omega_diff, estimate.theta_diff
-        db = self._deadband
-        p = 0.5 * (push[0] - push[1])
-        steering = p > db or p < -db or not self.anti_windup
+        db = p.reference_deadband_nm
+        steer = 0.5 * (push[:, 0] - push[:, 1])
         if not self._started:  # align the nominal model with the chair's first reading
-            wn, thn = 0.0, th_hat
+            self._wn, self._thn = np.zeros(len(self._peak)), th_hat
             self._started = True
         else:
             # the reference over the period that just ended: that push + last step's assist,
             # only while the rider steers (module docstring, "saturation and steering")
-            r = p + self._r_prev if steering else 0.0
-            r = r - db if r > db else (r + db if r < -db else 0.0)
+            steering = (np.abs(steer) > db) | (not self.anti_windup)
+            r = np.where(steering, steer + self._r_prev, 0.0)
+            r = np.where(r > db, r - db, np.where(r < -db, r + db, 0.0))  # soft threshold
             a, c, g_w, g_th = self._pn
             wn = self._wn
-            thn = self._thn + c * wn + g_th * r
-            wn = a * wn + g_w * r
-        self._wn, self._thn = wn, thn
+            self._thn = self._thn + c * wn + g_th * r
+            self._wn = a * wn + g_w * r
         self._w_hat, self._th_hat = w_hat, th_hat
-        self._r_prev = 0.5 * (assist[0] - assist[1])
-        u = self._kd * (thn - th_hat) + self._bd * (wn - w_hat)
-        if u != u:  # NaN estimate: no lateral torque
-            self._u = 0.0
-            return 0.0, 0.0
-        peak = self._peak
-        if u > peak or u < -peak:  # what a motor can give: clamp, back-calculate
-            lam = peak / abs(u)
-            self._rescale(lam)
-            u *= lam
+        self._r_prev = 0.5 * (assist[:, 0] - assist[:, 1])
+        u = p.stiffness_nm_rad * (self._thn - th_hat) + p.damping_nms * (self._wn - w_hat)
+        u = np.where(np.isnan(u), 0.0, u)  # NaN estimate: no lateral torque
+        over = (u > self._peak) | (u < -self._peak)  # what a motor can give: clamp
+        if over.any():
+            share = np.divide(self._peak, np.abs(u), out=np.ones_like(u), where=over)
+            self._rescale(share, over)
+            u = np.where(over, u * share, u)
         self._u = u
-        return u, -u
+        return np.stack((u, -u), axis=1)

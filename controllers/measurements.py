@@ -22,7 +22,6 @@ z up. Derivations:
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -32,20 +31,71 @@ import numpy as np
 #: (derivation in the module docstring). Dimensionless.
 ENCODER_PITCH_SIGN = 1.0
 
+#: The observation's keys and the length of each one's last axis.
+OBSERVATION_SHAPES: dict[str, int] = {"encoder": 2, "gyro": 3, "accelerometer": 3,
+                                      "pushrim_torque": 2}
 
-def pitch_rate_from_gyro(gyro: np.ndarray) -> float:
-    """ωp from the frame gyro, rad/s, + nose-up: ``−gyro[1]`` (module docstring)."""
-    return -float(gyro[1])
+
+@dataclass(slots=True)
+class Signals:
+    """One sample of the signals the controllers use for N chairs, in the paper's symbols.
+
+    Attributes:
+        gyro_pitch_rate: ωp from the gyro, rad/s, + nose-up, (N,) (NaN if missing).
+        encoder: wheel angles relative to the frame, rad, (N, 2) (left, right), + forward (NaN
+            if missing).
+        accel_forward: a_x, m/s², frame forward axis, (N,) (NaN if missing).
+        push: rider's hand-rim torques, N·m, (N, 2) (left, right), + forward; a missing value
+            reads 0 (no assistance on an unknown push is the safe choice).
+        push_missing: (N,) whether either push reading was NaN/inf (and replaced by 0).
+    """
+
+    gyro_pitch_rate: np.ndarray
+    encoder: np.ndarray
+    accel_forward: np.ndarray
+    push: np.ndarray
+    push_missing: np.ndarray
 
 
-def forward_specific_force(accelerometer: np.ndarray) -> float:
-    """a_x of SPEC §3, m/s² (frame forward axis): ``accelerometer[0]``."""
-    return float(accelerometer[0])
+def _finite_or_nan(x: np.ndarray) -> np.ndarray:
+    return np.where(np.isfinite(x), x, np.nan)
+
+
+def read_signals(observation: Mapping[str, np.ndarray], n: int, batched: bool) -> Signals:
+    """:class:`Signals` of N chairs from an env observation (the one reading of the sensors).
+
+    Args:
+        observation: ``encoder``, ``gyro``, ``accelerometer``, ``pushrim_torque``; shapes
+            (2,), (3,), (3,), (2,) unbatched, (N, 2), (N, 3), (N, 3), (N, 2) batched.
+        n: N, the number of chairs (1 unbatched).
+        batched: whether the observation has the batch axis.
+
+    Raises:
+        ValueError: when an entry's shape is not the one expected (an unbatched observation
+            given to a batched controller with N > 1, or the reverse).
+    """
+    arrays = {}
+    for key, width in OBSERVATION_SHAPES.items():
+        value = np.asarray(observation[key], dtype=float)
+        expected = (n, width) if batched else (width,)
+        if value.shape != expected:
+            mode = f"batched over N = {n} chairs" if batched else "unbatched (one chair)"
+            raise ValueError(f"observation[{key!r}] has shape {value.shape}; the controller "
+                             f"was reset {mode} and expects {expected}")
+        arrays[key] = value.reshape(n, width)
+    push = arrays["pushrim_torque"]
+    push_finite = np.isfinite(push)
+    return Signals(
+        gyro_pitch_rate=_finite_or_nan(-arrays["gyro"][:, 1]),  # ωp = −gyro[1]
+        encoder=_finite_or_nan(arrays["encoder"]),
+        accel_forward=_finite_or_nan(arrays["accelerometer"][:, 0]),  # a_x
+        push=np.where(push_finite, push, 0.0),
+        push_missing=~(push_finite[:, 0] & push_finite[:, 1]))
 
 
 @dataclass(frozen=True)
 class Measurements:
-    """One sample of the signals the controllers use, in the paper's symbols.
+    """One chair's sample of :class:`Signals` as Python numbers (for tests and examples).
 
     Attributes:
         gyro_pitch_rate: ωp from the gyro, rad/s, + nose-up (NaN if missing).
@@ -62,62 +112,15 @@ class Measurements:
     push_missing: bool
 
 
-def _finite_or_nan(value: float) -> float:
-    return value if math.isfinite(value) else math.nan
-
-
-def read_signals(observation: Mapping[str, np.ndarray]
-                 ) -> tuple[float, float, float, float, float, float, bool]:
-    """The same readings as :func:`read_measurements` as plain floats (the controllers' hot path).
-
-    Returns:
-        (ωp from the gyro, encoder left, encoder right, a_x, push left, push right,
-        push_missing), units and NaN/0 rules as in :class:`Measurements`.
-    """
-    w = -observation["gyro"].item(1)  # pitch_rate_from_gyro
-    el, er = observation["encoder"].tolist()  # one call for both wheels
-    a = observation["accelerometer"].item(0)  # forward_specific_force
-    s = w + el + er + a
-    if s - s != 0.0:  # some reading is NaN/inf (inf − inf and NaN compare unequal)
-        w, el, er, a = (_finite_or_nan(w), _finite_or_nan(el), _finite_or_nan(er),
-                        _finite_or_nan(a))
-    pl, pr = observation["pushrim_torque"].tolist()
-    s = pl + pr
-    push_missing = s - s != 0.0
-    if push_missing:
-        pl = pl if math.isfinite(pl) else 0.0
-        pr = pr if math.isfinite(pr) else 0.0
-    return w, el, er, a, pl, pr, push_missing
-
-
-def measurements_from_signals(signals: tuple) -> Measurements:
-    """:class:`Measurements` from the tuple of :func:`read_signals`."""
-    w, el, er, a, pl, pr, missing = signals
-    return Measurements(gyro_pitch_rate=w, encoder=(el, er), accel_forward=a, push=(pl, pr),
-                        push_missing=missing)
-
-
 def read_measurements(observation: Mapping[str, np.ndarray]) -> Measurements:
-    """Extract :class:`Measurements` from an env observation dict.
+    """:class:`Measurements` of one chair's (unbatched) observation, by :func:`read_signals`.
 
-    Non-finite readings become NaN ("missing"); a non-finite push reads as 0 N·m (no assistance on
-    an unknown push is the safe choice) and sets ``push_missing``.
-
-    Args:
-        observation: the env's observation with keys ``encoder`` (2,), ``gyro`` (3,),
-            ``accelerometer`` (3,), ``pushrim_torque`` (2,).
+    Non-finite readings become NaN ("missing"); a non-finite push reads as 0 N·m and sets
+    ``push_missing``.
     """
-    enc = observation["encoder"]
-    push = observation["pushrim_torque"]
-    pl, pr = float(push[0]), float(push[1])
-    push_missing = not (math.isfinite(pl) and math.isfinite(pr))
-    if push_missing:
-        pl = pl if math.isfinite(pl) else 0.0
-        pr = pr if math.isfinite(pr) else 0.0
-    return Measurements(
-        gyro_pitch_rate=_finite_or_nan(pitch_rate_from_gyro(observation["gyro"])),
-        encoder=(_finite_or_nan(float(enc[0])), _finite_or_nan(float(enc[1]))),
-        accel_forward=_finite_or_nan(forward_specific_force(observation["accelerometer"])),
-        push=(pl, pr),
-        push_missing=push_missing,
-    )
+    s = read_signals(observation, 1, False)
+    el, er = s.encoder[0].tolist()
+    pl, pr = s.push[0].tolist()
+    return Measurements(gyro_pitch_rate=float(s.gyro_pitch_rate[0]), encoder=(el, er),
+                        accel_forward=float(s.accel_forward[0]), push=(pl, pr),
+                        push_missing=bool(s.push_missing[0]))

@@ -20,14 +20,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from controllers.batch_math import as_chairs, per_chair
 from controllers.kalman import SteadyStateKalman, TimeVaryingKalman
 from controllers.linear_model import (
-    ACC,
     D_F,
     D_P,
-    ENC,
     ENCODER_FORMS,
-    GYRO,
     OMEGA_F,
     OMEGA_P,
     THETA_F,
@@ -44,7 +42,6 @@ from wheelchair_env.errors import ConfigError, check_choice, check_range
 FILTER_MODES: tuple[str, ...] = ("steady_state", "time_varying")
 
 _INF = math.inf
-_finite = math.isfinite
 
 
 @dataclass(frozen=True)
@@ -126,8 +123,8 @@ class ObserverParams:
         tuning: noise levels (:class:`KalmanTuning`).
         encoder_form: ``"relative"`` (default; physically honest, y = θf + θp) or ``"paper"``
             (y = θf, the paper's eq. 5).
-        mode: ``"steady_state"`` (default, constant DARE gain, fast) or ``"time_varying"``
-            (filterpy reference).
+        mode: ``"steady_state"`` (default, constant DARE gain per missing-channel mask, all
+            chairs at once) or ``"time_varying"`` (filterpy reference, one filter per chair).
         initial_std: σ of the initial estimate for the time-varying filter, state order
             (rad/s, rad/s, rad, rad, N·m, N·m). Default: (0.1, 0.1, 0.05, 0.01, 50, 50), a
             chair at rest whose pitch is first read from the accelerometer.
@@ -172,18 +169,19 @@ def build_differential_model(params: AxisParameters, tuning: KalmanTuning, dt: f
 class KalmanObserver:
     """Estimates (ωp, ωf, θp, θf, dp, df) and the per-wheel disturbances (SPEC §3, §6).
 
-    Call :meth:`reset`, then :meth:`step` once per control period with that period's sample and
-    the torques applied during the period that just ended.
+    Call :meth:`reset` with one chair or a sequence of N chairs, then :meth:`update` (or
+    :meth:`step`) once per control period with that period's sample and the torques applied
+    during the period that just ended.
 
-    The estimates are plain float attributes, rewritten by every step (the controllers read
-    them every period). In the steady-state mode both recursions are written out on Python
-    floats (:meth:`step_values`); ``mean_filter`` and ``diff_filter`` then hold the models and
-    gains (their own state is not advanced). The time-varying mode steps the filterpy filters.
+    Both filters are :class:`~controllers.kalman.SteadyStateKalman` over the batch in the
+    steady-state mode (``mean_filter`` and ``diff_filter``: each chair its own F, G, H, D and
+    gains); in the time-varying mode ``mean_filter`` and ``diff_filter`` are tuples of one
+    filterpy filter per chair.
 
     Args:
         params: :class:`ObserverParams`.
 
-    Attributes:
+    Attributes (floats after an unbatched reset, arrays of shape (N,) after a batched one):
         omega_p: ω̂p, rad/s, + nose-up.
         omega_f: ω̂f, rad/s, + forward.
         theta_p: θ̂p, rad, + nose-up, from the horizon.
@@ -197,233 +195,186 @@ class KalmanObserver:
 
     def __init__(self, params: ObserverParams | None = None) -> None:
         self.params = params if params is not None else ObserverParams()
-        self.mean_filter: SteadyStateKalman | TimeVaryingKalman | None = None
-        self.diff_filter: SteadyStateKalman | TimeVaryingKalman | None = None
+        self.mean_filter: SteadyStateKalman | tuple[TimeVaryingKalman, ...] | None = None
+        self.diff_filter: SteadyStateKalman | tuple[TimeVaryingKalman, ...] | None = None
+        self.batched = False
+        self.n_chairs = 1
         self._started = False
-        self._g = 9.81
+        self._g = np.full(1, 9.81)
         self._enc_pitch = 0.0
-        self._mean_coef: tuple[float, ...] | None = None
-        self._mean_gains: dict[int, tuple[float, ...]] = {}
-        self._mean_gain: tuple[float, ...] = ()
-        self._diff_coef: tuple[float, ...] | None = None
-        self._diff_gain: tuple[float, ...] = ()
-        self._valid = _ALL_VALID
-        self._set_state([0.0] * 6, [0.0] * 3)
+        self._x = np.zeros((1, 6))  # (N, 6) mean state, state order of linear_model
+        self._xd = np.zeros((1, 3))  # (N, 3) differential state (ωΔ, θΔ, dΔ)
+        self._valid = np.ones((1, 3), dtype=bool)  # (gyro, encoder, accelerometer) valid
 
     def reset(self, chair, dt: float) -> None:
-        """Build both filters for ``chair`` (a ChairSummary) at control period ``dt`` (s)."""
+        """Build both filters for ``chair`` (a ChairSummary, or a sequence of N) at control
+        period ``dt`` (s)."""
         p = self.params
-        axis = AxisParameters.from_chair(chair)
-        self._g = axis.gravity_m_s2
+        chairs, self.batched = as_chairs(chair)
+        n = self.n_chairs = len(chairs)
+        axes = [AxisParameters.from_chair(c) for c in chairs]
+        self._g = per_chair(chairs, "gravity_m_s2")
         self._enc_pitch = ENCODER_PITCH_SIGN if p.encoder_form == "relative" else 0.0
-        mean = build_discrete_model(axis, p.tuning, p.encoder_form, dt)
-        diff = build_differential_model(axis, p.tuning, dt)
-        self._mean_coef = self._diff_coef = None
+        mean = [build_discrete_model(a, p.tuning, p.encoder_form, dt) for a in axes]
+        diff = [build_differential_model(a, p.tuning, dt) for a in axes]
         if p.mode == "steady_state":
-            self.mean_filter = SteadyStateKalman(*mean)
-            self.diff_filter = SteadyStateKalman(*diff)
-            self._mean_coef, self._mean_gains = _written_out(self.mean_filter, *_MEAN_PATTERN)
-            self._mean_gain = self._mean_gains[_ALL_VALID]
-            self._diff_coef, diff_gains = _written_out(self.diff_filter, *_DIFF_PATTERN)
-            self._diff_gain = diff_gains[1]
+            self.mean_filter = SteadyStateKalman(*(np.array(m) for m in zip(*mean, strict=True)))
+            self.diff_filter = SteadyStateKalman(*(np.array(m) for m in zip(*diff, strict=True)))
         else:
-            p0 = np.diag(np.square(p.initial_std))
             s = p.initial_std
-            self.mean_filter = TimeVaryingKalman(*mean, P0=p0)
-            self.diff_filter = TimeVaryingKalman(
-                *diff, P0=np.diag(np.square([s[OMEGA_F], s[THETA_F], s[D_F] / 2.0])))
+            p0 = np.diag(np.square(s))
+            p0_diff = np.diag(np.square([s[OMEGA_F], s[THETA_F], s[D_F] / 2.0]))
+            self.mean_filter = tuple(TimeVaryingKalman(*m, P0=p0) for m in mean)
+            self.diff_filter = tuple(TimeVaryingKalman(*m, P0=p0_diff) for m in diff)
         self._started = False
-        self._valid = _ALL_VALID
-        self._set_state([0.0] * 6, [0.0] * 3)
+        self._x = np.zeros((n, 6))
+        self._xd = np.zeros((n, 3))
+        self._valid = np.ones((n, 3), dtype=bool)
 
-    def _set_state(self, x, xd) -> None:
-        """Store the mean state x (6, state order) and the differential state xd (3)."""
-        (self.omega_p, self.omega_f, self.theta_p, self.theta_f, self.d_p,
-         self.d_f) = x
-        self.omega_diff, self.theta_diff, self.d_diff = xd
-
-    def step(self, m: Measurements, torque_total: float, torque_diff: float) -> None:
-        """Advance both filters by one period.
+    def step(self, m: Measurements, torque_total, torque_diff) -> None:
+        """:meth:`update` from :class:`~controllers.measurements.Measurements` (one chair) or
+        :class:`~controllers.measurements.Signals` (N chairs).
 
         Args:
             m: this period's measurements (NaN = missing).
             torque_total: τf applied during the period that just ended, N·m (+ forward),
-                both wheels, human + motor.
-            torque_diff: τΔ = (τL − τR)/2 over the same period, N·m.
+                both wheels, human + motor; a float or (N,).
+            torque_diff: τΔ = (τL − τR)/2 over the same period, N·m; a float or (N,).
         """
-        self.step_values(m.gyro_pitch_rate, m.encoder[0], m.encoder[1], m.accel_forward,
-                         torque_total, torque_diff)
+        n = self.n_chairs
+        self.update(np.reshape(m.gyro_pitch_rate, (n,)), np.reshape(m.encoder, (n, 2)),
+                    np.reshape(m.accel_forward, (n,)),
+                    np.broadcast_to(np.asarray(torque_total, dtype=float), (n,)),
+                    np.broadcast_to(np.asarray(torque_diff, dtype=float), (n,)))
 
-    def step_values(self, gyro_pitch_rate: float, encoder_left: float, encoder_right: float,
-                    accel_forward: float, torque_total: float, torque_diff: float) -> None:
-        """:meth:`step` on plain floats (the hot path of :class:`PaperController`).
+    def update(self, gyro_pitch_rate: np.ndarray, encoder: np.ndarray,
+               accel_forward: np.ndarray, torque_total: np.ndarray,
+               torque_diff: np.ndarray) -> None:
+        """Advance both filters by one period, all chairs at once.
 
-        Steady-state mode, mean axis (state indices of :mod:`controllers.linear_model`; the
-        zeros of F, G, H, D that the sums leave out are checked when the filter is built,
-        :data:`_MEAN_PATTERN`): the prior x⁻ = F x + G u is, block by block (pitch axis
-        ωp, θp, dp and wheel axis ωf, θf, df are uncoupled in eq. 2; angles integrate and the
-        disturbances are random walks, so F₂₂ = F₃₃ = F₄₄ = F₅₅ = 1 exactly),
-
-            ωp⁻ = F₀₀ ωp + F₀₄ dp                θp⁻ = F₂₀ ωp + θp + F₂₄ dp
-            ωf⁻ = F₁₁ ωf + F₁₅ df + G₁ u         θf⁻ = F₃₁ ωf + θf + F₃₅ df + G₃ u
-            dp⁻ = dp                             df⁻ = df
-
-        the innovation ν = z − H x⁻ − D u (eq. 5: gyro ωp; encoder θf + s·θp; a_x from ωf, θp,
-        df and u; H₀₀ = H₁₃ = 1), and x = x⁻ + K ν with the steady-state gain of the valid
-        channels (a missing channel has ν = 0 and a zero gain column). Differential axis
-        (ωΔ, θΔ, dΔ): the same with ωΔ⁻ = F₀₀ ωΔ + F₀₂ dΔ + G₀ u,
-        θΔ⁻ = F₁₀ ωΔ + θΔ + F₁₂ dΔ + G₁ u, dΔ⁻ = dΔ and ν = θΔ,meas − θΔ⁻ (H = (0, 1, 0),
-        D = 0). The unit entries are checked to be exactly 1 when the filter is built, so
-        leaving their products out changes no bit. Same algebra as
-        :meth:`SteadyStateKalman.step`, to round-off (summation order).
+        Mean axis z = (gyro ωp, encoder mean, a_x) with input τf; differential axis
+        z = θΔ = (θenc,L − θenc,R)/2 with input τΔ. A missing channel (NaN/inf) is left out of
+        its chair's update (the gain of the valid channels; :mod:`controllers.kalman`).
 
         Args:
-            gyro_pitch_rate: ωp from the gyro, rad/s (NaN = missing).
-            encoder_left: left encoder, rad, relative to the frame (NaN = missing).
-            encoder_right: right encoder, rad (NaN = missing).
-            accel_forward: a_x, m/s² (NaN = missing).
-            torque_total: τf over the period that just ended, N·m.
-            torque_diff: τΔ over the same period, N·m.
+            gyro_pitch_rate: ωp from the gyro, rad/s, (N,) (NaN = missing).
+            encoder: (left, right) encoders, rad, relative to the frame, (N, 2) (NaN = missing).
+            accel_forward: a_x, m/s², (N,) (NaN = missing).
+            torque_total: τf over the period that just ended, N·m, (N,).
+            torque_diff: τΔ over the same period, N·m, (N,).
         """
-        enc_mean = 0.5 * (encoder_left + encoder_right)
-        enc_diff = 0.5 * (encoder_left - encoder_right)
+        left, right = encoder[:, 0], encoder[:, 1]
+        enc_mean = 0.5 * (left + right)
+        enc_diff = 0.5 * (left - right)
         if not self._started:
             self._initialise(gyro_pitch_rate, accel_forward, enc_mean, enc_diff)
             return
-        coef = self._mean_coef
-        if coef is None:  # time-varying reference (filterpy)
-            self._set_state(
-                self.mean_filter.step_values(torque_total,
-                                             (gyro_pitch_rate, enc_mean, accel_forward)),
-                self.diff_filter.step_values(torque_diff, (enc_diff,)))
-            self._valid = self.mean_filter.valid_mask
+        z = np.stack((gyro_pitch_rate, enc_mean, accel_forward), axis=1)
+        z_diff = enc_diff[:, None]
+        if isinstance(self.mean_filter, SteadyStateKalman):
+            self.mean_filter.step(torque_total, z)
+            self.diff_filter.step(torque_diff, z_diff)
+            self._x = self.mean_filter.state
+            self._xd = self.diff_filter.state
+            self._valid = self.mean_filter.valid
             return
-        u = torque_total
-        f00, f04, f11, f15, f20, f24, f31, f35, g1, g3, h12, h21, h22, h25, d2 = coef
-        wp, wf, tp, dp, df = self.omega_p, self.omega_f, self.theta_p, self.d_p, self.d_f
-        # prior x⁻ = F x + G u (dp⁻ = dp, df⁻ = df)
-        tp = f20 * wp + tp + f24 * dp
-        tf = f31 * wf + self.theta_f + f35 * df + g3 * u
-        wp = f00 * wp + f04 * dp
-        wf = f11 * wf + f15 * df + g1 * u
-        # innovation ν = z − H x⁻ − D u
-        n0 = gyro_pitch_rate - wp
-        n1 = enc_mean - (h12 * tp + tf)
-        n2 = accel_forward - (h21 * wf + h22 * tp + h25 * df + d2 * u)
-        s = gyro_pitch_rate + enc_mean + accel_forward
-        if s - s == 0.0:  # every channel finite (NaN, inf − inf compare unequal)
-            self._valid = _ALL_VALID
-            gains = self._mean_gain
-        else:
-            mask = (_finite(gyro_pitch_rate) << GYRO | _finite(enc_mean) << ENC
-                    | _finite(accel_forward) << ACC)
-            self._valid = mask
-            gains = self._mean_gains[mask]
-            n0 = n0 if mask >> GYRO & 1 else 0.0
-            n1 = n1 if mask >> ENC & 1 else 0.0
-            n2 = n2 if mask >> ACC & 1 else 0.0
-        (k00, k01, k02, k10, k11, k12, k20, k21, k22, k30, k31, k32, k40, k41, k42,
-         k50, k51, k52) = gains
-        self.omega_p = wp + k00 * n0 + k01 * n1 + k02 * n2
-        self.omega_f = wf + k10 * n0 + k11 * n1 + k12 * n2
-        self.theta_p = tp + k20 * n0 + k21 * n1 + k22 * n2
-        self.theta_f = tf + k30 * n0 + k31 * n1 + k32 * n2
-        self.d_p = dp + k40 * n0 + k41 * n1 + k42 * n2
-        self.d_f = df + k50 * n0 + k51 * n1 + k52 * n2
-        # differential axis
-        u = torque_diff
-        c00, c02, c10, c12, e0, e1 = self._diff_coef
-        w, d = self.omega_diff, self.d_diff
-        th = c10 * w + self.theta_diff + c12 * d + e1 * u  # dΔ⁻ = dΔ
-        w = c00 * w + c02 * d + e0 * u
-        n = enc_diff - th
-        if enc_diff - enc_diff == 0.0:  # encoders finite
-            kw, kt, kd = self._diff_gain
-            self.omega_diff = w + kw * n
-            self.theta_diff = th + kt * n
-            self.d_diff = d + kd * n
-        else:  # encoder missing: predict only
-            self.omega_diff, self.theta_diff, self.d_diff = w, th, d
+        for i, (mean, diff) in enumerate(zip(self.mean_filter, self.diff_filter, strict=True)):
+            mean.step(float(torque_total[i]), z[i])
+            diff.step(float(torque_diff[i]), z_diff[i])
+        self._x = np.array([f.x for f in self.mean_filter])
+        self._xd = np.array([f.x for f in self.diff_filter])
+        self._valid = np.array([f.valid for f in self.mean_filter])
 
-    def _initialise(self, gyro: float, accel: float, enc_mean: float, enc_diff: float) -> None:
-        """First sample: pitch from the accelerometer (chair assumed at rest), θf from it."""
-        x0 = np.zeros(6)
-        if math.isfinite(accel):
-            x0[THETA_P] = math.asin(max(-1.0, min(1.0, accel / self._g)))
-        if math.isfinite(gyro):
-            x0[OMEGA_P] = gyro
-        if math.isfinite(enc_mean):
-            x0[THETA_F] = enc_mean - self._enc_pitch * x0[THETA_P]
-        xd0 = np.array([0.0, enc_diff if math.isfinite(enc_diff) else 0.0, 0.0])
-        self.mean_filter.initialise(x0)
-        self.diff_filter.initialise(xd0)
-        self._set_state(x0.tolist(), xd0.tolist())
+    def _initialise(self, gyro: np.ndarray, accel: np.ndarray, enc_mean: np.ndarray,
+                    enc_diff: np.ndarray) -> None:
+        """First sample: pitch from the accelerometer (chair assumed at rest), θf from it; a
+        missing channel starts its state at 0."""
+        n = self.n_chairs
+        x0 = np.zeros((n, 6))
+        x0[:, THETA_P] = np.where(np.isfinite(accel),
+                                  np.arcsin(np.clip(accel / self._g, -1.0, 1.0)), 0.0)
+        x0[:, OMEGA_P] = np.where(np.isfinite(gyro), gyro, 0.0)
+        x0[:, THETA_F] = np.where(np.isfinite(enc_mean),
+                                  enc_mean - self._enc_pitch * x0[:, THETA_P], 0.0)
+        xd0 = np.zeros((n, 3))
+        xd0[:, 1] = np.where(np.isfinite(enc_diff), enc_diff, 0.0)
+        if isinstance(self.mean_filter, SteadyStateKalman):
+            self.mean_filter.initialise(x0)
+            self.diff_filter.initialise(xd0)
+        else:
+            for i in range(n):
+                self.mean_filter[i].initialise(x0[i])
+                self.diff_filter[i].initialise(xd0[i])
+        self._x, self._xd = x0, xd0
         self._started = True
 
     # ---- estimates -----------------------------------------------------------------------
+    def _out(self, a: np.ndarray):
+        """(N,) per-chair values as they are shown: the array batched, a float unbatched."""
+        return a if self.batched else float(a[0])
+
+    @property
+    def omega_p(self):
+        """ω̂p, rad/s, + nose-up."""
+        return self._out(self._x[:, OMEGA_P])
+
+    @property
+    def omega_f(self):
+        """ω̂f, rad/s, + forward."""
+        return self._out(self._x[:, OMEGA_F])
+
+    @property
+    def theta_p(self):
+        """θ̂p, rad, + nose-up, from the horizon."""
+        return self._out(self._x[:, THETA_P])
+
+    @property
+    def theta_f(self):
+        """θ̂f, rad, + forward."""
+        return self._out(self._x[:, THETA_F])
+
+    @property
+    def d_p(self):
+        """d̂p, N·m."""
+        return self._out(self._x[:, D_P])
+
+    @property
+    def d_f(self):
+        """d̂f, N·m, + forward."""
+        return self._out(self._x[:, D_F])
+
+    @property
+    def omega_diff(self):
+        """ω̂Δ = (ω̂L − ω̂R)/2, rad/s."""
+        return self._out(self._xd[:, 0])
+
+    @property
+    def theta_diff(self):
+        """θ̂Δ = (θ̂L − θ̂R)/2, rad."""
+        return self._out(self._xd[:, 1])
+
+    @property
+    def d_diff(self):
+        """d̂Δ = (d̂L − d̂R)/2, N·m."""
+        return self._out(self._xd[:, 2])
+
     @property
     def state(self) -> np.ndarray:
-        """(ωp, ωf, θp, θf, dp, df): rad/s, rad/s, rad, rad, N·m, N·m (a copy)."""
-        return np.array([self.omega_p, self.omega_f, self.theta_p, self.theta_f, self.d_p,
-                         self.d_f])
+        """(ωp, ωf, θp, θf, dp, df): rad/s, rad/s, rad, rad, N·m, N·m; (6,) unbatched, (N, 6)
+        batched (a copy)."""
+        return self._x.copy() if self.batched else self._x[0].copy()
 
     @property
-    def d_wheels(self) -> tuple[float, float]:
-        """(d̂L, d̂R) = (d̂f/2 + d̂Δ, d̂f/2 − d̂Δ), N·m."""
-        half, dd = 0.5 * self.d_f, self.d_diff
-        return half + dd, half - dd
+    def d_wheels(self):
+        """(d̂L, d̂R) = (d̂f/2 + d̂Δ, d̂f/2 − d̂Δ), N·m: a tuple of floats unbatched, (N, 2)
+        batched."""
+        half, dd = 0.5 * self._x[:, D_F], self._xd[:, 2]
+        wheels = np.stack((half + dd, half - dd), axis=1)
+        return wheels if self.batched else (float(wheels[0, 0]), float(wheels[0, 1]))
 
     @property
-    def missing(self) -> tuple[bool, bool, bool]:
-        """Whether (gyro, encoder, accelerometer) was missing at the last step."""
-        mask = self._valid if self._started else _ALL_VALID
-        return (not mask >> GYRO & 1, not mask >> ENC & 1, not mask >> ACC & 1)
-
-
-#: Every mean-axis channel valid (bits GYRO, ENC, ACC).
-_ALL_VALID = (1 << GYRO) | (1 << ENC) | (1 << ACC)
-
-#: Entries of (F, G, H, D) that :meth:`KalmanObserver.step_values` writes out: first those it
-#: multiplies, in the order of its coefficient tuple, then those it takes as exactly 1 (left out
-#: of the products); every other entry must be exactly 0 (all checked by :func:`_written_out`).
-#: Mean axis: eq. 2 and 5 (the pitch and wheel axes meet only in the encoder and a_x rows).
-_MEAN_PATTERN = (
-    (("F", OMEGA_P, OMEGA_P), ("F", OMEGA_P, D_P), ("F", OMEGA_F, OMEGA_F), ("F", OMEGA_F, D_F),
-     ("F", THETA_P, OMEGA_P), ("F", THETA_P, D_P), ("F", THETA_F, OMEGA_F), ("F", THETA_F, D_F),
-     ("G", OMEGA_F, 0), ("G", THETA_F, 0), ("H", ENC, THETA_P), ("H", ACC, OMEGA_F),
-     ("H", ACC, THETA_P), ("H", ACC, D_F), ("D", ACC, 0)),
-    (("F", THETA_P, THETA_P), ("F", THETA_F, THETA_F), ("F", D_P, D_P), ("F", D_F, D_F),
-     ("H", GYRO, OMEGA_P), ("H", ENC, THETA_F)))
-#: Differential axis (ωΔ, θΔ, dΔ) of :func:`build_differential_model`, y = θΔ.
-_DIFF_PATTERN = (
-    (("F", 0, 0), ("F", 0, 2), ("F", 1, 0), ("F", 1, 2), ("G", 0, 0), ("G", 1, 0)),
-    (("F", 1, 1), ("F", 2, 2), ("H", 0, 1)))
-
-
-def _written_out(kf: SteadyStateKalman, products, ones) -> tuple[tuple[float, ...],
-                                                                dict[int, tuple[float, ...]]]:
-    """Coefficients ``products`` from the filter's (F, G, H, D), and its gains per valid-channel
-    mask as row-major tuples, for the written-out recursion of :meth:`KalmanObserver.step_values`.
-
-    Raises:
-        ValueError: when an entry of ``ones`` is not exactly 1, or an entry outside both lists
-            is not exactly 0 (the model changed and the written-out sums would be wrong).
-    """
-    mats = {"F": np.array(kf.F), "G": kf.G.reshape(kf.n, 1), "H": np.array(kf.H),
-            "D": kf.D.reshape(kf.nz, 1)}
-    rest = {k: m.copy() for k, m in mats.items()}
-    coef = []
-    for name, i, j in products:
-        coef.append(float(mats[name][i, j]))
-        rest[name][i, j] = 0.0
-    for name, i, j in ones:
-        if mats[name][i, j] != 1.0:
-            raise ValueError(f"observer model: {name}[{i}, {j}] = {mats[name][i, j]!r}, "
-                             "written out as exactly 1")
-        rest[name][i, j] = 0.0
-    for name, m in rest.items():
-        if np.any(m != 0.0):
-            raise ValueError(f"observer model: {name} has entries outside the written-out "
-                             f"pattern at {np.argwhere(m != 0.0).tolist()}")
-    gains = {mask: tuple(K.ravel().tolist()) for mask, K in kf.gains.items()}
-    return tuple(coef), gains
+    def missing(self):
+        """Whether (gyro, encoder, accelerometer) was missing at the last step (none before the
+        first update): a tuple of bools unbatched, (N, 3) bool batched."""
+        missing = ~self._valid
+        return missing if self.batched else tuple(bool(v) for v in missing[0])

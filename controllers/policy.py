@@ -1,4 +1,4 @@
-"""Use any :class:`~controllers.base.Controller` as a Gymnasium policy."""
+"""Use any :class:`~controllers.base.Controller` as a Gymnasium policy (one env or a batch)."""
 
 from __future__ import annotations
 
@@ -7,30 +7,30 @@ from collections.abc import Callable, Mapping
 import numpy as np
 
 from controllers.base import Controller
+from controllers.batch_math import as_chairs
 
 
 def as_policy(controller: Controller, chair, dt: float
               ) -> Callable[[Mapping[str, np.ndarray]], np.ndarray]:
     """Reset ``controller`` and return ``policy(obs) -> action``.
 
-    The action is the motor torque over the chair's peak torque (``chair.torque_to_action``),
-    clipped to [−1, 1], float32 like the env's action space.
+    The action is the motor torque over each chair's peak torque (``chair.torque_to_action``),
+    clipped to [−1, 1], float32 like the env's action space: (2,) for one chair, (N, 2) for a
+    sequence of N chairs (observations with the batch axis, as a vector env gives them).
 
     Args:
         controller: any controller.
-        chair: the env's ChairSummary (``env.unwrapped.chair``).
+        chair: the env's ChairSummary (``env.unwrapped.chair``), or a sequence of N.
         dt: control period, s.
     """
     controller.reset(chair, dt)
-    scale = chair.torque_to_action(1.0)
-    torques = controller.torques  # Python floats: no float64 array built and read back
-    array, f32 = np.array, np.float32
+    chairs, batched = as_chairs(chair)
+    scale = np.array([[c.torque_to_action(1.0)] for c in chairs])  # (N, 1), 1/N·m
+    if not batched:
+        scale = scale[0]
 
     def policy(observation: Mapping[str, np.ndarray]) -> np.ndarray:
-        t0, t1 = torques(observation)
-        a0, a1 = t0 * scale, t1 * scale
-        a0 = 1.0 if a0 > 1.0 else (-1.0 if a0 < -1.0 else a0)
-        a1 = 1.0 if a1 > 1.0 else (-1.0 if a1 < -1.0 else a1)
-        return array((a0, a1), dtype=f32)
+        action = controller.act(observation) * scale
+        return np.minimum(np.maximum(action, -1.0), 1.0).astype(np.float32)
 
     return policy

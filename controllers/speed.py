@@ -7,7 +7,7 @@ Two sources, one per kind of unit:
 * :class:`EncoderSpeed` (the conventional unit, which has no observer): a first-order low-pass
   filter of the finite difference of the mean hub-encoder angle, v = R·LPF(Δθenc/dt).
 
-Both return m/s, + forward, and NaN when they have never had a valid reading.
+Both return m/s, + forward, (N,) for N chairs, and NaN when they have never had a valid reading.
 """
 
 from __future__ import annotations
@@ -16,41 +16,44 @@ import math
 from dataclasses import dataclass
 from typing import Protocol
 
+import numpy as np
+
+from controllers.batch_math import as_chairs, per_chair
 from wheelchair_env.errors import check_range
 
 _INF = math.inf
 
 
 class SpeedSource(Protocol):
-    """The chair's forward speed from what a unit measures."""
+    """The chairs' forward speed from what a unit measures."""
 
     def reset(self, chair, dt: float) -> None:
-        """Prepare for ``chair`` (a ChairSummary) at period ``dt`` (s)."""
+        """Prepare for ``chair`` (a ChairSummary or a sequence of N) at period ``dt`` (s)."""
 
-    def update(self, encoder_left: float, encoder_right: float, estimate) -> float:
-        """This step's speed, m/s, + forward (NaN = unknown).
+    def update(self, encoder: np.ndarray, estimate) -> np.ndarray:
+        """This step's speed, m/s, + forward, (N,) (NaN = unknown).
 
         Args:
-            encoder_left: left hub encoder, rad, relative to the frame (NaN = missing).
-            encoder_right: right hub encoder, rad (NaN = missing).
+            encoder: (left, right) hub encoders, rad, relative to the frame, (N, 2)
+                (NaN = missing).
             estimate: the observer after this step's update, or None.
         """
 
 
 class ObserverSpeed:
-    """v = R·ω̂f (R from the chair summary, ω̂f from the observer), m/s."""
+    """v = R·ω̂f (R from the chair summaries, ω̂f from the observer), m/s."""
 
     def __init__(self) -> None:
-        self._radius = math.nan
+        self._radius = np.full(1, math.nan)
 
     def reset(self, chair, dt: float) -> None:
-        """Take R from the chair summary."""
-        self._radius = chair.wheel_radius_m
+        """Take R from the chair summaries."""
+        self._radius = per_chair(as_chairs(chair)[0], "wheel_radius_m")
 
-    def update(self, encoder_left: float, encoder_right: float, estimate) -> float:
+    def update(self, encoder: np.ndarray, estimate) -> np.ndarray:
         """R·ω̂f, m/s (NaN without an estimate)."""
         if estimate is None:
-            return math.nan
+            return self._radius * math.nan
         return self._radius * estimate.omega_f
 
 
@@ -89,37 +92,37 @@ class EncoderSpeed:
 
     def __init__(self, params: EncoderSpeedParams | None = None) -> None:
         self.params = params if params is not None else EncoderSpeedParams()
-        self._radius = math.nan
         self._a = 0.0
         self._dt = 1.0
-        self._theta_prev = math.nan
-        self._w = math.nan
-        self._periods = 1  # periods since the last valid reading
+        self._start(np.full(1, math.nan))
+
+    def _start(self, radius: np.ndarray) -> None:
+        self._radius = radius
+        self._theta_prev = np.full(len(radius), math.nan)  # the last valid angle, rad
+        self._w = np.full(len(radius), math.nan)  # the filtered speed, rad/s
+        self._periods = np.ones(len(radius))  # periods since the last valid reading
 
     def reset(self, chair, dt: float) -> None:
-        """R from the chair; the filter pole a = exp(−2π fc dt) at period dt (s)."""
-        self._radius = chair.wheel_radius_m
+        """R from the chairs; the filter pole a = exp(−2π fc dt) at period dt (s)."""
         self._a = math.exp(-2.0 * math.pi * self.params.cutoff_hz * dt)
         self._dt = dt
-        self._theta_prev = math.nan
-        self._w = math.nan
-        self._periods = 1
+        self._start(per_chair(as_chairs(chair)[0], "wheel_radius_m"))
 
-    def update(self, encoder_left: float, encoder_right: float, estimate=None) -> float:
-        """Filtered encoder speed, m/s; a missing reading holds the last value (the next valid
-        one is differenced over the whole gap)."""
-        theta = 0.5 * (encoder_left + encoder_right)
-        if theta - theta != 0.0:  # NaN/inf: hold
-            self._periods += 1
-            return self._radius * self._w
-        prev = self._theta_prev
-        self._theta_prev = theta
-        n = self._periods
-        self._periods = 1
-        if prev != prev:  # first valid reading: at rest
-            self._w = 0.0
-        else:
-            raw = (theta - prev) / (n * self._dt)
-            a = self._a
-            self._w = a * self._w + (1.0 - a) * raw
+    def update(self, encoder: np.ndarray, estimate=None) -> np.ndarray:
+        """Filtered encoder speed, m/s, (N,); a missing reading holds the last value (the next
+        valid one is differenced over the whole gap); the first valid one reads "at rest".
+
+        Args:
+            encoder: (left, right) encoder angles, rad, (N, 2) (one chair: (2,) or (1, 2)).
+            estimate: unused (the conventional unit has no observer).
+        """
+        encoder = np.reshape(encoder, (-1, 2))
+        theta = 0.5 * (encoder[:, 0] + encoder[:, 1])
+        valid = np.isfinite(theta)
+        a = self._a
+        raw = (theta - self._theta_prev) / (self._periods * self._dt)
+        filtered = np.where(np.isnan(self._theta_prev), 0.0, a * self._w + (1.0 - a) * raw)
+        self._w = np.where(valid, filtered, self._w)
+        self._theta_prev = np.where(valid, theta, self._theta_prev)
+        self._periods = np.where(valid, 1.0, self._periods + 1.0)
         return self._radius * self._w

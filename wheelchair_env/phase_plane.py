@@ -1,26 +1,41 @@
-"""The pitch phase plane of SPEC §4 (pure math, shared by the env's truth and controllers)."""
+"""The pitch phase plane of SPEC §4 (pure math, shared by the env's truth and controllers).
+
+Each function takes scalars or arrays (broadcast together, e.g. (N,) for a batch of chairs).
+"""
 
 from __future__ import annotations
+
+import numpy as np
 
 REGIONS: tuple[str, str, str] = ("A", "B", "C")
 
 
-def classify_region(phi_rad: float, pitch_rate_rad_s: float, k_rad_s: float) -> str:
+def classify_region(phi_rad, pitch_rate_rad_s, k_rad_s):
     """Region of (φ, ωp) on the phase plane, SPEC §4.
 
     C (dangerous) above the stable separatrix ω = −k·φ; below it, A (proper safety) when
-    ωp < 0, else B (semi-safety).
+    ωp < 0, else B (semi-safety). A NaN coordinate is not above the separatrix and not
+    negative: "B".
 
     Args:
-        phi_rad: φ = θp − θtip, rad (negative in normal stance).
-        pitch_rate_rad_s: ωp, rad/s, + nose-up.
-        k_rad_s: separatrix slope k, 1/s (> 0).
+        phi_rad: φ = θp − θtip, rad (negative in normal stance); scalar or array.
+        pitch_rate_rad_s: ωp, rad/s, + nose-up; scalar or array.
+        k_rad_s: separatrix slope k, 1/s (> 0); scalar or array.
+
+    Returns:
+        ``"A"``, ``"B"`` or ``"C"`` (a str) for scalar inputs; else an array of them of the
+        broadcast shape (dtype ``<U1``).
     """
-    if pitch_rate_rad_s > -k_rad_s * phi_rad:
-        return "C"
-    return "A" if pitch_rate_rad_s < 0.0 else "B"
+    phi = np.asarray(phi_rad, dtype=float)
+    rate = np.asarray(pitch_rate_rad_s, dtype=float)
+    region = np.where(rate > -np.asarray(k_rad_s, dtype=float) * phi, "C",
+                      np.where(rate < 0.0, "A", "B"))
+    return str(region) if region.ndim == 0 else region
 
 
-def separatrix_margin(phi_rad: float, pitch_rate_rad_s: float, k_rad_s: float) -> float:
-    """Signed distance below the separatrix in rate units, rad/s: −k·φ − ωp (< 0 in region C)."""
+def separatrix_margin(phi_rad, pitch_rate_rad_s, k_rad_s):
+    """Signed distance below the separatrix in rate units, rad/s: −k·φ − ωp (< 0 in region C).
+
+    Scalars give a float, arrays an array of the broadcast shape.
+    """
     return -k_rad_s * phi_rad - pitch_rate_rad_s
