@@ -196,6 +196,9 @@ class AttenuationFilter:
 
 REALISATIONS: tuple[str, ...] = ("direct", "disturbance")
 
+#: Half of u on each wheel: (N,) half-torques times this give (N, 2) (× 1 is exact).
+_BOTH_WHEELS = np.array([1.0, 1.0])
+
 #: Gain margin the direct form's discrete loop must keep, dimensionless: the loop must stay
 #: stable with Bd, Jd, Kd all multiplied by it. Reason: the discrete loop gain is ≈ dt/J times
 #: the controller's, so 1.25 covers a real axis inertia down to J/1.25 (a lighter rider than
@@ -382,7 +385,7 @@ class GravityCompensator:
         if not self._direct:
             u = np.minimum(np.maximum(self.total(estimate.d_f), -lim), lim)
             self._u = u
-            return np.stack((0.5 * u, 0.5 * u), axis=1)
+            return (0.5 * u)[:, None] * _BOTH_WHEELS
         # direct form: u = C (Pn r − ω̂f) = Bd e + Jd ė + Kd ∫e, e = ωn − ω̂f
         omega_hat, theta_hat = estimate.omega_f, estimate.theta_f
         # r over the period that just ended: that push + last step's assist as the motors gave it
@@ -391,7 +394,9 @@ class GravityCompensator:
         given = np.minimum(np.maximum(assist, -peak), peak)
         self._r_prev = given[:, 0] + given[:, 1]
         if not self._started:
-            self._wn, self._thn = omega_hat, theta_hat
+            n = len(self._u)
+            self._wn = np.broadcast_to(np.asarray(omega_hat, dtype=float), (n,)).copy()
+            self._thn = np.broadcast_to(np.asarray(theta_hat, dtype=float), (n,)).copy()
             self._started = True
         else:
             # xn = F xn + G r  (Pn driven by the reference; linear_model.discretize_wheel)
@@ -417,5 +422,4 @@ class GravityCompensator:
             u = np.where(over, np.copysign(lim, u), u)
             self._back_calculate(u, over)
         self._u = u
-        half = 0.5 * u  # split equally between the wheels
-        return np.stack((half, half), axis=1)
+        return (0.5 * u)[:, None] * _BOTH_WHEELS  # split equally between the wheels

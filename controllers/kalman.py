@@ -74,7 +74,6 @@ class SteadyStateKalman:
 
     Attributes:
         F, G, H, D: the model, (N, n, n), (N, n), (N, nz, n), (N, nz) (G, D as vectors).
-        prior_covariance: P∞ of the prior, (N, n, n).
         gains: (N, 2^nz, n, nz), the gain of each valid-channel mask (bit i set = z[i] finite).
         gain: the gain with every channel valid, (n, nz) unbatched, (N, n, nz) batched.
         P: the converged posterior covariance, (n, n) unbatched, (N, n, n) batched.
@@ -93,13 +92,13 @@ class SteadyStateKalman:
         self.N, self.n, self.nz = F.shape[0], F.shape[1], H.shape[1]
         self.F, self.G, self.H, self.D = F, G.reshape(self.N, self.n), H, D.reshape(self.N,
                                                                                    self.nz)
-        self.prior_covariance = np.array([steady_state_prior_covariance(*m)
-                                          for m in zip(F, H, Q, R, strict=True)])
+        self._prior = np.array([steady_state_prior_covariance(*m)
+                                for m in zip(F, H, Q, R, strict=True)])
         self.gains = np.array([masked_gains(P, h, r)
-                               for P, h, r in zip(self.prior_covariance, H, R, strict=True)])
+                               for P, h, r in zip(self._prior, H, R, strict=True)])
         full = (1 << self.nz) - 1
         posterior = []
-        for P, h, r, K in zip(self.prior_covariance, H, R, self.gains[:, full], strict=True):
+        for P, h, r, K in zip(self._prior, H, R, self.gains[:, full], strict=True):
             IKH = np.eye(self.n) - K @ h
             Pp = IKH @ P @ IKH.T + K @ r @ K.T  # Joseph form
             posterior.append(0.5 * (Pp + Pp.T))
@@ -111,6 +110,11 @@ class SteadyStateKalman:
 
     def _out(self, a: np.ndarray):
         return a if self.batched else a[0]
+
+    @property
+    def prior_covariance(self) -> np.ndarray:
+        """P∞ of the prior, (n, n) unbatched, (N, n, n) batched."""
+        return self._out(self._prior)
 
     @property
     def gain(self) -> np.ndarray:
@@ -200,6 +204,11 @@ class TimeVaryingKalman:
     def P(self) -> np.ndarray:
         """Current posterior covariance (n, n)."""
         return self.kf.P
+
+    @property
+    def prior_covariance(self) -> np.ndarray:
+        """P∞ of the prior, (n, n) unbatched, (N, n, n) batched."""
+        return self._out(self._prior)
 
     @property
     def gain(self) -> np.ndarray:

@@ -116,6 +116,10 @@ class LateralParams:
         check_range("reference_deadband_nm", self.reference_deadband_nm, 0.0, 100.0, "N·m")
 
 
+#: τΔ on the left wheel, −τΔ on the right: (N,) τΔ times this give (N, 2) (× ±1 is exact).
+_DIFFERENTIAL = np.array([1.0, -1.0])
+
+
 class LateralCompensator:
     """Differential torque from the differential-axis estimates (module docstring), N chairs.
 
@@ -209,7 +213,9 @@ class LateralCompensator:
         db = p.reference_deadband_nm
         steer = 0.5 * (push[:, 0] - push[:, 1])
         if not self._started:  # align the nominal model with the chair's first reading
-            self._wn, self._thn = np.zeros(len(self._peak)), th_hat
+            n = len(self._peak)
+            self._wn = np.zeros(n)
+            self._thn = np.broadcast_to(np.asarray(th_hat, dtype=float), (n,)).copy()
             self._started = True
         else:
             # the reference over the period that just ended: that push + last step's assist,
@@ -231,4 +237,4 @@ class LateralCompensator:
             self._rescale(share, over)
             u = np.where(over, u * share, u)
         self._u = u
-        return np.stack((u, -u), axis=1)
+        return u[:, None] * _DIFFERENTIAL

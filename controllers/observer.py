@@ -269,7 +269,8 @@ class KalmanObserver:
         if not self._started:
             self._initialise(gyro_pitch_rate, accel_forward, enc_mean, enc_diff)
             return
-        z = np.stack((gyro_pitch_rate, enc_mean, accel_forward), axis=1)
+        z = np.empty((self.n_chairs, 3))  # (gyro, encoder mean, a_x), linear_model's order
+        z[:, 0], z[:, 1], z[:, 2] = gyro_pitch_rate, enc_mean, accel_forward
         z_diff = enc_diff[:, None]
         if isinstance(self.mean_filter, SteadyStateKalman):
             self.mean_filter.step(torque_total, z)

@@ -172,12 +172,11 @@ def test_rim_noise_during_the_fade_does_not_select_the_rise_time_constant():
     assert lag.y == pytest.approx(y0 * math.exp(-1.0), rel=0.03)
 
 
-def test_power_assist_lags_are_two_switched_lags_bit_for_bit():
-    """Asserts PowerAssist's written-out lags give exactly what SwitchedLag gives per wheel.
-
-    α = 1 (a constant ratio: 1·y = y exactly), no speed limit, no monotone fade; pushes that
-    cross the switch deadband, reverse and fade, different on the two wheels.
-    """
+def test_power_assist_wheels_are_independent_switched_lags():
+    """Asserts that each wheel of PowerAssist is its own eq. 8 lag: with α = 1 (a constant
+    ratio: 1·y = y exactly), no speed limit and no monotone fade, the (left, right) assist of
+    pushes that cross the switch deadband, reverse and fade, different on the two wheels, is
+    exactly what one SwitchedLag per wheel gives (the other wheel's push does not enter)."""
     params = LagParams(monotone_fade=False)
     pa = PowerAssist(ConstantRatio(1.0), params)
     pa.reset(CHAIR, DT)
@@ -186,7 +185,8 @@ def test_power_assist_lags_are_two_switched_lags_bit_for_bit():
     pushes = np.repeat(rng.normal(scale=8.0, size=(60, 2)), 50, axis=0)
     pushes += rng.normal(scale=0.3, size=pushes.shape)
     for xl, xr in pushes.tolist():
-        assert pa.torque((xl, xr), None) == (lags[0].step(xl), lags[1].step(xr))
+        got = pa.torque(np.array([[xl, xr]]), None)[0]
+        assert got.tolist() == [float(lags[0].step(xl)), float(lags[1].step(xr))]
 
 
 class _ScriptedRatio:
@@ -218,7 +218,7 @@ def test_assist_cut_by_the_law_does_not_come_back_after_the_push():
         pa = PowerAssist(_ScriptedRatio(alphas), LagParams(monotone_fade=monotone))
         pa.reset(CHAIR, DT)
         pushes = [10.0] * 500 + [0.0] * 500
-        outs[monotone] = np.array([pa.torque((p, p), None)[0] for p in pushes])
+        outs[monotone] = np.array([pa.torque(np.array([[p, p]]), None)[0, 0] for p in pushes])
     cut = outs[True][599]
     assert np.all(outs[True][600:] <= cut + 1e-12)
     assert np.all(np.diff(outs[True][500:]) <= 1e-12)  # the fade only shrinks
@@ -273,14 +273,14 @@ def test_speed_limit_cuts_assist_along_the_motion_and_keeps_assisted_braking():
         pa = PowerAssist(ConstantRatio(3.0), LagParams(), AssistSpeedLimit())
         pa.reset(CHAIR, DT)
         for _ in range(100):
-            out = pa.torque((push, push), None, v)
-        return out[0], pa
+            out = pa.torque(np.array([[push, push]]), None, np.array([v]))
+        return float(out[0, 0]), pa
 
     free, _ = assist(10.0, 0.0)
     assert free == pytest.approx(30.0 * (1 - math.exp(-0.1 / 0.08)), rel=1e-12)
     fwd, pa = assist(10.0, 1.435)
     assert fwd == pytest.approx(0.5 * free, rel=1e-12)
-    assert pa.alpha == 3.0 and pa.speed_factor == pytest.approx(0.5)
+    assert pa.alpha[0] == 3.0 and pa.speed_factor[0] == pytest.approx(0.5)
     assert assist(-10.0, 1.435)[0] == pytest.approx(-free, rel=1e-12)  # braking kept
     assert assist(-10.0, -1.435)[0] == pytest.approx(-0.5 * free, rel=1e-12)
     assert assist(10.0, -1.435)[0] == pytest.approx(free, rel=1e-12)
@@ -302,16 +302,16 @@ def test_encoder_speed_converges_to_the_quantised_speed_with_its_time_constant()
     out = []
     for k in range(round(6 * tau / DT) + 1):
         theta = q * math.floor(w * k * DT / q)
-        out.append(sp.update(theta, theta))
+        out.append(float(sp.update(np.array([[theta, theta]]))[0]))
     assert out[0] == 0.0  # the first reading: at rest
     assert out[round(tau / DT)] == pytest.approx(1.5 * (1 - math.exp(-1)), rel=0.05)
     assert max(abs(v - 1.5) for v in out[round(5 * tau / DT):]) < 0.03
     # a missing reading holds the value, the next one differences over the whole gap
-    held = sp.update(math.nan, math.nan)
+    held = sp.update(np.array([[math.nan, math.nan]]))[0]
     assert held == out[-1]
     k = len(out) + 1
     theta = q * math.floor(w * k * DT / q)
-    assert abs(sp.update(theta, theta) - 1.5) < 0.03
+    assert abs(sp.update(np.array([[theta, theta]]))[0] - 1.5) < 0.03
 
 
 class _RegionC:
@@ -336,10 +336,10 @@ def test_safety_factor_is_zero_past_the_balance_point_whatever_alpha_max(alpha_m
 
     pa = PowerAssist(PhasePlaneRatio(PhasePlaneRatioParams(alpha_max=alpha_max)))
     pa.reset(CHAIR, DT)
-    pa.torque((0.0, 0.0), _RegionC(CHAIR))
-    assert pa.safety == 0.0
-    pa.torque((0.0, 0.0), SimpleNamespace(theta_p=CHAIR.theta_tip_rad - 0.3, omega_p=0.0))
-    assert pa.safety == 1.0
+    pa.torque(np.zeros((1, 2)), _RegionC(CHAIR))
+    assert pa.safety.tolist() == [0.0]
+    pa.torque(np.zeros((1, 2)), SimpleNamespace(theta_p=CHAIR.theta_tip_rad - 0.3, omega_p=0.0))
+    assert pa.safety.tolist() == [1.0]
 
 
 @pytest.mark.parametrize("law", ["phase_plane", "constant"])
@@ -372,7 +372,7 @@ class _StaticObserver:
     def reset(self, chair, dt: float) -> None:
         """Nothing to prepare."""
 
-    def step_values(self, *args) -> None:
+    def update(self, *args) -> None:
         """The estimate stays where it is."""
 
 

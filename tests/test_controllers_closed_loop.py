@@ -414,11 +414,11 @@ def test_lateral_compensator_torque_and_nominal_lead_stay_within_the_motor_limit
     worst = 0.0
     for k in range(4000):  # 2 s of push, then 2 s of nothing (the nominal model coasts)
         push = (10.0, 0.0) if k < 2000 else (0.0, 0.0)
-        u, _ = lat.torque(est, push, (0.0, 0.0))
+        u, _ = lat.torque(est, np.array([push]), np.zeros((1, 2)))[0]
         worst = max(worst, abs(u))
     assert worst <= peak + 1e-9
     est.theta_diff = 1.01 * peak / kd
-    u, _ = lat.torque(est, (0.0, 0.0), (0.0, 0.0))
+    u, _ = lat.torque(est, np.zeros((1, 2)), np.zeros((1, 2)))[0]
     assert u <= 0.0
 
 

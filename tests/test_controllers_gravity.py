@@ -47,7 +47,7 @@ def _closed_loop(params: GravityParams | None, seconds: float, d_of_t, r_of_t=la
         if comp is None:
             u_motor = 0.0
         else:
-            ul, ur = comp.torque(obs, plant.push, (0.0, 0.0))
+            ul, ur = comp.torque(obs, np.array([plant.push]), np.zeros((1, 2)))[0]
             u_motor = ul + ur
         r = r_of_t(t)
         plant.step(np.array([u_motor / 2, u_motor / 2]), (r / 2, r / 2), d_of_t(t))
@@ -219,10 +219,11 @@ def test_blocked_chair_compensation_stays_within_the_motor_limit_and_tracks_what
         comp.reset(CHAIR, DT)
         us, es = [], []
         for _ in range(1000):
-            ul, _ = comp.torque(_Blocked(), (30.0, 30.0), (90.0, 90.0))
-            comp.applied(0.0, 0.0)
+            push, assist = np.array([[30.0, 30.0]]), np.array([[90.0, 90.0]])
+            ul, _ = comp.torque(_Blocked(), push, assist)[0]
+            comp.applied(np.zeros(1), np.zeros(1))
             us.append(ul)
-            es.append(comp._wn)
+            es.append(float(comp._wn[0]))
         if anti_windup:
             assert max(abs(u) for u in us) <= peak + 1e-9
             assert max(abs(e) for e in es) <= 2.0 * peak / comp.params.damping_nms + 1e-9
@@ -250,9 +251,9 @@ def test_back_calculation_makes_the_law_give_what_was_delivered(tau):
     residues, delivered = [], []
     for k in range(300):
         d_prev = comp._d_term
-        ul, ur = comp.torque(_Rolling(), (10.0, 10.0) if k % 100 < 50 else (0.0, 0.0),
-                             (5.0, 5.0))
-        comp.applied(0.6 * ul, 0.6 * ur)
+        push = np.array([[10.0, 10.0] if k % 100 < 50 else [0.0, 0.0]])
+        ul, ur = comp.torque(_Rolling(), push, np.array([[5.0, 5.0]]))[0]
+        comp.applied(np.array([0.6 * ul]), np.array([0.6 * ur]))
         e = comp._e_prev
         d_term = (tau * d_prev + p.inertia_kgm2 * (e - comp._e_before)) / (tau + DT)
         residues.append(p.damping_nms * e + d_term - 0.6 * (ul + ur))
@@ -274,10 +275,11 @@ def test_a_nan_speed_estimate_gives_no_torque_and_is_not_carried_on(tau):
     (the derivative filter's state must not keep the NaN)."""
     comp = GravityCompensator(GravityParams(derivative_filter_s=tau))
     comp.reset(CHAIR, DT)
+    none = np.zeros((1, 2))
     for w in (-0.2, -0.2, math.nan, -0.2, -0.2, -0.2):
-        u = comp.torque(_Estimate(w))
+        u = comp.torque(_Estimate(w), none, none)[0]
     assert np.isfinite(u).all() and abs(u[0]) > 0.0
-    assert comp.torque(_Estimate(math.nan)) == (0.0, 0.0)
+    assert comp.torque(_Estimate(math.nan), none, none).tolist() == [[0.0, 0.0]]
 
 
 def _exact_loop(bd: float, jd: float, dt: float, plant_inertia: float, steps: int) -> np.ndarray:
@@ -292,7 +294,8 @@ def _exact_loop(bd: float, jd: float, dt: float, plant_inertia: float, steps: in
     a, c, g_w, g_th = discretize_wheel(plant_inertia, B, dt)
     w, th, out = 1.0, 0.0, np.zeros(steps)
     for k in range(steps):
-        ul, ur = comp.torque(SimpleNamespace(omega_f=w, theta_f=th), (0.0, 0.0), (0.0, 0.0))
+        ul, ur = comp.torque(SimpleNamespace(omega_f=w, theta_f=th), np.zeros((1, 2)),
+                             np.zeros((1, 2)))[0]
         w, th = a * w + g_w * (ul + ur), th + c * w + g_th * (ul + ur)
         out[k] = abs(w)
     return out

@@ -15,7 +15,6 @@ from controllers.linear_model import (
     D_F,
     ENC,
     OMEGA_F,
-    OMEGA_P,
     THETA_F,
     THETA_P,
     AxisParameters,
@@ -110,7 +109,7 @@ def _run_observer(mode: str, seconds: float = 3.0, nan_gyro: tuple[float, float]
         obs.step(m, plant.last_u, 0.0)
         errs.append(obs.state - plant.x)
         if mode == "time_varying":
-            covs.append(obs.mean_filter.P.copy())
+            covs.append(obs.mean_filter[0].P.copy())
         flags.append(obs.missing[0])
         plant.step(np.zeros(2), push, d_f, d_p)
     return np.array(errs), covs, np.array(flags)
@@ -211,7 +210,8 @@ def test_steady_state_step_equals_the_textbook_predict_update_recursion(form):
             x = x + Kr @ (z[1:] - Hr @ x - D[1:, 0] * u)
         else:
             x = _reference_step(F, G, H, D, K, x, u, z)
-        got = ss.step_values(u, tuple(z.tolist()))
+        ss.step(u, z)
+        got = ss.x
         np.testing.assert_allclose(got, x, rtol=1e-12, atol=1e-12 * (1 + np.abs(x).max()))
 
 
@@ -224,55 +224,9 @@ def test_steady_state_differential_step_equals_the_textbook_recursion():
     for _ in range(2000):
         u, z = rng.normal(scale=5.0), rng.normal(size=1)
         x = _reference_step(F, G, H, D, ss.gain, x, u, z)
-        got = ss.step_values(u, (float(z[0]),))
+        ss.step(u, z)
+        got = ss.x
         np.testing.assert_allclose(got, x, rtol=1e-12, atol=1e-12 * (1 + np.abs(x).max()))
-
-
-@pytest.mark.parametrize("form", ["relative", "paper"])
-def test_written_out_observer_equals_the_generic_steady_state_filters(form):
-    """Asserts KalmanObserver's float recursions equal SteadyStateKalman.step on both models.
-
-    3000 random steps with missing channels (gyro every 97th, encoders every 89th (NaN or inf),
-    a_x every 83rd step, and every channel at step 1000). Tolerance 1e-12 relative to the
-    largest state: the same algebra (prior, innovation, gain of the valid subset) summed in
-    another order, a few ulps per step that the stable filter does not accumulate.
-    """
-    obs = KalmanObserver(ObserverParams(encoder_form=form))
-    obs.reset(CHAIR, DT)
-    mean = SteadyStateKalman(*build_discrete_model(AXIS, KalmanTuning(), form, DT))
-    diff = SteadyStateKalman(*build_differential_model(AXIS, KalmanTuning(), DT))
-    rng = np.random.default_rng(11)
-    obs.step_values(0.01, 0.3, 0.2, 0.5, 0.0, 0.0)  # the first sample initialises
-    mean.initialise(obs.state)
-    diff.initialise([obs.omega_diff, obs.theta_diff, obs.d_diff])
-    for k in range(1, 3000):
-        w, a, el, er = (rng.normal(size=4) * (0.5, 2.0, 3.0, 3.0)).tolist()  # Python floats
-        if k % 97 == 0 or k == 1000:
-            w = math.nan
-        if k % 89 == 0 or k == 1000:
-            el = math.inf if k % 2 else math.nan
-        if k % 83 == 0 or k == 1000:
-            a = math.nan
-        u, ud = (rng.normal(size=2) * (20.0, 5.0)).tolist()
-        obs.step_values(w, el, er, a, u, ud)
-        mean.step(u, np.array([w, 0.5 * (el + er), a]))
-        diff.step(ud, np.array([0.5 * (el - er)]))
-        x, xd = mean.x, diff.x
-        np.testing.assert_allclose(obs.state, x, rtol=0, atol=1e-12 * (1 + np.abs(x).max()))
-        got = [obs.omega_diff, obs.theta_diff, obs.d_diff]
-        np.testing.assert_allclose(got, xd, rtol=0, atol=1e-12 * (1 + np.abs(xd).max()))
-        assert obs.missing == tuple(not mean.valid_mask >> i & 1 for i in range(3))
-
-
-def test_written_out_observer_refuses_a_model_outside_its_pattern():
-    """Asserts that a mean model with a coupling the float recursion leaves out raises."""
-    from controllers.observer import _MEAN_PATTERN, _written_out
-
-    F, G, H, D, Q, R = build_discrete_model(AXIS, KalmanTuning(), "relative", DT)
-    F = F.copy()
-    F[OMEGA_P, THETA_P] = 1e-3  # not in eq. 2: the pitch rate does not depend on the pitch
-    with pytest.raises(ValueError, match="outside"):
-        _written_out(SteadyStateKalman(F, G, H, D, Q, R), *_MEAN_PATTERN)
 
 
 class _ReferencePaperController:
@@ -323,7 +277,7 @@ class _ReferencePaperController:
             self.xd = _reference_step(*self.diff[:4], self.Kd, self.xd, 0.5 * (tl - tr),
                                       np.array([encd]))
         est = SimpleNamespace(theta_p=self.x[THETA_P], omega_p=self.x[0])
-        assist = np.array(self.assist.torque(tuple(push), est))
+        assist = self.assist.torque(push[None], est)[0]
         if self.xn is None:
             self.xn = np.array([self.x[OMEGA_F], self.x[THETA_F]])
             self.xl = np.array([0.0, self.xd[1]])
@@ -340,19 +294,19 @@ class _ReferencePaperController:
         ul = (self.lat.stiffness_nm_rad * (self.xl[1] - self.xd[1])
               + self.lat.damping_nms * (self.xl[0] - self.xd[0]))
         comp = 0.5 * ug + np.array([ul, -ul])
-        comp = np.where(comp > 0.0, self.assist.safety * comp, comp)  # the anti-tip gate
+        comp = np.where(comp > 0.0, self.assist.safety[0] * comp, comp)  # the anti-tip gate
         u = assist + comp
         self.prev = np.clip(u, -self.peak, self.peak)
         return self.prev
 
 
-def test_fast_paper_controller_commands_the_torques_of_a_plain_reference():
-    """Asserts the optimised paper controller equals a plain numpy reference to 1e-9 N·m.
+def test_paper_controller_commands_the_torques_of_a_plain_reference():
+    """Asserts the paper controller equals a plain numpy reference to 1e-9 N·m.
 
     Same observation stream (the linear plant with noise, a 1024-count encoder, pushes of
     unequal sides, a slope from 1.5 s) for 4 s; 1e-9 N·m: only floating-point summation order
-    differs (fused product vs predict + update), ≈ 1e-13 relative per step. The reference is
-    the paper's laws, so the unit's additions (assisted-speed limit, anti-windup) are off; they
+    differs (BLAS products against the batch's fixed-order sums), ≈ 1e-13 relative per step.
+    The reference is the paper's laws, so the unit's additions (assisted-speed limit, anti-windup) are off; they
     have their own tests (test_controllers_assistance, test_controllers_gravity).
     """
     from controllers import make_controller
