@@ -17,12 +17,6 @@ The env is timed twice: through ``gym.make``'s wrappers (what a Gymnasium user c
 unwrapped (``env.unwrapped.step``: the env and the controller alone, the ratio issue 3 asks
 for); the difference of the two lines is the wrappers' overhead per step.
 
-The paper controller runs its compiled step (``controllers/_paper_kernel.c``) where it was
-built; the lines marked "Python path" run the same controller with ``kernel_in_use = False``
-set before its first reset (the reference, and what runs without a C compiler: a kernel
-built and then switched off leaves the parts' instance dicts materialised, and CPython's
-attribute access on them is slower, ≈ 1.8× for ``act()``).
-
 Timing: the minimum over ``--repeats`` runs of ``--steps`` steps (other processes on a shared
 machine only ever add time, so the minimum is the best estimate of the cost itself), and the
 median of the per-run ratios.
@@ -41,7 +35,7 @@ import gymnasium as gym
 import numpy as np
 
 from benchmarks.bare_replay import record_controls, replay_seconds, snapshot
-from controllers import as_policy, compiled, make_controller
+from controllers import as_policy, make_controller
 
 
 def _per_call(fn, n: int, repeats: int) -> float:
@@ -70,13 +64,9 @@ def _loop(env: gym.Env, stepper, policy: Callable | None) -> Callable[[], None]:
     return loop
 
 
-def _paper_policy(u, python: bool = False, **params) -> Callable:
-    """The paper controller as a policy for the unwrapped env ``u``; ``python``: with
-    ``kernel_in_use = False`` (the Python path)."""
-    ctrl = make_controller("paper", **params)
-    if python:  # before the reset: no kernel built (see PaperController.kernel_in_use)
-        ctrl.kernel_in_use = False
-    return as_policy(ctrl, u.chair, u.control_dt)
+def _paper_policy(u, **params) -> Callable:
+    """The paper controller as a policy for the unwrapped env ``u``."""
+    return as_policy(make_controller("paper", **params), u.chair, u.control_dt)
 
 
 def _run(env: gym.Env, stepper, make_policy: Callable[[], Callable] | None, steps: int,
@@ -109,8 +99,6 @@ def main() -> None:
     env = gym.make("WheelchairSlope-v0", terrain="flat", push="default", control_hz=1000.0)
     u = env.unwrapped
     print(f"step kernel: {'compiled' if u.step_kernel_in_use else 'Python path (not built)'}")
-    print("controller kernel: "
-          + ("compiled" if compiled.AVAILABLE else "Python path (not built)"))
 
     rows = []
     for label, params, stepper in (
@@ -118,7 +106,6 @@ def main() -> None:
             ("env.step alone (unwrapped)", None, u),
             ("env + paper (gym.make wrappers)", {}, env),
             ("env + paper (unwrapped: issue 3)", {}, u),
-            ("env + paper (unwrapped, Python path)", {"python": True}, u),
             ("env + paper (filterpy, wrappers)", {"mode": "time_varying"}, env)):
         make = None if params is None else lambda p=params: _paper_policy(u, **p)
         t, bare, median = _run(env, stepper, make, *(slow if "mode" in (params or {})
@@ -128,16 +115,12 @@ def main() -> None:
     obs = u.step(np.zeros(2))[0]  # the env-alone runs' state, one step on
     print(f"{'bare mj_step (env-alone run)':36s}: {bare * 1e6:8.1f} µs  (1.00×)")
     for name, params in (("none", {}), ("conventional", {}), ("paper", {}),
-                         ("paper", {"python": True}), ("paper", {"mode": "time_varying"})):
-        params = dict(params)
-        python = params.pop("python", False)
+                         ("paper", {"mode": "time_varying"})):
         ctrl = make_controller(name, **params)
-        if python:
-            ctrl.kernel_in_use = False
         ctrl.reset(u.chair, u.control_dt)
         ctrl.act(obs)
         t = _per_call(lambda c=ctrl: c.act(obs), *((200, 10) if params else (1000, 20)))
-        label = name + (" (filterpy)" if params else " (Python path)" if python else "")
+        label = name + (" (filterpy)" if params else "")
         print(f"act() {label:30s}: {t * 1e6:8.1f} µs  ({t / bare:5.2f}×)")
     for label, t, bare_t, median in rows:
         print(f"{label:36s}: {t * 1e6:8.1f} µs  ({t / bare_t:5.2f}× its bare {bare_t * 1e6:.1f}"

@@ -306,8 +306,9 @@ def test_paper_controller_commands_the_torques_of_a_plain_reference():
     Same observation stream (the linear plant with noise, a 1024-count encoder, pushes of
     unequal sides, a slope from 1.5 s) for 4 s; 1e-9 N·m: only floating-point summation order
     differs (BLAS products against the batch's fixed-order sums), ≈ 1e-13 relative per step.
-    The reference is the paper's laws, so the unit's additions (assisted-speed limit, anti-windup) are off; they
-    have their own tests (test_controllers_assistance, test_controllers_gravity).
+    The reference is the paper's laws, so the unit's additions (assisted-speed limit,
+    anti-windup) are off; they have their own tests (test_controllers_assistance,
+    test_controllers_gravity).
     """
     from controllers import make_controller
 
