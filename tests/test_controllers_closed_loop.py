@@ -321,8 +321,8 @@ def test_compensation_at_a_curb_stays_within_the_motor_limit():
         torque = grav.torque
 
         def spy(*args, torque=torque, raw=raw):
-            out = torque(*args)
-            raw.append(max(abs(out[0]), abs(out[1])))
+            out = torque(*args)  # (1, 2): the one chair's (left, right)
+            raw.append(float(np.abs(out).max()))
             return out
 
         grav.torque = spy
