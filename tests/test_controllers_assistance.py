@@ -402,3 +402,30 @@ def test_factory_refuses_non_bool_switches_and_a_tuning_that_is_not_a_kalman_tun
     part on) and for a tuning that is not a KalmanTuning (a dict failed only at reset)."""
     with pytest.raises(ConfigError, match=rf"paper\.{name}"):
         make_controller("paper", **{name: value})
+
+
+def test_the_paper_assistance_is_eq_9_looked_up_at_each_step(monkeypatch):
+    """Asserts that replacing ``controllers.phase_plane.alpha_law`` (eq. 9) by zeros makes the
+    paper controller's assistance vanish on a push sequence (assist torque exactly 0 at every
+    step, α = 0), where the real eq. 9 gives tens of N·m; the replacement takes effect at the
+    next step of a controller already reset (eq. 9 exists once and is looked up each step)."""
+    import controllers.phase_plane as pp
+
+    pushes = [(15.0, 12.0)] * 200 + [(0.0, 0.0)] * 100
+
+    def assist_run(ctrl, steps):
+        out = []
+        for p in steps:
+            ctrl.act(_obs(push=p))
+            out.append(ctrl.record.torque_assist)
+        return np.array(out)
+
+    ctrl = make_controller("paper", CHAIR, DT, gravity=False, lateral=False)
+    real = assist_run(ctrl, pushes[:150])
+    assert np.abs(real).max() > 20.0
+    monkeypatch.setattr(pp, "alpha_law", lambda phi, omega_p, alpha_max, beta:
+                        np.zeros(np.shape(phi)))
+    patched = assist_run(ctrl, pushes[150:])  # the same controller, mid-push
+    assert np.all(patched == 0.0) and ctrl.record.alpha == 0.0
+    fresh = make_controller("paper", CHAIR, DT)
+    assert np.all(assist_run(fresh, pushes) == 0.0)
