@@ -9,6 +9,10 @@ one. Chair i's numbers must not depend on N (``docs/ARCHITECTURE.md``), so:
 * a matrix-vector product over the batch is :func:`matvec`, a sum of elementwise products in a
   fixed order, never BLAS (``@``, ``np.dot``, ``einsum`` may block, and so round, differently
   with N).
+
+Inside a step the filters keep their per-chair vectors and matrices *batch-last*
+(:func:`columns`), so that every elementwise operation runs over N contiguous numbers; their
+public arrays are batch-first.
 """
 
 from __future__ import annotations
@@ -21,20 +25,34 @@ from wheelchair_env.chair_summary import ChairSummary
 from wheelchair_env.errors import ConfigError
 
 
-def matvec(M: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """y[i] = M[i] x[i] for every chair i, as Σⱼ M[i, :, j]·x[i, j] summed in the order j = 0, 1, …
+def columns(M: np.ndarray) -> np.ndarray:
+    """The batch-last column layout of per-chair matrices for :func:`matvec`.
 
     Args:
         M: (N, m, n) per-chair matrices.
-        x: (N, n) per-chair vectors.
 
     Returns:
-        (N, m), a new array.
+        (n, m, N), contiguous: entry [j, r, i] is M[i, r, j] (column j of every chair's matrix
+        is the (m, N) slab [j]).
+    """
+    return np.ascontiguousarray(np.transpose(M, (2, 1, 0)))
+
+
+def matvec(M: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """y = M x for every chair, as Σⱼ M[:, j]·x[j] summed in the order j = 0, 1, …, batch-last.
+
+    Args:
+        M: (n, m, N) per-chair matrices in the layout of :func:`columns`.
+        x: (n, N) per-chair vectors (component j of every chair is the row x[j]).
+
+    Returns:
+        (m, N), a new array: y[r, i] = ((M[i, r, 0]·x[i, 0] + M[i, r, 1]·x[i, 1]) + …) in
+        the matrix's own indices, whatever N.
     """
     products = M * x[:, None, :]
-    y = products[:, :, 0].copy()
-    for j in range(1, M.shape[2]):
-        y += products[:, :, j]
+    y = products[0].copy()
+    for j in range(1, M.shape[0]):
+        y += products[j]
     return y
 
 

@@ -58,7 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import cont2discrete, tf2ss
 
-from controllers.batch_math import as_chairs, matvec, per_chair
+from controllers.batch_math import as_chairs, columns, matvec, per_chair
 from controllers.linear_model import discretize_wheel
 from wheelchair_env.errors import ConfigError, check_choice, check_range
 
@@ -161,8 +161,9 @@ def disturbance_response(J: float, B: float, p: GravityParams) -> tuple[np.ndarr
 class AttenuationFilter:
     """F(z) for N chairs: the ZOH discretisation of F(s) = C Pn/(1 + C Pn), output −F·d̂.
 
-    State z (N, m), per chair z ← A z + B d̂, y = C z + D d̂ (A (N, m, m), B and C (N, m),
-    D (N,)); m is the same for every chair (Jd, Bd, Kd are shared).
+    Per chair z ← A z + B d̂, y = C z + D d̂ (A (N, m, m), B and C (N, m), D (N,); m is the same
+    for every chair, as Jd, Bd, Kd are shared); the state is kept batch-last, (m, N)
+    (:mod:`controllers.batch_math`).
 
     Args:
         J: nominal inertia of the axis per chair, kg·m², (N,) (or a float: one chair).
@@ -182,15 +183,18 @@ class AttenuationFilter:
             A, Bm, C, D = tf2ss(num, den)
             Ad, Bd, Cd, Dd, _ = cont2discrete((A, Bm, C, D), dt, method="zoh")
             models.append((Ad, Bd[:, 0], Cd[0], float(Dd[0, 0])))
-        self._A, self._B, self._C, self._D = (np.array(m) for m in zip(*models, strict=True))
+        A, Bv, C, D = (np.array(m) for m in zip(*models, strict=True))
+        self.A, self.B, self.C, self.D = A, Bv, C, D
+        self._A, self._C = columns(A), columns(C[:, None, :])  # (m, m, N), (m, 1, N)
+        self._B = Bv.T.copy()  # (m, N)
         self._z = np.zeros(self._B.shape)
 
     def step(self, d_hat):
         """Advance with d̂ (N·m, (N,); NaN read as 0) and return the compensation −F·d̂, N·m,
         (N,)."""
         d_hat = np.where(np.isfinite(d_hat), d_hat, 0.0)
-        y = matvec(self._C[:, None, :], self._z)[:, 0] + self._D * d_hat
-        self._z = matvec(self._A, self._z) + self._B * d_hat[:, None]
+        y = matvec(self._C, self._z)[0] + self.D * d_hat
+        self._z = matvec(self._A, self._z) + self._B * d_hat
         return -y
 
 

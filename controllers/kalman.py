@@ -33,7 +33,7 @@ import numpy as np
 from filterpy.kalman import KalmanFilter
 from scipy.linalg import solve_discrete_are
 
-from controllers.batch_math import matvec
+from controllers.batch_math import columns, matvec
 
 
 def steady_state_prior_covariance(F, H, Q, R) -> np.ndarray:
@@ -103,10 +103,17 @@ class SteadyStateKalman:
             Pp = IKH @ P @ IKH.T + K @ r @ K.T  # Joseph form
             posterior.append(0.5 * (Pp + Pp.T))
         self._posterior = np.array(posterior)
+        # the step's batch-last copies (controllers.batch_math.columns): (n, n, N), (n, N), …;
+        # the gains of every mask side by side, chair i's gain of mask m at m·N + i
+        self._F, self._H = columns(self.F), columns(self.H)
+        self._G, self._D = self.G.T.copy(), self.D.T.copy()
+        self._gains = np.concatenate([columns(self.gains[:, mask])
+                                      for mask in range(1 << self.nz)], axis=2)
+        self._full_gain = columns(self.gains[:, full])
         self._chairs = np.arange(self.N)
-        self._bits = 1 << np.arange(self.nz)
-        self._x = np.zeros((self.N, self.n))
-        self._valid = np.ones((self.N, self.nz), dtype=bool)
+        self._bits = (1 << np.arange(self.nz))[:, None]
+        self._x = np.zeros((self.n, self.N))  # batch-last: component j of every chair in row j
+        self._valid = np.ones((self.nz, self.N), dtype=bool)
 
     def _out(self, a: np.ndarray):
         return a if self.batched else a[0]
@@ -129,48 +136,52 @@ class SteadyStateKalman:
     @property
     def x(self) -> np.ndarray:
         """State estimate, (n,) unbatched, (N, n) batched (a copy)."""
-        return self._out(self._x).copy()
+        return self._out(self._x.T).copy()
 
     @property
     def state(self) -> np.ndarray:
-        """State estimate, (N, n), the filter's own array (replaced, never written, by a step)."""
+        """State estimate, batch-last (n, N): the filter's own array (a step replaces it and
+        never writes into it)."""
         return self._x
 
     @property
     def valid(self) -> np.ndarray:
-        """(N, nz) whether each channel was valid (finite) at the last step."""
+        """Whether each channel was valid (finite) at the last step, batch-last (nz, N)."""
         return self._valid
 
     @property
     def valid_mask(self):
-        """The valid-channel mask of the last step (bit i set = z[i] finite)."""
-        mask = (self._valid * self._bits).sum(axis=1)  # integer sum: exact in any order
+        """The valid-channel mask of the last step (bit i set = z[i] finite): an int
+        unbatched, (N,) batched."""
+        mask = (self._valid * self._bits).sum(axis=0)  # integer sum: exact in any order
         return int(mask[0]) if not self.batched else mask
 
     def initialise(self, x0) -> None:
         """Set the state estimate, (n,) or (N, n)."""
-        self._x = np.array(np.broadcast_to(np.asarray(x0, dtype=float), (self.N, self.n)))
-        self._valid = np.ones((self.N, self.nz), dtype=bool)
+        x0 = np.broadcast_to(np.asarray(x0, dtype=float), (self.N, self.n))
+        self._x = np.ascontiguousarray(x0.T)
+        self._valid = np.ones((self.nz, self.N), dtype=bool)
 
     def step(self, u, z) -> None:
         """Predict with u[k−1] and update with z[k], NaN/inf entries of z dropped.
 
         Args:
             u: the input over the period that just ended, scalar or (N,).
-            z: the measurement, (nz,) or (N, nz).
+            z: the measurement, batch-last (nz, N) (one chair: (nz,) also).
         """
         u, z = np.asarray(u, dtype=float), np.asarray(z, dtype=float)
-        if u.shape != (self.N,):
-            u = np.broadcast_to(u, (self.N,))
-        if z.shape != (self.N, self.nz):
-            z = np.broadcast_to(z, (self.N, self.nz))
-        u = u[:, None]
+        if z.shape != (self.nz, self.N):
+            z = np.broadcast_to(z.reshape(self.nz, -1), (self.nz, self.N))
         valid = self._valid = np.isfinite(z)
-        mask = (valid * self._bits).sum(axis=1)
-        prior = matvec(self.F, self._x) + self.G * u  # x⁻ = F x + G u
-        innovation = z - matvec(self.H, prior) - self.D * u  # ν = z − H x⁻ − D u
+        prior = matvec(self._F, self._x) + self._G * u  # x⁻ = F x + G u
+        innovation = z - matvec(self._H, prior) - self._D * u  # ν = z − H x⁻ − D u
         innovation = np.where(valid, innovation, 0.0)  # missing: ν = 0 (and its gain column 0)
-        self._x = prior + matvec(self.gains[self._chairs, mask], innovation)  # x = x⁻ + K ν
+        if valid.all():
+            gain = self._full_gain
+        else:  # each chair's gain of its own mask (the full one is among them: same numbers)
+            mask = (valid * self._bits).sum(axis=0)
+            gain = self._gains[:, :, mask * self.N + self._chairs]
+        self._x = prior + matvec(gain, innovation)  # x = x⁻ + K ν
 
 
 class TimeVaryingKalman:

@@ -202,9 +202,11 @@ class KalmanObserver:
         self._started = False
         self._g = np.full(1, 9.81)
         self._enc_pitch = 0.0
-        self._x = np.zeros((1, 6))  # (N, 6) mean state, state order of linear_model
-        self._xd = np.zeros((1, 3))  # (N, 3) differential state (ωΔ, θΔ, dΔ)
-        self._valid = np.ones((1, 3), dtype=bool)  # (gyro, encoder, accelerometer) valid
+        # batch-last, as the filters keep them (controllers.batch_math): row j holds state j of
+        # every chair
+        self._x = np.zeros((6, 1))  # mean state, state order of linear_model
+        self._xd = np.zeros((3, 1))  # differential state (ωΔ, θΔ, dΔ)
+        self._valid = np.ones((3, 1), dtype=bool)  # (gyro, encoder, accelerometer) valid
 
     def reset(self, chair, dt: float) -> None:
         """Build both filters for ``chair`` (a ChairSummary, or a sequence of N) at control
@@ -227,9 +229,9 @@ class KalmanObserver:
             self.mean_filter = tuple(TimeVaryingKalman(*m, P0=p0) for m in mean)
             self.diff_filter = tuple(TimeVaryingKalman(*m, P0=p0_diff) for m in diff)
         self._started = False
-        self._x = np.zeros((n, 6))
-        self._xd = np.zeros((n, 3))
-        self._valid = np.ones((n, 3), dtype=bool)
+        self._x = np.zeros((6, n))
+        self._xd = np.zeros((3, n))
+        self._valid = np.ones((3, n), dtype=bool)
 
     def step(self, m: Measurements, torque_total, torque_diff) -> None:
         """:meth:`update` from :class:`~controllers.measurements.Measurements` (one chair) or
@@ -269,9 +271,9 @@ class KalmanObserver:
         if not self._started:
             self._initialise(gyro_pitch_rate, accel_forward, enc_mean, enc_diff)
             return
-        z = np.empty((self.n_chairs, 3))  # (gyro, encoder mean, a_x), linear_model's order
-        z[:, 0], z[:, 1], z[:, 2] = gyro_pitch_rate, enc_mean, accel_forward
-        z_diff = enc_diff[:, None]
+        z = np.empty((3, self.n_chairs))  # (gyro, encoder mean, a_x), batch-last
+        z[0], z[1], z[2] = gyro_pitch_rate, enc_mean, accel_forward
+        z_diff = enc_diff[None]
         if isinstance(self.mean_filter, SteadyStateKalman):
             self.mean_filter.step(torque_total, z)
             self.diff_filter.step(torque_diff, z_diff)
@@ -280,11 +282,11 @@ class KalmanObserver:
             self._valid = self.mean_filter.valid
             return
         for i, (mean, diff) in enumerate(zip(self.mean_filter, self.diff_filter, strict=True)):
-            mean.step(float(torque_total[i]), z[i])
-            diff.step(float(torque_diff[i]), z_diff[i])
-        self._x = np.array([f.x for f in self.mean_filter])
-        self._xd = np.array([f.x for f in self.diff_filter])
-        self._valid = np.array([f.valid for f in self.mean_filter])
+            mean.step(float(torque_total[i]), z[:, i])
+            diff.step(float(torque_diff[i]), z_diff[:, i])
+        self._x = np.array([f.x for f in self.mean_filter]).T
+        self._xd = np.array([f.x for f in self.diff_filter]).T
+        self._valid = np.array([f.valid for f in self.mean_filter]).T
 
     def _initialise(self, gyro: np.ndarray, accel: np.ndarray, enc_mean: np.ndarray,
                     enc_diff: np.ndarray) -> None:
@@ -306,7 +308,7 @@ class KalmanObserver:
             for i in range(n):
                 self.mean_filter[i].initialise(x0[i])
                 self.diff_filter[i].initialise(xd0[i])
-        self._x, self._xd = x0, xd0
+        self._x, self._xd = np.ascontiguousarray(x0.T), np.ascontiguousarray(xd0.T)
         self._started = True
 
     # ---- estimates -----------------------------------------------------------------------
@@ -317,59 +319,59 @@ class KalmanObserver:
     @property
     def omega_p(self):
         """ω̂p, rad/s, + nose-up."""
-        return self._out(self._x[:, OMEGA_P])
+        return self._out(self._x[OMEGA_P])
 
     @property
     def omega_f(self):
         """ω̂f, rad/s, + forward."""
-        return self._out(self._x[:, OMEGA_F])
+        return self._out(self._x[OMEGA_F])
 
     @property
     def theta_p(self):
         """θ̂p, rad, + nose-up, from the horizon."""
-        return self._out(self._x[:, THETA_P])
+        return self._out(self._x[THETA_P])
 
     @property
     def theta_f(self):
         """θ̂f, rad, + forward."""
-        return self._out(self._x[:, THETA_F])
+        return self._out(self._x[THETA_F])
 
     @property
     def d_p(self):
         """d̂p, N·m."""
-        return self._out(self._x[:, D_P])
+        return self._out(self._x[D_P])
 
     @property
     def d_f(self):
         """d̂f, N·m, + forward."""
-        return self._out(self._x[:, D_F])
+        return self._out(self._x[D_F])
 
     @property
     def omega_diff(self):
         """ω̂Δ = (ω̂L − ω̂R)/2, rad/s."""
-        return self._out(self._xd[:, 0])
+        return self._out(self._xd[0])
 
     @property
     def theta_diff(self):
         """θ̂Δ = (θ̂L − θ̂R)/2, rad."""
-        return self._out(self._xd[:, 1])
+        return self._out(self._xd[1])
 
     @property
     def d_diff(self):
         """d̂Δ = (d̂L − d̂R)/2, N·m."""
-        return self._out(self._xd[:, 2])
+        return self._out(self._xd[2])
 
     @property
     def state(self) -> np.ndarray:
         """(ωp, ωf, θp, θf, dp, df): rad/s, rad/s, rad, rad, N·m, N·m; (6,) unbatched, (N, 6)
         batched (a copy)."""
-        return self._x.copy() if self.batched else self._x[0].copy()
+        return self._x.T.copy() if self.batched else self._x[:, 0].copy()
 
     @property
     def d_wheels(self):
         """(d̂L, d̂R) = (d̂f/2 + d̂Δ, d̂f/2 − d̂Δ), N·m: a tuple of floats unbatched, (N, 2)
         batched."""
-        half, dd = 0.5 * self._x[:, D_F], self._xd[:, 2]
+        half, dd = 0.5 * self._x[D_F], self._xd[2]
         wheels = np.stack((half + dd, half - dd), axis=1)
         return wheels if self.batched else (float(wheels[0, 0]), float(wheels[0, 1]))
 
@@ -377,5 +379,5 @@ class KalmanObserver:
     def missing(self):
         """Whether (gyro, encoder, accelerometer) was missing at the last step (none before the
         first update): a tuple of bools unbatched, (N, 3) bool batched."""
-        missing = ~self._valid
+        missing = ~self._valid.T
         return missing if self.batched else tuple(bool(v) for v in missing[0])
