@@ -162,10 +162,9 @@ class AssistSpeedLimit:
     def factor(self, speed_m_s):
         """g(v) ∈ [0, 1], dimensionless, for forward speeds v (m/s, either sign; scalar or
         array: the same shape back, a numpy scalar for a scalar)."""
-        v = np.abs(np.asarray(speed_m_s, dtype=float))
         lo, hi = self.full_assist_below_m_s, self.no_assist_above_m_s
-        # at or above v₂, and NaN, give 0 (both comparisons are false)
-        return np.where(v <= lo, 1.0, np.where(v < hi, (hi - v) / (hi - lo), 0.0))[()]
+        taper = (hi - np.abs(speed_m_s)) / (hi - lo)  # ≥ 1 at or below v₁, ≤ 0 from v₂
+        return np.fmin(np.fmax(taper, 0.0), 1.0)[()]  # fmax: NaN (unknown speed) → 0
 
 
 class RatioLaw(Protocol):
@@ -339,7 +338,7 @@ class PowerAssist:
         torque = alpha[:, None] * lagged
         if self.speed_limit is not None:
             speed = self._ones * speed_m_s
-            g = self.speed_factor = self._ones * self.speed_limit.factor(speed)
+            g = self.speed_factor = self.speed_limit.factor(speed)
             # along the motion (or unknown speed): tapered; against it (braking): kept
             torque = np.where(torque * speed[:, None] < 0.0, torque, torque * g[:, None])
         if self.lag_params.monotone_fade:  # while fading, |T| never grows (module docstring)

@@ -181,9 +181,7 @@ class PaperController(Controller):
         pa = self.assistance
         assist = pa.torque(push, est, speed)
         parts = [c.torque(est, push, assist) for c in self.compensators]
-        comp = np.zeros((self._n, 2))
-        for part in parts:
-            comp = comp + part
+        comp = sum(parts[1:], parts[0]) if parts else np.zeros((self._n, 2))
         # the anti-tip gate: forward compensation times the safety factor s
         gate = 1.0
         if self.gate_compensators and parts:
@@ -202,7 +200,7 @@ class PaperController(Controller):
         wanted = assist + gated
         peak = self._peak[:, None]
         total = np.minimum(np.maximum(wanted, -peak), peak)
-        saturated = (total[:, 0] != wanted[:, 0]) | (total[:, 1] != wanted[:, 1])
+        saturated = (total != wanted).any(axis=1)
         # ... and the motor room: the share of the compensation the motors deliver once the
         # assistance, itself clipped to ± peak, has had its part (only on a saturated chair)
         room = np.ones((self._n, 2))

@@ -414,14 +414,15 @@ class GravityCompensator:
             (e - self._e_before) / self._d_span)
         self._e_prev = e
         self._w_hat = omega_hat
+        u = p.damping_nms * e + self._d_term
         if p.stiffness_nm_rad > 0.0:
             self._k_term = p.stiffness_nm_rad * (self._thn - theta_hat)
-        u = p.damping_nms * e + self._d_term + self._k_term
-        # NaN/inf estimate: no compensation, and none carried on in the derivative term
-        bad = ~np.isfinite(u)
-        self._d_term = np.where(bad & ~np.isfinite(self._d_term), 0.0, self._d_term)
-        u = np.where(bad, 0.0, u)
-        over = (u > lim) | (u < -lim)  # beyond the clamp: clamp and back-calculate
+            u = u + self._k_term
+        finite = np.isfinite(u)
+        if not finite.all():  # NaN/inf estimate: no compensation, and none carried on in D
+            self._d_term = np.where(finite | np.isfinite(self._d_term), self._d_term, 0.0)
+            u = np.where(finite, u, 0.0)
+        over = np.abs(u) > lim  # beyond the clamp: clamp and back-calculate
         if over.any():
             u = np.where(over, np.copysign(lim, u), u)
             self._back_calculate(u, over)

@@ -175,10 +175,10 @@ class SteadyStateKalman:
         valid = self._valid = np.isfinite(z)
         prior = matvec(self._F, self._x) + self._G * u  # x⁻ = F x + G u
         innovation = z - matvec(self._H, prior) - self._D * u  # ν = z − H x⁻ − D u
-        innovation = np.where(valid, innovation, 0.0)  # missing: ν = 0 (and its gain column 0)
         if valid.all():
             gain = self._full_gain
         else:  # each chair's gain of its own mask (the full one is among them: same numbers)
+            innovation = np.where(valid, innovation, 0.0)  # missing: ν = 0, gain column 0
             mask = (valid * self._bits).sum(axis=0)
             gain = self._gains[:, :, mask * self.N + self._chairs]
         self._x = prior + matvec(gain, innovation)  # x = x⁻ + K ν

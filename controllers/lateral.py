@@ -222,7 +222,7 @@ class LateralCompensator:
             # only while the rider steers (module docstring, "saturation and steering")
             steering = (np.abs(steer) > db) | (not self.anti_windup)
             r = np.where(steering, steer + self._r_prev, 0.0)
-            r = np.where(r > db, r - db, np.where(r < -db, r + db, 0.0))  # soft threshold
+            r = np.copysign(np.maximum(np.abs(r) - db, 0.0), r)  # soft threshold: r ∓ db or 0
             a, c, g_w, g_th = self._pn
             wn = self._wn
             self._thn = self._thn + c * wn + g_th * r
@@ -230,8 +230,10 @@ class LateralCompensator:
         self._w_hat, self._th_hat = w_hat, th_hat
         self._r_prev = 0.5 * (assist[:, 0] - assist[:, 1])
         u = p.stiffness_nm_rad * (self._thn - th_hat) + p.damping_nms * (self._wn - w_hat)
-        u = np.where(np.isnan(u), 0.0, u)  # NaN estimate: no lateral torque
-        over = (u > self._peak) | (u < -self._peak)  # what a motor can give: clamp
+        nan = np.isnan(u)
+        if nan.any():  # NaN estimate: no lateral torque
+            u = np.where(nan, 0.0, u)
+        over = np.abs(u) > self._peak  # what a motor can give: clamp
         if over.any():
             share = np.divide(self._peak, np.abs(u), out=np.ones_like(u), where=over)
             self._rescale(share, over)

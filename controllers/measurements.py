@@ -22,6 +22,7 @@ z up. Derivations:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -40,11 +41,13 @@ OBSERVATION_SHAPES: dict[str, int] = {"encoder": 2, "gyro": 3, "accelerometer": 
 class Signals:
     """One sample of the signals the controllers use for N chairs, in the paper's symbols.
 
+    A reading that is not finite (NaN or ±inf) is missing; every consumer tests with
+    ``np.isfinite``.
+
     Attributes:
-        gyro_pitch_rate: ωp from the gyro, rad/s, + nose-up, (N,) (NaN if missing).
-        encoder: wheel angles relative to the frame, rad, (N, 2) (left, right), + forward (NaN
-            if missing).
-        accel_forward: a_x, m/s², frame forward axis, (N,) (NaN if missing).
+        gyro_pitch_rate: ωp from the gyro, rad/s, + nose-up, (N,).
+        encoder: wheel angles relative to the frame, rad, (N, 2) (left, right), + forward.
+        accel_forward: a_x, m/s², frame forward axis, (N,).
         push: rider's hand-rim torques, N·m, (N, 2) (left, right), + forward; a missing value
             reads 0 (no assistance on an unknown push is the safe choice).
         push_missing: (N,) whether either push reading was NaN/inf (and replaced by 0).
@@ -57,8 +60,8 @@ class Signals:
     push_missing: np.ndarray
 
 
-def _finite_or_nan(x: np.ndarray) -> np.ndarray:
-    return np.where(np.isfinite(x), x, np.nan)
+def _finite_or_nan(value: float) -> float:
+    return value if math.isfinite(value) else math.nan
 
 
 def read_signals(observation: Mapping[str, np.ndarray], n: int, batched: bool) -> Signals:
@@ -86,9 +89,9 @@ def read_signals(observation: Mapping[str, np.ndarray], n: int, batched: bool) -
     push = arrays["pushrim_torque"]
     push_finite = np.isfinite(push)
     return Signals(
-        gyro_pitch_rate=_finite_or_nan(-arrays["gyro"][:, 1]),  # ωp = −gyro[1]
-        encoder=_finite_or_nan(arrays["encoder"]),
-        accel_forward=_finite_or_nan(arrays["accelerometer"][:, 0]),  # a_x
+        gyro_pitch_rate=-arrays["gyro"][:, 1],  # ωp = −gyro[1]
+        encoder=arrays["encoder"],
+        accel_forward=arrays["accelerometer"][:, 0],  # a_x
         push=np.where(push_finite, push, 0.0),
         push_missing=~(push_finite[:, 0] & push_finite[:, 1]))
 
@@ -119,8 +122,8 @@ def read_measurements(observation: Mapping[str, np.ndarray]) -> Measurements:
     ``push_missing``.
     """
     s = read_signals(observation, 1, False)
-    el, er = s.encoder[0].tolist()
+    el, er = (_finite_or_nan(v) for v in s.encoder[0].tolist())
     pl, pr = s.push[0].tolist()
-    return Measurements(gyro_pitch_rate=float(s.gyro_pitch_rate[0]), encoder=(el, er),
-                        accel_forward=float(s.accel_forward[0]), push=(pl, pr),
-                        push_missing=bool(s.push_missing[0]))
+    return Measurements(gyro_pitch_rate=_finite_or_nan(float(s.gyro_pitch_rate[0])),
+                        encoder=(el, er), accel_forward=_finite_or_nan(float(s.accel_forward[0])),
+                        push=(pl, pr), push_missing=bool(s.push_missing[0]))

@@ -233,8 +233,8 @@ class _FixedCompensator:
         """Nothing to prepare."""
 
     def torque(self, estimate, push, assist):
-        """+5 N·m left, −5 N·m right."""
-        return 5.0, -5.0
+        """+5 N·m left, −5 N·m right, (N, 2) for the one chair."""
+        return np.array([[5.0, -5.0]])
 
 
 def test_gate_scales_forward_compensation_by_the_safety_factor_and_keeps_braking():
