@@ -131,7 +131,8 @@ class PaperController(Controller):
         self._limited = assistance.speed_limit is not None
         self._batched = False
         self._n = 0  # chairs; 0 before the first reset
-        self._theta_tip = self._k = self._peak = np.zeros(0)
+        self._theta_tip = self._k = np.zeros(0)
+        self._wheel_limits = (np.zeros((0, 1)), np.zeros((0, 1)))  # (−peak, peak), N·m
         self._prev = np.zeros((0, 2))
         self._last: dict | None = None
 
@@ -142,7 +143,8 @@ class PaperController(Controller):
         self._n = len(chairs)
         self._theta_tip = per_chair(chairs, "theta_tip_rad")
         self._k = per_chair(chairs, "k_rad_s")
-        self._peak = per_chair(chairs, "peak_motor_torque_nm")
+        peak = per_chair(chairs, "peak_motor_torque_nm")[:, None]
+        self._wheel_limits = (-peak, peak)  # each wheel's motor, N·m, (N, 1)
         if self.observer is not None:
             self.observer.reset(chair, dt)
         self.assistance.reset(chair, dt)
@@ -193,24 +195,24 @@ class PaperController(Controller):
             gate = np.where(comp > 0.0, safety[:, None], 1.0)
         # hard limits (reported to the compensators): the speed limit along the motion
         # (or at an unknown speed) ...
-        hard = np.ones((self._n, 2))
+        hard = 1.0
         if self._limited:
             hard = np.where(comp * speed[:, None] < 0.0, 1.0, pa.speed_factor[:, None])
         gated = gate * hard * comp
         wanted = assist + gated
-        peak = self._peak[:, None]
-        total = np.minimum(np.maximum(wanted, -peak), peak)
+        low, high = self._wheel_limits
+        total = np.minimum(np.maximum(wanted, low), high)
         saturated = (total != wanted).any(axis=1)
         # ... and the motor room: the share of the compensation the motors deliver once the
         # assistance, itself clipped to ± peak, has had its part (only on a saturated chair)
-        room = np.ones((self._n, 2))
+        room = 1.0
         if saturated.any():
-            given = np.minimum(np.maximum(assist, -peak), peak)
+            given = np.minimum(np.maximum(assist, low), high)
             share = np.divide(total - given, gated, out=np.ones((self._n, 2)),
                               where=gated != 0.0)
             room = np.where(saturated[:, None], np.minimum(np.maximum(share, 0.0), 1.0), 1.0)
             hard = hard * room
-        if parts and (hard != 1.0).any():
+        if parts and np.any(hard != 1.0):
             for c, part in zip(self.compensators, parts, strict=True):
                 applied = getattr(c, "applied", None)
                 if applied is None:
@@ -222,7 +224,7 @@ class PaperController(Controller):
                 applied(delivered[:, 0], delivered[:, 1])
         self._prev = total
         self._last = {"push_missing": sig.push_missing, "assist": assist, "parts": parts,
-                      "factor": gate * hard, "saturated": saturated, "speed": speed}
+                      "gate": gate, "hard": hard, "saturated": saturated, "speed": speed}
         return total if self._batched else total[0].copy()
 
     @property
@@ -233,8 +235,9 @@ class PaperController(Controller):
         if last is None:
             return ControllerRecord()
         n = self._n
-        factor = np.broadcast_to(last["factor"], (n, 2))  # on each wheel's compensation
-        peak = self._peak[:, None]
+        # the factor on each wheel's compensation, as applied
+        factor = np.broadcast_to(last["gate"] * last["hard"], (n, 2))
+        low, high = self._wheel_limits
         assist = last["assist"]
         applied = {c.name: factor * part
                    for c, part in zip(self.compensators, last["parts"], strict=True)}
@@ -244,7 +247,7 @@ class PaperController(Controller):
             speed_m_s=np.broadcast_to(last["speed"], (n,)),
             speed_factor=self.assistance.speed_factor,
             gate=factor,
-            torque_assist=np.minimum(np.maximum(assist, -peak), peak),  # delivered first
+            torque_assist=np.minimum(np.maximum(assist, low), high),  # delivered first
             torque_assist_commanded=assist,
             torque_gravity=applied.get("gravity", zeros),
             torque_lateral=applied.get("lateral", zeros),

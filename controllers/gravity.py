@@ -318,6 +318,7 @@ class GravityCompensator:
         self._d_span = tau + dt
         self._d_gain = p.inertia_kgm2 / (tau + dt)
         self._peak = peak if p.anti_windup else np.full(n, math.inf)  # per wheel, N·m
+        self._wheel_limits = (-self._peak[:, None], self._peak[:, None])  # (N, 1) each
         self._limit = 2.0 * self._peak  # |u|, both wheels, N·m
 
     def reset(self, chair, dt: float) -> None:
@@ -373,8 +374,9 @@ class GravityCompensator:
             return
         u_applied = left + right
         cut = u_applied != self._u
-        self._back_calculate(u_applied, cut)
-        self._u = np.where(cut, u_applied, self._u)
+        if cut.any():
+            self._back_calculate(u_applied, cut)
+            self._u = np.where(cut, u_applied, self._u)
 
     def torque(self, estimate, push: np.ndarray, assist: np.ndarray) -> np.ndarray:
         """Per-wheel compensation (N, 2) (left, right), N·m.
@@ -394,8 +396,8 @@ class GravityCompensator:
         omega_hat, theta_hat = estimate.omega_f, estimate.theta_f
         # r over the period that just ended: that push + last step's assist as the motors gave it
         r = push[:, 0] + push[:, 1] + self._r_prev
-        peak = self._peak[:, None]
-        given = np.minimum(np.maximum(assist, -peak), peak)
+        low, high = self._wheel_limits
+        given = np.minimum(np.maximum(assist, low), high)
         self._r_prev = given[:, 0] + given[:, 1]
         if not self._started:
             n = len(self._u)

@@ -190,8 +190,10 @@ class LateralCompensator:
         active = u != 0.0
         share = np.divide(0.5 * (left - right), u, out=np.ones_like(u), where=active)
         cut = active & (share < 1.0)
-        self._rescale(np.maximum(share, 0.0), cut)
-        self._u = np.where(cut, np.maximum(share, 0.0) * u, u)
+        if cut.any():
+            share = np.maximum(share, 0.0)
+            self._rescale(share, cut)
+            self._u = np.where(cut, share * u, u)
 
     def _rescale(self, share: np.ndarray, where: np.ndarray) -> None:
         """(θnΔ, ωnΔ) ← (θ̂Δ, ω̂Δ) + share·(θnΔ − θ̂Δ, ωnΔ − ω̂Δ) for the chairs in ``where``."""
@@ -220,8 +222,9 @@ class LateralCompensator:
         else:
             # the reference over the period that just ended: that push + last step's assist,
             # only while the rider steers (module docstring, "saturation and steering")
-            steering = (np.abs(steer) > db) | (not self.anti_windup)
-            r = np.where(steering, steer + self._r_prev, 0.0)
+            r = steer + self._r_prev
+            if self.anti_windup:  # the reference only while the rider steers
+                r = np.where(np.abs(steer) > db, r, 0.0)
             r = np.copysign(np.maximum(np.abs(r) - db, 0.0), r)  # soft threshold: r ∓ db or 0
             a, c, g_w, g_th = self._pn
             wn = self._wn

@@ -56,7 +56,7 @@ def alpha_law(phi, omega_p, alpha_max, beta):
     phi = np.asarray(phi, dtype=float)
     omega_p = np.asarray(omega_p, dtype=float)
     normal = (phi < 0.0) & np.isfinite(omega_p)  # NaN φ compares False
-    toward = normal & (omega_p > 0.0)
-    # β ωp/φ where moving toward the balance point, −0 elsewhere (exp(−0) = 1: α = α_max)
-    exponent = np.where(toward, beta * omega_p, 0.0) / np.where(toward, phi, -1.0)
+    # β ωp/φ moving toward the balance point, ±0 for ωp ≤ 0 (exp(±0) = 1: α = α_max); the
+    # denominator is −1 outside normal stance, whose value the last line discards
+    exponent = beta * np.maximum(omega_p, 0.0) / np.where(normal, phi, -1.0)
     return np.where(normal, alpha_max * np.exp(exponent), 0.0)[()]
