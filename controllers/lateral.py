@@ -26,10 +26,8 @@ gain at DC is FΔ(0) = BdΔ/(Bf/2 + BdΔ) ≈ 1, and in the env the torque wande
 through the real plant (passive), so it stays stable whatever the scrub.
 
 **[decision] saturation and steering.** The same scrub makes PnΔ run ahead of the chair whenever
-the rider steers, and the law then *enforces* PnΔ's heading. Measured (env, 500 Hz, push
-(15, −15) N·m until 1 s, then none; the earlier law): the heading moved by 84° between 1.5 and
-5 s with the compensator against 7.5° without, the differential torque pinned at the motor
-limit (91 N·m asked). Three measures:
+the rider steers, and the law then *enforces* PnΔ's heading: after a steering push the
+heading keeps turning, the differential torque pinned at the motor limit. Three measures:
 
 * τΔ is clamped to ± ``peak_motor_torque_nm`` (what one motor can give, since τΔ is added to one
   wheel and taken from the other);
@@ -39,21 +37,21 @@ limit (91 N·m asked). Three measures:
   by the delivered share λ, (θnΔ, ωnΔ) ← (θ̂Δ, ω̂Δ) + λ·(θnΔ − θ̂Δ, ωnΔ − ω̂Δ), so the law
   (linear in that distance) gives exactly what was delivered and |τΔ| never winds up. The
   speed limit's cut of one wheel's forward part is *not* reported: it is a persistent partial
-  cut at cruising speed, and a nominal model that tracked it collapsed onto the estimate and
-  lost the stiffness (5° cross slope, 10 m: 0.115 rad of drift without the compensator, 0.118
-  with it when told, 0.018 when not);
+  cut at cruising speed, and a nominal model that tracked it collapses onto the estimate and
+  loses the stiffness (on a 5° cross slope the drift is then that of the bare chair);
 * the reference drives PnΔ only while the *rider* steers (|push half-difference| above
   ``reference_deadband_nm``): eq. 8's fading assist (τ_fall = 1 s) keeps the rider's last
   steering in memory for seconds after the hand left the rim, and PnΔ, driven by it, went on
   turning by ≈ 2 rad of wheel difference that the scrubbing chair, left alone, does not (7.5°).
   While the rider does not steer, PnΔ only coasts to rest (its own (Bf/2 + 20)/(Jf/2) ≈ 4.3 /s)
   and the compensator holds the heading against the fading assist's differential as it does
-  against the cross slope's. Measured with all three: 15.6° against 7.5° (the coast of PnΔ
-  and the ≤ peak/KdΔ = 0.04 rad the back-calculation leaves it ahead), and the 5° cross-slope
-  drift 0.018 rad against 0.115 (it was 0.029). Considered and measured worse: re-anchoring PnΔ
-  on the estimate when the steering ends; single rim-noise samples above the deadband (3.5 σ)
-  then count as "steering" every few seconds and each re-anchoring drops the held offset
-  (cross-slope drift 0.040-0.046 rad).
+  against the cross slope's (what is left: the coast of PnΔ and the ≤ peak/KdΔ = 0.04 rad the
+  back-calculation leaves it ahead). Re-anchoring PnΔ on the estimate when the steering ends is
+  worse: single rim-noise samples above the deadband (3.5 σ) then count as "steering" every few
+  seconds and each re-anchoring drops the held offset.
+
+All of it works on a batch of N chairs, (N,) per chair, the branches masks
+(:mod:`controllers.batch_math`).
 """
 
 from __future__ import annotations
