@@ -84,10 +84,11 @@ class ControllerRecord:
 
     @classmethod
     def from_batch(cls, fields: Mapping[str, np.ndarray], batched: bool) -> ControllerRecord:
-        """The record of a batch (each value with leading axis N), or, unbatched, of its one
-        chair as Python numbers: (1,) → float/bool/str, (1, k) → a tuple."""
+        """The record of a batch (each value with leading axis N, copied: the record never
+        shares memory with the controller), or, unbatched, of its one chair as Python numbers:
+        (1,) → float/bool/str, (1, k) → a tuple."""
         if batched:
-            return cls(**fields)
+            return cls(**{name: np.array(value) for name, value in fields.items()})
         one = {}
         for name, value in fields.items():
             row = value[0].tolist()

@@ -225,7 +225,7 @@ class PaperController(Controller):
         self._prev = total
         self._last = {"push_missing": sig.push_missing, "assist": assist, "parts": parts,
                       "gate": gate, "hard": hard, "saturated": saturated, "speed": speed}
-        return total if self._batched else total[0].copy()
+        return total.copy() if self._batched else total[0].copy()  # ours stays ours
 
     @property
     def record(self) -> ControllerRecord:

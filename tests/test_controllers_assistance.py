@@ -429,3 +429,20 @@ def test_the_paper_assistance_is_eq_9_looked_up_at_each_step(monkeypatch):
     assert np.all(patched == 0.0) and ctrl.record.alpha == 0.0
     fresh = make_controller("paper", CHAIR, DT)
     assert np.all(assist_run(fresh, pushes) == 0.0)
+
+
+def test_alpha_law_and_regions_take_arrays_and_give_each_point_its_scalar_value():
+    """Asserts that eq. 9 and the region classification over the whole (φ, ωp) grid as arrays
+    equal, point by point (exactly), their values for scalar inputs (a numpy float, a str), NaN
+    included, and that the regions come back as an array of "A"/"B"/"C" of the grid's shape."""
+    phi, omega = np.meshgrid(np.append(PHIS, np.nan), np.append(OMEGAS, np.nan))
+    alpha = alpha_law(phi, omega, 3.0, 3.0)
+    regions = region(phi, omega, K)
+    assert alpha.shape == phi.shape and regions.shape == phi.shape
+    assert set(np.unique(regions)) == {"A", "B", "C"}
+    for p, w, a, r in zip(phi.ravel(), omega.ravel(), alpha.ravel(), regions.ravel(),
+                          strict=True):
+        one = alpha_law(float(p), float(w), 3.0, 3.0)
+        assert isinstance(one, np.floating) and one == a
+        name = region(float(p), float(w), K)
+        assert isinstance(name, str) and name == r
