@@ -108,7 +108,6 @@ def main() -> None:
     slow = max(1, n // 5), max(1, rep // 2)  # filterpy: fewer steps are enough
     env = gym.make("WheelchairSlope-v0", terrain="flat", push="default", control_hz=1000.0)
     u = env.unwrapped
-    print(f"step kernel: {'compiled' if u.step_kernel_in_use else 'Python path (not built)'}")
     print("controller kernel: "
           + ("compiled" if compiled.AVAILABLE else "Python path (not built)"))
 

@@ -21,6 +21,7 @@ from wheelchair_env.faults import (
 )
 from wheelchair_env.sensors import (
     NOISE_BLOCK,
+    SensorBatch,
     SensorConfig,
     SensorSuite,
     TrueSignals,
@@ -366,24 +367,6 @@ def test_block_drawn_noise_equals_one_sample_at_a_time_across_block_boundaries(c
         assert np.array_equal(fast.gyro_bias_rad_s, ref.gyro_bias_rad_s), k
 
 
-def test_measure_values_equals_measure_and_saturates():
-    """Asserts that measure_values (Python floats in, arrays out) matches measure bit for bit,
-    inside and beyond the full scales, and leaves its input unchanged."""
-    cfg = SensorConfig()
-    a, b = suite(cfg, 4), suite(cfg, 4)
-    for scale in (1.0, 1e3):
-        v = [0.5, -0.7, 0.1 * scale, -0.2, 0.3, 1.0, -2.0 * scale, G, 30.0 * scale, -5.0]
-        before = list(v)
-        x = a.measure_values(0.0, v)
-        y = b.measure(0.0, truth(v[0:2], v[2:5], v[5:8], v[8:10]))
-        assert v == before
-        for name in CHANNEL_SIZES:
-            assert np.array_equal(x[name], y[name]), name
-            assert x[name].dtype == np.float64
-    high = observation_bounds(cfg)["pushrim_torque"][1]
-    assert x["pushrim_torque"][0] == high[0]  # a 30 kN·m truth saturates
-
-
 def test_pickled_suite_continues_mid_block_and_reset_discards_the_block():
     """Asserts that a suite pickled in the middle of a noise block continues identically, and
     that reset with an equally seeded generator restarts the readings from the first sample."""
@@ -396,17 +379,24 @@ def test_pickled_suite_continues_mid_block_and_reset_discards_the_block():
     assert np.array_equal(run(s, 10)["gyro"], first)
 
 
-@pytest.mark.parametrize("faults", [(), (gyro_noise_burst(start_s=0.0),),
-                                    (Dropout(channel="accelerometer", start_s=0.002),)])
-def test_sample_values_equals_measure_with_and_without_faults(faults):
-    """Asserts that sample_values (the floats the env packs) are the readings of measure, bit
-    for bit (NaN where a channel dropped out), on the plain path and on the faulty one."""
-    cfg = dataclasses.replace(SensorConfig(), faults=faults)
-    a, b = suite(cfg, 6), suite(cfg, 6)
-    for k in range(5):
-        v = [0.5 + k, -0.7, 0.1, -0.2, 0.3, 1.0, -2.0, G, 30.0, -5.0]
-        x = np.array(a.sample_values(k * DT, v))
-        y = b.measure(k * DT, truth(v[0:2], v[2:5], v[5:8], v[8:10]))
-        np.testing.assert_array_equal(x, np.concatenate([y[n] for n in CHANNEL_SIZES]))
-    if faults and isinstance(faults[0], Dropout):
-        assert np.isnan(x[5:8]).all()
+def test_each_chair_of_a_batch_reads_as_its_own_suite_whatever_its_neighbours():
+    """Asserts that in a SensorBatch of chairs with different configs (noise, faults, encoder
+    resolution) each chair's readings equal a one-chair suite's with the same generator, bit
+    for bit, when all chairs are measured and when only some are."""
+    configs = (SensorConfig(), SensorConfig.ideal(faults=(Dropout("gyro", 0.002),)),
+               SensorConfig(encoder_counts_per_rev=64,
+                            faults=(gyro_noise_burst(start_s=0.001), Stuck("encoder", 0.003))))
+    batch = SensorBatch(configs, DT)
+    singles = [suite(c, 10 + i) for i, c in enumerate(configs)]
+    for i in range(3):
+        batch.reset(i, np.random.default_rng(10 + i))
+    rng = np.random.default_rng(0)
+    for k in range(2 * NOISE_BLOCK + 3):
+        tr = rng.normal(0.0, 3.0, (3, 10))
+        chairs = None if k % 3 else np.array([0, 2])
+        idx = [0, 1, 2] if chairs is None else [0, 2]
+        out = batch.measure(np.full(len(idx), k * DT), tr[idx], chairs)
+        for j, i in enumerate(idx):
+            ref = singles[i].measure(k * DT, truth(tr[i, 0:2], tr[i, 2:5], tr[i, 5:8],
+                                                   tr[i, 8:10]))
+            np.testing.assert_array_equal(out[j], np.concatenate(list(ref.values())))

@@ -7,6 +7,7 @@ touches raw MuJoCo indices. Sign conventions: SPEC §2 (θp + nose-up, ωf + rol
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import mujoco
 import numpy as np
@@ -31,6 +32,23 @@ SETTLE_TIME_S = 0.3
 def _sensor_slice(model: mujoco.MjModel, name: str) -> slice:
     sensor = model.sensor(name)
     return slice(int(sensor.adr[0]), int(sensor.adr[0] + sensor.dim[0]))
+
+
+def frame_angles(xmat: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(pitch θp + nose-up, roll + left side up, heading + turning left), rad, of frames whose
+    rotation matrices are the rows of ``xmat`` (n, 9), row-major as MuJoCo's ``xmat``."""
+    pitch = np.arctan2(xmat[:, 6], np.hypot(xmat[:, 0], xmat[:, 3]))
+    return pitch, np.arctan2(xmat[:, 7], xmat[:, 8]), np.arctan2(xmat[:, 3], xmat[:, 0])
+
+
+def all_touching(sensordata: np.ndarray, ids: Sequence[int]) -> np.ndarray:
+    """(n,) True where every contact sensor ``ids`` reads a touch in rows of ``sensordata``."""
+    return np.all(sensordata[:, ids] > 0.0, axis=1)
+
+
+def any_touching(sensordata: np.ndarray, ids: Sequence[int]) -> np.ndarray:
+    """(n,) True where some contact sensor ``ids`` reads a touch in rows of ``sensordata``."""
+    return np.any(sensordata[:, ids] > 0.0, axis=1)
 
 
 def _quat_from_matrix(rot: np.ndarray) -> np.ndarray:
@@ -171,8 +189,8 @@ class ChairPhysics:
 
     def frame_angles(self) -> tuple[float, float, float]:
         """(pitch θp + nose-up, roll + left side up, heading + turning left), rad."""
-        r0, _, _, r3, _, _, r6, r7, r8 = self.data.xmat[self.frame_id].tolist()
-        return math.atan2(r6, math.hypot(r0, r3)), math.atan2(r7, r8), math.atan2(r3, r0)
+        pitch, roll, heading = frame_angles(self.data.xmat[self.frame_id][None, :])
+        return float(pitch[0]), float(roll[0]), float(heading[0])
 
     def pitch_rate(self) -> float:
         """ωp, frame pitch rate about its lateral axis, + nose-up, rad/s (= −gyro_y)."""
@@ -184,11 +202,8 @@ class ChairPhysics:
 
     def casters_on_ground(self) -> bool:
         """True when both caster wheels touch something (the ground)."""
-        s = self.data.sensordata
-        return bool(s[self.caster_contact[0]] > 0 and s[self.caster_contact[1]] > 0)
+        return bool(all_touching(self.data.sensordata[None, :], self.caster_contact)[0])
 
     def fallen_part_on_ground(self) -> bool:
         """True when a part that only touches the ground in a fall does (handles, head...)."""
-        s = self.data.sensordata
-        a, b, c, e = self.fall_contact
-        return s[a] > 0 or s[b] > 0 or s[c] > 0 or s[e] > 0
+        return bool(any_touching(self.data.sensordata[None, :], self.fall_contact)[0])

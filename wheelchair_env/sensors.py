@@ -1,14 +1,15 @@
 """Sensor realism: encoder quantisation, MEMS gyro/accelerometer noise and bias, push-rim torque
-noise, saturation and injected faults (pure numpy, no MuJoCo import).
+noise, saturation and injected faults, for a batch of N chairs (pure numpy, no MuJoCo import).
 
-The env computes the ground truth from MuJoCo every control step as a :class:`TrueSignals` and
-calls :meth:`SensorSuite.measure`; the returned dict is the observation. MuJoCo's XML ``noise``
-attribute does nothing, so all realism lives here, seeded from the env's ``np_random``.
+The batch core computes the ground truth of every chair from MuJoCo each control step as an
+(N, 10) array (encoder 2, gyro 3, accelerometer 3, push-rim torque 2) and calls
+:meth:`SensorBatch.measure`; the (N, 10) readings are the observation. MuJoCo's XML ``noise``
+attribute does nothing, so all realism lives here, seeded from each chair's generator.
 
-Per-sample pipeline of :meth:`SensorSuite.measure` (the order is part of the contract):
+Per-sample pipeline (the order is part of the contract):
 
 1. truth;
-2. gyro bias: initial bias drawn at :meth:`SensorSuite.reset` plus a random walk
+2. gyro bias: initial bias drawn at :meth:`SensorBatch.reset` plus a random walk
    ``b[k+1] = b[k] + σ_w √dt · N(0, 1)`` (the sample at ``t = k·dt`` carries ``b[k]``, so
    ``Var(b[k] − b[0]) = σ_w² · k·dt``);
 3. white Gaussian noise on gyro, accelerometer and push-rim torque (none on the encoder);
@@ -18,22 +19,14 @@ Per-sample pipeline of :meth:`SensorSuite.measure` (the order is part of the con
 6. saturation: every reading is clipped to its full scale (:func:`observation_bounds`);
 7. :class:`~wheelchair_env.faults.Stuck`, then :class:`~wheelchair_env.faults.Dropout` (NaN).
 
-All random numbers of one sample come from a single ``rng.standard_normal(n)`` call, so the same
-seed gives bit-identical readings. Without faults the draws of ``NOISE_BLOCK`` samples are made
-at once, ``rng.standard_normal((NOISE_BLOCK, n))``: the generator yields the same numbers in the
-same order as ``NOISE_BLOCK`` single calls, the white noise is scaled and the bias walk summed
-(``cumsum``, carried from block to block) with the same floating-point operations in the same
-order, so sample ``k`` carries the same noise bit for bit wherever the block boundaries fall.
-The block is drawn when its first sample is measured and discarded by :meth:`SensorSuite.reset`.
-The generator is thus up to ``NOISE_BLOCK`` samples ahead: anything else drawing from it during
-an episode (e.g. a push function handed the generator at reset) gets later numbers than with
-per-sample draws; runs stay deterministic per seed. With faults, each sample draws its own
-numbers (bursts add draws). Measured cost per sample (callgrind, CPython 3.11, numpy 2.4,
-default config): :meth:`SensorSuite.sample_values` (the env's hot path: Python floats in and
-out, the env packs them with its own values into one buffer) ≈ 11k instructions, the block
-draw spread over its samples included; :meth:`SensorSuite.measure_values` adds ≈ 10k for the
-array, its four views and the dict; the faulty path takes about a dozen numpy calls on 2- to
-10-element arrays, each ≈ 0.5-1 µs.
+Each chair draws its noise from its own generator, :data:`NOISE_BLOCK` samples at a time
+(``rng.standard_normal((NOISE_BLOCK, n))``, n = 8 white noises, 3 bias-walk increments where
+σ_w > 0, and one per axis of each :class:`NoiseBurst`, drawn whether the burst is on or not),
+when its first sample of the block is measured; :meth:`SensorBatch.reset` discards the block.
+A chair's readings are thus a function of its configuration, its generator and its truth
+alone, bit for bit, whatever the batch around it. The generator runs up to ``NOISE_BLOCK``
+samples ahead: anything else drawing from it during an episode gets later numbers than it
+would without the sensors; runs stay deterministic per seed.
 """
 
 from __future__ import annotations
@@ -56,35 +49,29 @@ from wheelchair_env.faults import (
     Stuck,
 )
 
-#: Samples whose noise is drawn in one call when there are no faults (≈ 90 kB of floats per
-#: suite; the draw costs ≈ 1 ms and is spread over 1 s of 1 kHz samples).
-NOISE_BLOCK = 1024
+#: Samples whose noise one chair draws at once (16 kB of floats per chair).
+NOISE_BLOCK = 256
 
 #: Standard gravity, m/s² (ISO 80000-3), used only to express the accelerometer full scale in g.
 STANDARD_GRAVITY_M_S2 = 9.80665
 
-# Layout of the internal 10-vector: encoder 0:2, gyro 2:5, accelerometer 5:8, push-rim 8:10.
+#: Number of readings of one chair: encoder 0:2, gyro 2:5, accelerometer 5:8, push-rim 8:10.
+N_READINGS = 10
+
 _OFFSET: dict[str, int] = {}
 _n = 0
 for _name in CHANNELS:
     _OFFSET[_name] = _n
     _n += CHANNEL_SIZES[_name]
-_N_SLOTS = _n
 del _n, _name
-_ENC = slice(_OFFSET["encoder"], _OFFSET["encoder"] + 2)
-_GYRO = slice(_OFFSET["gyro"], _OFFSET["gyro"] + 3)
-_ACC = slice(_OFFSET["accelerometer"], _OFFSET["accelerometer"] + 3)
-_PUSH = slice(_OFFSET["pushrim_torque"], _OFFSET["pushrim_torque"] + 2)
-_floor = math.floor
-_array = np.array
+#: Column slice of each channel in the (N, 10) readings.
+CHANNEL_SLICES: dict[str, slice] = {
+    name: slice(_OFFSET[name], _OFFSET[name] + CHANNEL_SIZES[name]) for name in CHANNELS}
 
 
 @dataclass(frozen=True, slots=True)
 class TrueSignals:
-    """Ground truth of one control step, computed by the env from MuJoCo.
-
-    Not validated (it is built every 1 ms step); arrays must be finite float arrays of the
-    shapes below.
+    """Ground truth of one chair at one control step (the single-chair :class:`SensorSuite`).
 
     Attributes:
         encoder_rad: (2,) left, right wheel angle relative to the frame (what a hub encoder
@@ -261,11 +248,254 @@ def _slot(fault: Fault) -> slice:
     return slice(off + first, off + stop)
 
 
-class SensorSuite:
-    """Turns :class:`TrueSignals` into noisy, quantised, saturated, possibly faulty readings.
+class _ChairFaults:
+    """One chair's faults, compiled to column slices, and the state a Stuck fault keeps."""
 
-    Call :meth:`reset` with the env's generator at every episode start, then :meth:`measure`
-    once per control period ``dt`` (the bias random walk advances one ``dt`` per call).
+    def __init__(self, faults: Sequence[Fault]) -> None:
+        self.additive: list[tuple[Fault, slice, int]] = []  # (fault, slice, burst column)
+        self.stuck: list[tuple[Fault, slice]] = []
+        self.dropout: list[tuple[Fault, slice]] = []
+        n_burst = 0
+        for f in faults:
+            if isinstance(f, BiasStep):
+                self.additive.append((f, _slot(f), -1))
+            elif isinstance(f, NoiseBurst):
+                s = _slot(f)
+                self.additive.append((f, s, n_burst))
+                n_burst += s.stop - s.start
+            elif isinstance(f, Stuck):
+                self.stuck.append((f, _slot(f)))
+            elif isinstance(f, Dropout):
+                self.dropout.append((f, _slot(f)))
+            else:
+                raise ConfigError("faults", f, "BiasStep, NoiseBurst, Stuck or Dropout")
+        self.n_burst = n_burst
+        self.held: list[np.ndarray | None] = [None] * len(self.stuck)
+        self.prev: np.ndarray | None = None  # the last reading, for Stuck
+
+    def reset(self) -> None:
+        self.held = [None] * len(self.stuck)
+        self.prev = None
+
+    def additive_faults(self, t: float, y: np.ndarray, burst: np.ndarray) -> None:
+        """Steps 4: add the active BiasStep and NoiseBurst faults to the readings ``y`` (10,),
+        ``burst`` the chair's standard normal burst draws of this sample."""
+        for f, s, col in self.additive:
+            if f.start_s <= t < f.end_s:
+                if col < 0:
+                    y[s] += f.bias
+                else:
+                    y[s] += f.std * burst[col:col + s.stop - s.start]
+
+    def holding_faults(self, t: float, y: np.ndarray) -> None:
+        """Step 7: Stuck, then Dropout, on the saturated readings ``y`` (10,)."""
+        if self.stuck:
+            prev = self.prev if self.prev is not None else y
+            self.prev = y.copy()
+            for i, (f, s) in enumerate(self.stuck):
+                if f.start_s <= t < f.end_s:
+                    if self.held[i] is None:
+                        self.held[i] = prev[s].copy()
+                    y[s] = self.held[i]
+                else:
+                    self.held[i] = None
+        for f, s in self.dropout:
+            if f.start_s <= t < f.end_s:
+                y[s] = np.nan
+
+
+class SensorBatch:
+    """Turns the truth of N chairs, (N, 10), into noisy, quantised, saturated, possibly faulty
+    readings, (N, 10); every chair has its own configuration and generator.
+
+    Call :meth:`reset` for a chair at each of its episode starts, then :meth:`measure` once per
+    control period ``dt`` for the chairs that step (each chair's bias random walk advances one
+    ``dt`` per sample it takes).
+
+    Args:
+        configs: one :class:`SensorConfig` per chair.
+        dt: control period, s (> 0).
+
+    Raises:
+        ConfigError: a config that is not a SensorConfig, or ``dt`` ≤ 0.
+    """
+
+    def __init__(self, configs: Sequence[SensorConfig], dt: float) -> None:
+        configs = tuple(configs)
+        if not configs:
+            raise ConfigError("configs", configs, "at least one SensorConfig")
+        for i, c in enumerate(configs):
+            if not isinstance(c, SensorConfig):
+                raise ConfigError(f"configs[{i}]", c, "a SensorConfig")
+        _check_pos("dt", dt, "s")
+        self._configs = configs
+        self._dt = float(dt)
+        n = len(configs)
+        self._lo = np.empty((n, N_READINGS))
+        self._hi = np.empty((n, N_READINGS))
+        self._step = np.zeros((n, 1))  # encoder step, rad (1 where not quantised: unused)
+        self._quantised = np.zeros((n, 1), dtype=bool)
+        # per chair: white-noise scale of slots 2:10, bias-walk scale, initial bias std
+        self._scale = np.zeros((n, 8))
+        self._walk = np.zeros(n)
+        self._init_bias_std = np.zeros(n)
+        self._faults: list[_ChairFaults] = []
+        for i, c in enumerate(configs):
+            bounds = observation_bounds(c)
+            self._lo[i] = np.concatenate([low for low, _ in bounds.values()])
+            self._hi[i] = np.concatenate([high for _, high in bounds.values()])
+            self._quantised[i] = c.encoder_step_rad > 0.0
+            self._step[i] = c.encoder_step_rad if c.encoder_step_rad > 0.0 else 1.0
+            self._scale[i] = [c.gyro_noise_std_rad_s] * 3 + [c.accel_noise_std_m_s2] * 3 + [
+                c.pushrim_noise_std_nm] * 2
+            self._walk[i] = float(c.gyro_bias_walk_rad_s_sqrt_s) * math.sqrt(self._dt)
+            self._init_bias_std[i] = c.gyro_initial_bias_std_rad_s
+            self._faults.append(_ChairFaults(c.faults))
+        self._faulty = [i for i, f in enumerate(self._faults)
+                        if f.additive or f.stuck or f.dropout]
+        # a chair draws noise when any of its std or burst is not zero
+        self._draws = [bool(self._scale[i].any() or self._walk[i] > 0.0
+                            or self._faults[i].n_burst) for i in range(n)]
+        self._any_quantised = bool(self._quantised.any())
+        # the current noise block of each chair: rows of the 8 additive noises of slots 2:10
+        # (gyro white noise + bias b[k], accelerometer, push rim), the bias of each row (+ one
+        # after), the bursts' standard normal draws, and the next row to use
+        self._noise = np.zeros((n, NOISE_BLOCK, 8))
+        self._bias = np.zeros((n, NOISE_BLOCK + 1, 3))
+        self._burst: list[np.ndarray | None] = [None] * n
+        self._row = np.full(n, NOISE_BLOCK, dtype=np.intp)
+        self._rngs: list[np.random.Generator | None] = [None] * n
+        self._all = np.arange(n)
+
+    @property
+    def n(self) -> int:
+        """Number of chairs."""
+        return len(self._configs)
+
+    @property
+    def configs(self) -> tuple[SensorConfig, ...]:
+        """The configuration of each chair (read-only)."""
+        return self._configs
+
+    @property
+    def dt(self) -> float:
+        """Control period, s."""
+        return self._dt
+
+    @property
+    def low(self) -> np.ndarray:
+        """(N, 10) lower full scale of every reading (a copy)."""
+        return self._lo.copy()
+
+    @property
+    def high(self) -> np.ndarray:
+        """(N, 10) upper full scale of every reading (a copy)."""
+        return self._hi.copy()
+
+    @property
+    def gyro_bias_rad_s(self) -> np.ndarray:
+        """(N, 3) copy of each chair's intrinsic gyro bias (frame axes) for its next sample,
+        rad/s; ground truth for tests, never part of the observation."""
+        return self._bias[self._all, self._row].copy()
+
+    def reset(self, i: int, rng: np.random.Generator) -> None:
+        """Start chair ``i``'s episode: draw its initial gyro bias and clear its fault state.
+
+        Args:
+            i: the chair, 0 ≤ i < N.
+            rng: the chair's only source of randomness from now on.
+        """
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        self._rngs[i] = rng
+        bias = np.zeros(3)
+        if self._init_bias_std[i] > 0.0:
+            bias = self._init_bias_std[i] * rng.standard_normal(3)
+        self._bias[i, NOISE_BLOCK] = bias  # b[0] of the first block
+        self._row[i] = NOISE_BLOCK  # the first sample draws a block
+        self._faults[i].reset()
+
+    def measure(self, t: np.ndarray, truth: np.ndarray,
+                chairs: np.ndarray | None = None) -> np.ndarray:
+        """Readings of one sample of the chairs ``chairs`` (all when None).
+
+        Args:
+            t: (n,) simulation time of each chair, s (for the fault windows only).
+            truth: (n, 10) float64 ground truth (encoder, gyro, accelerometer, push rim).
+            chairs: (n,) indices of the chairs measured, ascending, or None for all N.
+
+        Returns:
+            New (n, 10) float64 readings; NaN marks a dropped-out axis.
+
+        Raises:
+            RuntimeError: a chair measured before its :meth:`reset`.
+        """
+        idx = self._all if chairs is None else chairs
+        every = chairs is None
+        rows = self._row[idx]
+        for j in np.flatnonzero(rows == NOISE_BLOCK).tolist():
+            self._draw_block(int(idx[j]))
+        rows = self._row[idx]
+        self._row[idx] = rows + 1
+        y = np.array(truth, dtype=np.float64)
+        y[:, 2:] += self._noise[idx, rows]
+        faulty = self._faulty
+        if faulty:
+            pos = {int(c): j for j, c in enumerate(idx.tolist())} if not every else None
+            for i in faulty:
+                j = i if every else pos.get(i)
+                if j is not None:
+                    burst = self._burst[i]
+                    self._faults[i].additive_faults(
+                        float(t[j]), y[j], burst[rows[j]] if burst is not None else y[j, :0])
+        if self._any_quantised:
+            step = self._step if every else self._step[idx]
+            enc = y[:, :2]
+            q = np.floor(enc / step) * step
+            y[:, :2] = np.where(self._quantised if every else self._quantised[idx], q, enc)
+        if every:
+            np.clip(y, self._lo, self._hi, out=y)
+        else:
+            np.clip(y, self._lo[idx], self._hi[idx], out=y)
+        if faulty:
+            for i in faulty:
+                j = i if every else pos.get(i)
+                if j is not None:
+                    self._faults[i].holding_faults(float(t[j]), y[j])
+        return y
+
+    def _draw_block(self, i: int) -> None:
+        """Draw the noise of chair ``i``'s next ``NOISE_BLOCK`` samples (see the module doc):
+        white noise ``σ·z``, gyro ``σ·z + b[k]``, ``b[k+1] = b[k] + σ_w √dt · z``."""
+        rng = self._rngs[i]
+        if rng is None:
+            raise RuntimeError(f"SensorBatch.measure of chair {i} before reset(i, rng)")
+        self._row[i] = 0
+        bias = self._bias[i]
+        bias[0] = bias[NOISE_BLOCK]
+        if not self._draws[i]:
+            bias[1:] = bias[0]
+            self._noise[i, :, :3] = bias[0]
+            return
+        walk = self._walk[i] > 0.0
+        n_burst = self._faults[i].n_burst
+        z = rng.standard_normal((NOISE_BLOCK, 8 + 3 * walk + n_burst))
+        noise = z[:, :8] * self._scale[i]
+        if walk:
+            bias[1:] = z[:, 8:11] * self._walk[i]
+            np.cumsum(bias, axis=0, out=bias)  # sequential: b[k+1] = b[k] + inc[k]
+        else:
+            bias[1:] = bias[0]
+        noise[:, :3] += bias[:NOISE_BLOCK]
+        self._noise[i] = noise
+        self._burst[i] = z[:, 8 + 3 * walk:] if n_burst else None
+
+
+class SensorSuite:
+    """The sensors of one chair: a :class:`SensorBatch` of one, with per-channel readings.
+
+    Call :meth:`reset` with the chair's generator at every episode start, then :meth:`measure`
+    once per control period ``dt``.
 
     Args:
         config: the sensor configuration.
@@ -275,326 +505,49 @@ class SensorSuite:
     def __init__(self, config: SensorConfig, dt: float) -> None:
         if not isinstance(config, SensorConfig):
             raise ConfigError("config", config, "a SensorConfig")
-        _check_pos("dt", dt, "s")
-        self._config = config
-        self._dt = float(dt)
-        lo, hi = [], []
-        for low, high in observation_bounds(config).values():
-            lo.append(low)
-            hi.append(high)
-        self._lo = np.concatenate(lo)
-        self._hi = np.concatenate(hi)
-        self._step = config.encoder_step_rad
-        # Base draws of one sample, fixed layout: [white noise of slots 2:10 (gyro x3,
-        # accelerometer x3, push-rim x2) | bias-walk increments (x3, only if σ_w > 0)].
-        # Nothing is drawn when every std is zero (ideal sensors). Zero-std slots of a partly
-        # noisy config still draw and add exactly 0.0: one vector op is cheaper than indexing.
-        walk = float(config.gyro_bias_walk_rad_s_sqrt_s) * math.sqrt(self._dt)
-        scale = [float(config.gyro_noise_std_rad_s)] * 3 + [
-            float(config.accel_noise_std_m_s2)] * 3 + [float(config.pushrim_noise_std_nm)] * 2
-        self._init_bias_std = float(config.gyro_initial_bias_std_rad_s)
-        self._has_walk = walk > 0.0
-        if self._has_walk:
-            scale += [walk] * 3
-        if not any(scale) and self._init_bias_std == 0.0:
-            scale = []
-        self._scale = np.array(scale)
-        self._n_base = len(scale)
-        # Added to the scaled draws; its first three entries are the current gyro bias.
-        self._offset = np.zeros(self._n_base)
-        # Faults, compiled to slices of the 10-vector.
-        self._additive: list[tuple[Fault, slice, float]] = []
-        self._stuck: list[tuple[Fault, slice]] = []
-        self._dropout: list[tuple[Fault, slice]] = []
-        for f in config.faults:
-            if isinstance(f, BiasStep):
-                self._additive.append((f, _slot(f), float(f.bias)))
-            elif isinstance(f, NoiseBurst):
-                self._additive.append((f, _slot(f), float(f.std)))
-            elif isinstance(f, Stuck):
-                self._stuck.append((f, _slot(f)))
-            elif isinstance(f, Dropout):
-                self._dropout.append((f, _slot(f)))
-            else:
-                raise ConfigError("faults", f, "BiasStep, NoiseBurst, Stuck or Dropout")
-        # Without faults, one sample is computed on Python floats (`sample_values`): a dozen
-        # numpy calls on 10-element arrays cost more than the physics step they follow. The
-        # arithmetic is the same, in the same order, so the two paths agree bit for bit.
-        self._plain = not (self._additive or self._stuck or self._dropout)
-        self._lo_list = self._lo.tolist()
-        self._hi_list = self._hi.tolist()
-        self._bias = [0.0, 0.0, 0.0]  # gyro bias of the plain path, rad/s (next block's b[0])
-        # Noise block of the plain path: rows of the 8 additive noises of slots 2:10 (gyro
-        # white noise + bias b[k], accelerometer, push rim), the bias of each row (+ one after),
-        # and the next row to use (NOISE_BLOCK: draw a new block).
-        self._rows: list[tuple[float, ...]] | None = None  # the block as tuples, when asked for
-        self._block: np.ndarray | None = None  # the block, (NOISE_BLOCK, 8)
-        self._bias_rows: np.ndarray | None = None
-        self._k = NOISE_BLOCK
-        # Saturation test of the plain path: squared full scales per channel (the bounds are
-        # symmetric); a channel whose sum of squares is below it cannot saturate.
-        h = self._hi_list
-        self._sq = (h[0] * h[0], h[2] * h[2], h[5] * h[5], h[8] * h[8])
-        if not all(h[i] == -self._lo_list[i] and h[i] == h[j] for i, j in
-                   ((0, 1), (2, 3), (3, 4), (5, 6), (6, 7), (8, 9), (1, 1), (4, 4), (7, 7),
-                    (9, 9))):
-            raise RuntimeError("observation bounds must be symmetric and equal per channel")
-        self._rng: np.random.Generator | None = None
-        self._held: list[np.ndarray | None] = [None] * len(self._stuck)
-        self._prev: np.ndarray | None = None
+        self._batch = SensorBatch((config,), dt)
+        self._t = np.zeros(1)
 
     @property
     def config(self) -> SensorConfig:
         """The configuration (read-only)."""
-        return self._config
+        return self._batch.configs[0]
 
     @property
     def dt(self) -> float:
         """Control period, s."""
-        return self._dt
+        return self._batch.dt
 
     @property
     def gyro_bias_rad_s(self) -> np.ndarray:
-        """Copy of the current intrinsic gyro bias (frame axes), rad/s; ground truth for tests
-        and ``info``, never part of the observation."""
-        if self._plain:
-            if self._bias_rows is None:
-                return np.array(self._bias)
-            return self._bias_rows[self._k].copy()
-        return self._offset[:3].copy() if self._n_base else np.zeros(3)
+        """(3,) copy of the intrinsic gyro bias for the next sample, rad/s (ground truth)."""
+        return self._batch.gyro_bias_rad_s[0]
 
     def bounds(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """Observation bounds per channel; see :func:`observation_bounds`."""
-        return observation_bounds(self._config)
+        return observation_bounds(self.config)
 
     def reset(self, rng: np.random.Generator) -> None:
-        """Start an episode: draw the initial gyro bias and clear fault state.
-
-        Args:
-            rng: the only source of randomness from now on (pass the env's ``np_random``).
-        """
-        if not isinstance(rng, np.random.Generator):
-            raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
-        self._rng = rng
-        self._offset[:] = 0.0
-        if self._init_bias_std > 0.0:
-            self._offset[:3] = self._init_bias_std * rng.standard_normal(3)
-        self._bias = self._offset[:3].tolist() if self._n_base else [0.0, 0.0, 0.0]
-        self._rows = None
-        self._block = None
-        self._bias_rows = None
-        self._k = NOISE_BLOCK
-        self._held = [None] * len(self._stuck)
-        self._prev = None
+        """Start an episode: draw the initial gyro bias and clear the fault state."""
+        self._batch.reset(0, rng)
 
     def measure(self, t: float, truth: TrueSignals) -> dict[str, np.ndarray]:
-        """Readings of one sample at time ``t``.
-
-        Args:
-            t: simulation time, s (used for the fault windows only).
-            truth: the ground truth of this step.
+        """Readings of one sample at time ``t``, s.
 
         Returns:
             ``{"encoder": (2,) rad, "gyro": (3,) rad/s, "accelerometer": (3,) m/s²,
-            "pushrim_torque": (2,) N·m}``, float64 arrays that are views of one buffer
-            allocated anew on each call (never reused). NaN marks a dropped-out axis.
+            "pushrim_torque": (2,) N·m}``, float64 views of one new array. NaN marks a
+            dropped-out axis.
+
+        Raises:
+            ValueError: truth arrays of the wrong shapes.
+            RuntimeError: called before :meth:`reset`.
         """
         y = np.concatenate(
-            (truth.encoder_rad, truth.gyro_rad_s, truth.accel_m_s2, truth.pushrim_torque_nm)
-        )
-        if y.shape != (_N_SLOTS,):
+            (truth.encoder_rad, truth.gyro_rad_s, truth.accel_m_s2, truth.pushrim_torque_nm))
+        if y.shape != (N_READINGS,):
             raise ValueError(f"TrueSignals arrays must have shapes (2,), (3,), (3,), (2,); "
                              f"got {y.shape[0]} values in total")
-        if y.dtype != np.float64:
-            y = y.astype(np.float64)
-        return self.measure_vector(t, y)
-
-    def measure_vector(self, t: float, y: np.ndarray) -> dict[str, np.ndarray]:
-        """Like :meth:`measure`, from the truth packed in one new float64 array (10,).
-
-        The layout is encoder (2), gyro (3), accelerometer (3), push-rim torque (2). ``y`` is
-        modified in place and becomes the buffer of the returned readings: pass a fresh array.
-        No dataclass, no concatenation (the env itself uses :meth:`sample_values`).
-        """
-        rng = self._rng
-        if rng is None:
-            raise RuntimeError("SensorSuite.measure called before reset(rng)")
-        if self._plain:
-            return self._measure_plain(t, y)
-        nb = self._n_base
-        n = nb
-        bursts = None
-        if self._additive:
-            bursts = [(f, s, v) for f, s, v in self._additive if f.start_s <= t < f.end_s]
-            n += sum(s.stop - s.start for f, s, _ in bursts if isinstance(f, NoiseBurst))
-        if n:
-            # One draw for the whole sample: [base draws | burst draws].
-            z = rng.standard_normal(n)
-        if nb:
-            zb = z if n == nb else z[:nb]
-            zb *= self._scale
-            zb += self._offset  # gyro bias b[k] onto the gyro noise
-            y[2:10] += zb[:8]
-            if self._has_walk:
-                self._offset[:3] += zb[8:11]  # b[k+1] = b[k] + σ_w √dt N(0, 1)
-        if bursts:
-            k = nb
-            for f, s, v in bursts:
-                if isinstance(f, NoiseBurst):
-                    m = s.stop - s.start
-                    y[s] += v * z[k:k + m]
-                    k += m
-                else:
-                    y[s] += v
-        if self._step:
-            # Python floats: cheaper than three ufunc calls on a 2-element view.
-            st = self._step
-            a, b = y[_ENC].tolist()
-            y[0] = math.floor(a / st) * st
-            y[1] = math.floor(b / st) * st
-        y.clip(self._lo, self._hi, out=y)
-        if self._stuck:
-            self._apply_stuck(t, y)
-        for f, s in self._dropout:
-            if f.start_s <= t < f.end_s:
-                y[s] = np.nan
-        return {"encoder": y[0:2], "gyro": y[2:5], "accelerometer": y[5:8],
-                "pushrim_torque": y[8:10]}
-
-    def measure_values(self, t: float, v: Sequence[float]) -> dict[str, np.ndarray]:
-        """Like :meth:`measure_vector`, from the truth as 10 Python floats (same layout).
-
-        ``v`` is not modified. The readings are views of one new array; see
-        :meth:`sample_values` for the floats themselves.
-        """
-        y = _array(self.sample_values(t, v))
-        return {"encoder": y[_ENC], "gyro": y[_GYRO], "accelerometer": y[_ACC],
-                "pushrim_torque": y[_PUSH]}
-
-    @property
-    def plain_sampling(self) -> bool:
-        """True when samples come from the fault-free float path (:meth:`noise_row` and
-        :meth:`sample_with`): no faults configured, and reset with a generator."""
-        return self._plain and self._rng is not None
-
-    def sample_values(self, t: float, v: Sequence[float]) -> tuple[float, ...]:
-        """One sample as 10 Python floats, from the truth as 10 Python floats (same layout).
-
-        The env's hot path: it packs these floats with its own into one buffer per step.
-        Without faults the sample is computed on floats with the noise of a pre-drawn block
-        (no numpy call); with faults it goes through :meth:`measure_vector`. ``v`` is not
-        modified; the two paths give the same numbers bit for bit.
-        """
-        if not self._plain or self._rng is None:
-            return tuple(self.measure_vector(t, np.array(v, dtype=np.float64))
-                         ["encoder"].base.tolist())
-        return self.sample_with(self.noise_row(), v)
-
-    def plain_constants(self) -> tuple[float, tuple[float, ...], list[float], list[float]]:
-        """What :meth:`sample_with` uses besides its arguments: the encoder step (rad, 0 for
-        none), the squared full scales of encoder, gyro, accelerometer and push rim, and the
-        10 readings' lower and upper bounds (the env's compiled step kernel copies them)."""
-        return float(self._step or 0.0), self._sq, list(self._lo_list), list(self._hi_list)
-
-    def noise_row(self) -> tuple[float, ...] | None:
-        """The 8 additive noises of the next fault-free sample (gyro white noise + bias b[k]
-        x3, accelerometer x3, push rim x2), consumed; None when nothing is drawn (ideal).
-        For :attr:`plain_sampling` only."""
-        block, k = self.noise_slot()
-        if block is None:
-            return None
-        rows = self._rows
-        if rows is None:  # tuples of floats: left alone by the gc
-            rows = self._rows = list(map(tuple, block.tolist()))
-        return rows[k]
-
-    def noise_slot(self) -> tuple[np.ndarray | None, int]:
-        """Like :meth:`noise_row`, as (the block, a C-contiguous (NOISE_BLOCK, 8) float64
-        array, and the row to use), consumed; (None, 0) when nothing is drawn. The env's
-        compiled step kernel reads the row in place: no Python floats are made for it."""
-        if not self._n_base:
-            return None, 0
-        k = self._k
-        if k == NOISE_BLOCK:
-            self._draw_block()
-            k = 0
-        self._k = k + 1
-        return self._block, k
-
-    def sample_with(self, noise: tuple[float, ...] | None,
-                    v: Sequence[float]) -> tuple[float, ...]:
-        """The fault-free sample from the truth ``v`` (10 floats) and a :meth:`noise_row`:
-        noise added, encoders quantised, readings past full scale clipped."""
-        e0, e1, g0, g1, g2, c0, c1, c2, p0, p1 = v
-        if noise is not None:
-            n0, n1, n2, n3, n4, n5, n6, n7 = noise
-            g0 += n0
-            g1 += n1
-            g2 += n2
-            c0 += n3
-            c1 += n4
-            c2 += n5
-            p0 += n6
-            p1 += n7
-        st = self._step
-        if st:
-            e0 = _floor(e0 / st) * st
-            e1 = _floor(e1 / st) * st
-        se, sg, sa, sp = self._sq
-        if (e0 * e0 + e1 * e1 < se and g0 * g0 + g1 * g1 + g2 * g2 < sg
-                and c0 * c0 + c1 * c1 + c2 * c2 < sa and p0 * p0 + p1 * p1 < sp):
-            return (e0, e1, g0, g1, g2, c0, c1, c2, p0, p1)
-        # rare: some reading may lie outside its full scale (or is not finite)
-        lo, hi = self._lo_list, self._hi_list
-        out = [e0, e1, g0, g1, g2, c0, c1, c2, p0, p1]
-        for i in range(_N_SLOTS):
-            x = out[i]
-            if x < lo[i]:
-                out[i] = lo[i]
-            elif x > hi[i]:
-                out[i] = hi[i]
-        return tuple(out)
-
-    def _draw_block(self) -> None:
-        """Draw the noise of the next ``NOISE_BLOCK`` fault-free samples (see the module doc).
-
-        Same operations, in the same order, as one sample at a time: white noise ``σ·z``;
-        gyro ``σ·z + b[k]``; others ``σ·z + 0.0``; ``b[k+1] = b[k] + (σ_w √dt · z + 0.0)``.
-        """
-        z = self._rng.standard_normal((NOISE_BLOCK, self._n_base))
-        sc = self._scale
-        noise = z[:, :8] * sc[:8]
-        bias = np.empty((NOISE_BLOCK + 1, 3))
-        bias[0] = self._bias
-        if self._has_walk:
-            inc = z[:, 8:11] * sc[8:11]
-            inc += 0.0
-            bias[1:] = inc
-            np.cumsum(bias, axis=0, out=bias)  # sequential: b[k+1] = b[k] + inc[k]
-        else:
-            bias[1:] = bias[0]
-        noise[:, :3] += bias[:NOISE_BLOCK]
-        noise[:, 3:] += 0.0
-        self._block = np.ascontiguousarray(noise)
-        self._rows = None  # made from the block if the Python path needs them
-        self._bias_rows = bias
-        self._bias = bias[NOISE_BLOCK].tolist()
-        self._k = 0
-
-    def _measure_plain(self, t: float, y: np.ndarray) -> dict[str, np.ndarray]:
-        """:meth:`measure_vector` without faults: :meth:`sample_values`, written into ``y``."""
-        y[:] = self.sample_values(t, y.tolist())
-        return {"encoder": y[0:2], "gyro": y[2:5], "accelerometer": y[5:8],
-                "pushrim_torque": y[8:10]}
-
-    def _apply_stuck(self, t: float, y: np.ndarray) -> None:
-        """Hold the last good value on the axes of every active :class:`Stuck` fault."""
-        prev = self._prev if self._prev is not None else y
-        self._prev = y.copy()
-        for i, (f, s) in enumerate(self._stuck):
-            if f.start_s <= t < f.end_s:
-                if self._held[i] is None:
-                    self._held[i] = prev[s].copy()
-                y[s] = self._held[i]
-            else:
-                self._held[i] = None
+        self._t[0] = t
+        out = self._batch.measure(self._t, y[None, :])[0]
+        return {name: out[s] for name, s in CHANNEL_SLICES.items()}
