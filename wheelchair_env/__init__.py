@@ -16,6 +16,7 @@ if ENV_ID not in registry:
     register(
         id=ENV_ID,
         entry_point="wheelchair_env.env:WheelchairEnv",
+        vector_entry_point="wheelchair_env.vector_env:WheelchairVectorEnv",
         max_episode_steps=EPISODE_SECONDS * CONTROL_HZ,
     )
 

@@ -270,6 +270,11 @@ class ChairBatch:
         return [ph.data for ph in self.physics]
 
     @property
+    def peak_motor_torque_nm(self) -> np.ndarray:
+        """(N,) each chair's peak hub-motor torque, N·m (a copy)."""
+        return self._peak.copy()
+
+    @property
     def steps(self) -> np.ndarray:
         """(N,) control steps since each chair's reset (a copy)."""
         return self._steps.copy()

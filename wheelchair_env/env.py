@@ -158,14 +158,19 @@ class WheelchairEnv(gym.Env):
         width: int = 640,
         height: int = 480,
     ) -> None:
-        check_range("control_hz", control_hz, 50.0, 4000.0, "Hz")
+        setup = ChairSetup(terrain=terrain, terrain_params=terrain_params, push=push,
+                           rider=rider, chair=chair, sensors=sensors)
+        self._attach(ChairBatch((setup,), control_hz=control_hz, reward=reward), render_mode,
+                     width, height)
+
+    def _attach(self, batch: ChairBatch, render_mode: str | None, width: int,
+                height: int) -> None:
+        """Run on ``batch`` (of one chair); spaces and rendering set up."""
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ConfigError("render_mode", render_mode, "None, 'human' or 'rgb_array'")
         check_range("width", width, 16, 4096, "pixels")
         check_range("height", height, 16, 4096, "pixels")
-        setup = ChairSetup(terrain=terrain, terrain_params=terrain_params, push=push,
-                           rider=rider, chair=chair, sensors=sensors)
-        self.batch = ChairBatch((setup,), control_hz=control_hz, reward=reward)
+        self.batch = batch
         # one frame per step: Gymnasium's RecordVideo and HumanRendering play frames at
         # render_fps, so it must be the step rate for real-time playback (as MujocoEnv asserts)
         self.metadata = {**type(self).metadata, "render_fps": round(self.control_hz)}
@@ -297,11 +302,17 @@ class WheelchairEnv(gym.Env):
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (2,):
             raise ValueError(f"action must have shape (2,), got {a.shape}")
-        obs, reward, terminated, truncated, info = self.batch.step(a[None, :])
+        obs, reward, terminated, truncated, info = self._batch_step(a[None, :])
         if self.render_mode == "human":
             self.render()
         return ({k: v[0] for k, v in obs.items()}, reward.item(), terminated.item(),
                 truncated.item(), single_info(info))
+
+    def _batch_step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], np.ndarray,
+                                                        np.ndarray, np.ndarray,
+                                                        dict[str, np.ndarray]]:
+        """One step of the batch of one with the (1, 2) ``action``: its batch outputs."""
+        return self.batch.step(action)
 
     def render(self):
         if self.render_mode is None:

@@ -19,14 +19,17 @@ Per-sample pipeline (the order is part of the contract):
 6. saturation: every reading is clipped to its full scale (:func:`observation_bounds`);
 7. :class:`~wheelchair_env.faults.Stuck`, then :class:`~wheelchair_env.faults.Dropout` (NaN).
 
-Each chair draws its noise from its own generator, :data:`NOISE_BLOCK` samples at a time
-(``rng.standard_normal((NOISE_BLOCK, n))``, n = 8 white noises, 3 bias-walk increments where
-σ_w > 0, and one per axis of each :class:`NoiseBurst`, drawn whether the burst is on or not),
-when its first sample of the block is measured; :meth:`SensorBatch.reset` discards the block.
-A chair's readings are thus a function of its configuration, its generator and its truth
-alone, bit for bit, whatever the batch around it. The generator runs up to ``NOISE_BLOCK``
-samples ahead: anything else drawing from it during an episode gets later numbers than it
-would without the sensors; runs stay deterministic per seed.
+Each chair draws its noise from its own generator. A chair without faults draws
+:data:`NOISE_BLOCK` samples at once (``rng.standard_normal((NOISE_BLOCK, n))``, n = 8 white
+noises, plus 3 bias-walk increments where σ_w > 0; nothing where every std is zero) when its
+first sample of the block is measured, and sums the bias walk over the block (``cumsum``):
+the same numbers, by the same floating-point operations, as ``NOISE_BLOCK`` single draws of n.
+A chair with faults draws each sample's numbers in one ``rng.standard_normal(n)``, n counting
+one more per axis of each :class:`NoiseBurst` active at that sample. :meth:`SensorBatch.reset`
+discards a block. A chair's readings are thus a function of its configuration, its generator
+and its truth alone, bit for bit, whatever the batch around it. Without faults the generator
+runs up to ``NOISE_BLOCK`` samples ahead: anything else drawing from it during an episode gets
+later numbers than with per-sample draws; runs stay deterministic per seed.
 """
 
 from __future__ import annotations
@@ -49,8 +52,9 @@ from wheelchair_env.faults import (
     Stuck,
 )
 
-#: Samples whose noise one chair draws at once (16 kB of floats per chair).
-NOISE_BLOCK = 256
+#: Samples whose noise a chair without faults draws at once (64 kB of floats per chair; the
+#: draw costs ≈ 1 ms and is spread over 1 s of 1 kHz samples).
+NOISE_BLOCK = 1024
 
 #: Standard gravity, m/s² (ISO 80000-3), used only to express the accelerometer full scale in g.
 STANDARD_GRAVITY_M_S2 = 9.80665
@@ -252,24 +256,18 @@ class _ChairFaults:
     """One chair's faults, compiled to column slices, and the state a Stuck fault keeps."""
 
     def __init__(self, faults: Sequence[Fault]) -> None:
-        self.additive: list[tuple[Fault, slice, int]] = []  # (fault, slice, burst column)
+        self.additive: list[tuple[Fault, slice]] = []
         self.stuck: list[tuple[Fault, slice]] = []
         self.dropout: list[tuple[Fault, slice]] = []
-        n_burst = 0
         for f in faults:
-            if isinstance(f, BiasStep):
-                self.additive.append((f, _slot(f), -1))
-            elif isinstance(f, NoiseBurst):
-                s = _slot(f)
-                self.additive.append((f, s, n_burst))
-                n_burst += s.stop - s.start
+            if isinstance(f, BiasStep | NoiseBurst):
+                self.additive.append((f, _slot(f)))
             elif isinstance(f, Stuck):
                 self.stuck.append((f, _slot(f)))
             elif isinstance(f, Dropout):
                 self.dropout.append((f, _slot(f)))
             else:
                 raise ConfigError("faults", f, "BiasStep, NoiseBurst, Stuck or Dropout")
-        self.n_burst = n_burst
         self.held: list[np.ndarray | None] = [None] * len(self.stuck)
         self.prev: np.ndarray | None = None  # the last reading, for Stuck
 
@@ -277,15 +275,23 @@ class _ChairFaults:
         self.held = [None] * len(self.stuck)
         self.prev = None
 
-    def additive_faults(self, t: float, y: np.ndarray, burst: np.ndarray) -> None:
-        """Steps 4: add the active BiasStep and NoiseBurst faults to the readings ``y`` (10,),
-        ``burst`` the chair's standard normal burst draws of this sample."""
-        for f, s, col in self.additive:
+    def burst_draws(self, t: float) -> int:
+        """How many extra standard normal draws the NoiseBurst faults active at ``t`` take."""
+        return sum(s.stop - s.start for f, s in self.additive
+                   if isinstance(f, NoiseBurst) and f.start_s <= t < f.end_s)
+
+    def additive_faults(self, t: float, y: np.ndarray, z: np.ndarray) -> None:
+        """Step 4: add the active BiasStep and NoiseBurst faults to the readings ``y`` (10,);
+        ``z``: the standard normal draws of the active bursts, in their order."""
+        k = 0
+        for f, s in self.additive:
             if f.start_s <= t < f.end_s:
-                if col < 0:
-                    y[s] += f.bias
+                if isinstance(f, NoiseBurst):
+                    m = s.stop - s.start
+                    y[s] += f.std * z[k:k + m]
+                    k += m
                 else:
-                    y[s] += f.std * burst[col:col + s.stop - s.start]
+                    y[s] += f.bias
 
     def holding_faults(self, t: float, y: np.ndarray) -> None:
         """Step 7: Stuck, then Dropout, on the saturated readings ``y`` (10,)."""
@@ -353,17 +359,20 @@ class SensorBatch:
             self._faults.append(_ChairFaults(c.faults))
         self._faulty = [i for i, f in enumerate(self._faults)
                         if f.additive or f.stuck or f.dropout]
-        # a chair draws noise when any of its std or burst is not zero
-        self._draws = [bool(self._scale[i].any() or self._walk[i] > 0.0
-                            or self._faults[i].n_burst) for i in range(n)]
+        # base draws of one sample: 8 white noises (+ 3 bias-walk increments); none at all
+        # when every std is zero (zero-std slots of a partly noisy config draw and add 0.0)
+        self._n_base = [0 if not (self._scale[i].any() or self._walk[i] > 0.0
+                                  or self._init_bias_std[i] > 0.0)
+                        else 8 + 3 * (self._walk[i] > 0.0) for i in range(n)]
+        self._per_sample = np.zeros(n, dtype=bool)
+        self._per_sample[self._faulty] = True
         self._any_quantised = bool(self._quantised.any())
-        # the current noise block of each chair: rows of the 8 additive noises of slots 2:10
+        # the noise of each chair's next samples: rows of the 8 additive noises of slots 2:10
         # (gyro white noise + bias b[k], accelerometer, push rim), the bias of each row (+ one
-        # after), the bursts' standard normal draws, and the next row to use
+        # after), the next row to use; a chair with faults uses row 0, drawn per sample
         self._noise = np.zeros((n, NOISE_BLOCK, 8))
         self._bias = np.zeros((n, NOISE_BLOCK + 1, 3))
-        self._burst: list[np.ndarray | None] = [None] * n
-        self._row = np.full(n, NOISE_BLOCK, dtype=np.intp)
+        self._row = np.full(n, NOISE_BLOCK, dtype=np.intp)  # each chair draws at reset
         self._rngs: list[np.random.Generator | None] = [None] * n
         self._all = np.arange(n)
 
@@ -411,8 +420,9 @@ class SensorBatch:
         bias = np.zeros(3)
         if self._init_bias_std[i] > 0.0:
             bias = self._init_bias_std[i] * rng.standard_normal(3)
-        self._bias[i, NOISE_BLOCK] = bias  # b[0] of the first block
-        self._row[i] = NOISE_BLOCK  # the first sample draws a block
+        row = 0 if self._per_sample[i] else NOISE_BLOCK  # a block is drawn at the next sample
+        self._row[i] = row
+        self._bias[i, row] = bias  # b[0]
         self._faults[i].reset()
 
     def measure(self, t: np.ndarray, truth: np.ndarray,
@@ -430,24 +440,25 @@ class SensorBatch:
         Raises:
             RuntimeError: a chair measured before its :meth:`reset`.
         """
-        idx = self._all if chairs is None else chairs
         every = chairs is None
+        idx = self._all if every else chairs
         rows = self._row[idx]
         for j in np.flatnonzero(rows == NOISE_BLOCK).tolist():
             self._draw_block(int(idx[j]))
+        faulty = self._faulty
+        pos: dict[int, int] = {}
+        bursts: dict[int, np.ndarray] = {}
+        if faulty:
+            pos = ({i: i for i in faulty} if every else
+                   {int(c): j for j, c in enumerate(idx.tolist()) if self._per_sample[c]})
+            for i, j in pos.items():
+                bursts[i] = self._draw_sample(i, float(t[j]))
         rows = self._row[idx]
-        self._row[idx] = rows + 1
+        self._row[idx] = np.where(self._per_sample[idx], 0, rows + 1)
         y = np.array(truth, dtype=np.float64)
         y[:, 2:] += self._noise[idx, rows]
-        faulty = self._faulty
-        if faulty:
-            pos = {int(c): j for j, c in enumerate(idx.tolist())} if not every else None
-            for i in faulty:
-                j = i if every else pos.get(i)
-                if j is not None:
-                    burst = self._burst[i]
-                    self._faults[i].additive_faults(
-                        float(t[j]), y[j], burst[rows[j]] if burst is not None else y[j, :0])
+        for i, j in pos.items():
+            self._faults[i].additive_faults(float(t[j]), y[j], bursts[i])
         if self._any_quantised:
             step = self._step if every else self._step[idx]
             enc = y[:, :2]
@@ -457,38 +468,57 @@ class SensorBatch:
             np.clip(y, self._lo, self._hi, out=y)
         else:
             np.clip(y, self._lo[idx], self._hi[idx], out=y)
-        if faulty:
-            for i in faulty:
-                j = i if every else pos.get(i)
-                if j is not None:
-                    self._faults[i].holding_faults(float(t[j]), y[j])
+        for i, j in pos.items():
+            self._faults[i].holding_faults(float(t[j]), y[j])
         return y
 
-    def _draw_block(self, i: int) -> None:
-        """Draw the noise of chair ``i``'s next ``NOISE_BLOCK`` samples (see the module doc):
-        white noise ``σ·z``, gyro ``σ·z + b[k]``, ``b[k+1] = b[k] + σ_w √dt · z``."""
+    def _rng(self, i: int) -> np.random.Generator:
         rng = self._rngs[i]
         if rng is None:
             raise RuntimeError(f"SensorBatch.measure of chair {i} before reset(i, rng)")
+        return rng
+
+    def _draw_sample(self, i: int, t: float) -> np.ndarray:
+        """Draw the numbers of chair ``i``'s sample at ``t`` (a chair with faults) in one call:
+        its noise row 0 and next bias set; returns the active bursts' draws."""
+        nb = self._n_base[i]
+        n = nb + self._faults[i].burst_draws(t)
+        if not n:
+            return np.zeros(0)
+        z = self._rng(i).standard_normal(n)
+        if nb:
+            bias = self._bias[i, 0]
+            noise = z[:8] * self._scale[i]
+            noise[:3] += bias  # gyro bias b[k] onto the gyro noise
+            noise[3:] += 0.0
+            self._noise[i, 0] = noise
+            if nb > 8:
+                bias += z[8:11] * self._walk[i] + 0.0  # b[k+1] = b[k] + σ_w √dt N(0, 1)
+        return z[nb:]
+
+    def _draw_block(self, i: int) -> None:
+        """Draw the noise of chair ``i``'s next ``NOISE_BLOCK`` samples (see the module doc):
+        white noise ``σ·z``, gyro ``σ·z + b[k]``, ``b[k+1] = b[k] + (σ_w √dt · z + 0.0)``."""
+        rng = self._rng(i)
         self._row[i] = 0
         bias = self._bias[i]
         bias[0] = bias[NOISE_BLOCK]
-        if not self._draws[i]:
+        nb = self._n_base[i]
+        if not nb:
             bias[1:] = bias[0]
-            self._noise[i, :, :3] = bias[0]
             return
-        walk = self._walk[i] > 0.0
-        n_burst = self._faults[i].n_burst
-        z = rng.standard_normal((NOISE_BLOCK, 8 + 3 * walk + n_burst))
+        z = rng.standard_normal((NOISE_BLOCK, nb))
         noise = z[:, :8] * self._scale[i]
-        if walk:
-            bias[1:] = z[:, 8:11] * self._walk[i]
+        if nb > 8:
+            inc = z[:, 8:11] * self._walk[i]
+            inc += 0.0
+            bias[1:] = inc
             np.cumsum(bias, axis=0, out=bias)  # sequential: b[k+1] = b[k] + inc[k]
         else:
             bias[1:] = bias[0]
         noise[:, :3] += bias[:NOISE_BLOCK]
+        noise[:, 3:] += 0.0
         self._noise[i] = noise
-        self._burst[i] = z[:, 8 + 3 * walk:] if n_burst else None
 
 
 class SensorSuite:

@@ -28,13 +28,16 @@ _ENTRY_POINTS = {
 def register_tasks() -> tuple[str, ...]:
     """Register every task id with Gymnasium (idempotent); returns the ids.
 
-    Each id gets ``max_episode_steps`` from its spec (``TaskSpec.episode_s`` at 1 kHz).
+    Each id gets ``max_episode_steps`` from its spec (``TaskSpec.episode_s`` at 1 kHz) and a
+    ``vector_entry_point`` (``gym.make_vec(id, num_envs=N, vectorization_mode=
+    "vector_entry_point")``: a native vector env of N chairs).
     """
     for env_id in TASK_IDS:
         if env_id not in registry:
             register(
                 id=env_id,
                 entry_point=f"wheelchair_env.tasks.envs:{_ENTRY_POINTS[env_id]}",
+                vector_entry_point=f"wheelchair_env.tasks.envs:{_ENTRY_POINTS[env_id]}Vector",
                 max_episode_steps=TASKS[env_id].max_episode_steps,
             )
     return TASK_IDS

@@ -12,6 +12,7 @@ import math
 from wheelchair_env.push import NoPush, PushStrokes
 from wheelchair_env.tasks.specs import CONTROL_HZ, TaskSpec, get_task
 from wheelchair_env.tasks.task_env import WheelchairTaskEnv
+from wheelchair_env.vector_env import WheelchairTaskVectorEnv
 
 _SPACES = """
     ## Action Space
@@ -177,6 +178,60 @@ CourseEnv.__doc__ = _task_doc(get_task("WheelchairCourse-v0"), """
     3 m of 2° cross slope, then flat to the finish at 12.5 m. Every problem of the paper in one
     run: climb without roll-back, no tipping at the step, no overspeed, a straight heading.
 """)
+
+class TipOverEnvVector(WheelchairTaskVectorEnv):
+    """``WheelchairTipOver-v0`` as a native vector env of N chairs (its
+    ``vector_entry_point``); see
+    :class:`~wheelchair_env.vector_env.WheelchairTaskVectorEnv`."""
+
+    def __init__(self, num_envs: int = 1, **kwargs) -> None:
+        super().__init__(get_task("WheelchairTipOver-v0"), num_envs, **kwargs)
+
+
+class HillClimbEnvVector(WheelchairTaskVectorEnv):
+    """``WheelchairHillClimb-v0`` as a native vector env of N chairs (its
+    ``vector_entry_point``); see
+    :class:`~wheelchair_env.vector_env.WheelchairTaskVectorEnv`."""
+
+    def __init__(self, num_envs: int = 1, **kwargs) -> None:
+        super().__init__(get_task("WheelchairHillClimb-v0"), num_envs, **kwargs)
+
+
+class HoldOnHillEnvVector(WheelchairTaskVectorEnv):
+    """``WheelchairHoldOnHill-v0`` as a native vector env of N chairs (its
+    ``vector_entry_point``); see
+    :class:`~wheelchair_env.vector_env.WheelchairTaskVectorEnv`."""
+
+    def __init__(self, num_envs: int = 1, **kwargs) -> None:
+        super().__init__(get_task("WheelchairHoldOnHill-v0"), num_envs, **kwargs)
+
+
+class DescentEnvVector(WheelchairTaskVectorEnv):
+    """``WheelchairDescent-v0`` as a native vector env of N chairs (its
+    ``vector_entry_point``); see
+    :class:`~wheelchair_env.vector_env.WheelchairTaskVectorEnv`."""
+
+    def __init__(self, num_envs: int = 1, **kwargs) -> None:
+        super().__init__(get_task("WheelchairDescent-v0"), num_envs, **kwargs)
+
+
+class CrossSlopeEnvVector(WheelchairTaskVectorEnv):
+    """``WheelchairCrossSlope-v0`` as a native vector env of N chairs (its
+    ``vector_entry_point``); see
+    :class:`~wheelchair_env.vector_env.WheelchairTaskVectorEnv`."""
+
+    def __init__(self, num_envs: int = 1, **kwargs) -> None:
+        super().__init__(get_task("WheelchairCrossSlope-v0"), num_envs, **kwargs)
+
+
+class CourseEnvVector(WheelchairTaskVectorEnv):
+    """``WheelchairCourse-v0`` as a native vector env of N chairs (its
+    ``vector_entry_point``); see
+    :class:`~wheelchair_env.vector_env.WheelchairTaskVectorEnv`."""
+
+    def __init__(self, num_envs: int = 1, **kwargs) -> None:
+        super().__init__(get_task("WheelchairCourse-v0"), num_envs, **kwargs)
+
 
 TASK_CLASSES: dict[str, type[WheelchairTaskEnv]] = {
     "WheelchairTipOver-v0": TipOverEnv,

@@ -2,8 +2,9 @@
 
 A task's reward is the sum of its terms; each term is reported in ``info`` as
 ``reward_<name>`` (Gymnasium MuJoCo v5 practice), so ``reward == sum(info["reward_*"])``.
-Every term reads one :class:`StepView` (SI units, signs as SPEC §2) and is stateless: the
-episode state it needs (distance, heading at the start) lives in
+Every term reads one :class:`StepView` of N chairs ((N,) arrays, SI units, signs as SPEC §2;
+numbers work as a batch of one) and is stateless and elementwise: the episode state it needs
+(distance, heading at the start) lives in
 :class:`~wheelchair_env.tasks.episode_stats.EpisodeStats`.
 """
 
@@ -13,29 +14,32 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import ClassVar
 
+import numpy as np
+
 from wheelchair_env.errors import check_range
 
 
 @dataclass(frozen=True)
 class StepView:
-    """What the reward terms see of one control step.
+    """What the reward terms see of one control step of N chairs.
 
     Attributes:
-        delta_distance_m: distance travelled along the path in this step, m, + forward.
-        speed_m_s: forward speed, m/s, + forward.
-        rider_power_w: positive power of the rider's hand-rim torque, W.
-        motor_fraction: (left, right) applied motor torque over the peak torque, in [−1, 1].
-        heading_drift_rad: heading minus the heading at the start, rad, + left.
-        tipped: the chair tipped on this step.
+        delta_distance_m: (N,) distance travelled along the path in this step, m, + forward.
+        speed_m_s: (N,) forward speed, m/s, + forward.
+        rider_power_w: (N,) positive power of the rider's hand-rim torque, W.
+        motor_fraction: (N, 2) (left, right) applied motor torque over the peak torque, in
+            [−1, 1] (a pair for one chair).
+        heading_drift_rad: (N,) heading minus the heading at the start, rad, + left.
+        tipped: (N,) bool, the chair tipped on this step.
         dt: control period, s.
     """
 
-    delta_distance_m: float
-    speed_m_s: float
-    rider_power_w: float
-    motor_fraction: tuple[float, float]
-    heading_drift_rad: float
-    tipped: bool
+    delta_distance_m: np.ndarray | float
+    speed_m_s: np.ndarray | float
+    rider_power_w: np.ndarray | float
+    motor_fraction: np.ndarray | tuple[float, float]
+    heading_drift_rad: np.ndarray | float
+    tipped: np.ndarray | bool
     dt: float
 
 
@@ -45,8 +49,8 @@ class RewardTerm(ABC):
     name: ClassVar[str]
 
     @abstractmethod
-    def __call__(self, step: StepView) -> float:
-        """This term's reward for one step (dimensionless)."""
+    def __call__(self, step: StepView) -> np.ndarray:
+        """This term's reward for one step of each chair, (N,) (dimensionless)."""
 
 
 def _weight(term: str, value: float) -> None:
@@ -67,7 +71,7 @@ class Progress(RewardTerm):
     def __post_init__(self) -> None:
         _weight(self.name, self.weight)
 
-    def __call__(self, step: StepView) -> float:
+    def __call__(self, step: StepView) -> np.ndarray:
         return self.weight * step.delta_distance_m
 
 
@@ -87,7 +91,7 @@ class RiderEffort(RewardTerm):
     def __post_init__(self) -> None:
         _weight(self.name, self.weight)
 
-    def __call__(self, step: StepView) -> float:
+    def __call__(self, step: StepView) -> np.ndarray:
         return -self.weight * step.rider_power_w * step.dt
 
 
@@ -107,8 +111,8 @@ class Tip(RewardTerm):
     def __post_init__(self) -> None:
         check_range("tip.penalty", self.penalty, 0.0, 1e6)
 
-    def __call__(self, step: StepView) -> float:
-        return -self.penalty if step.tipped else 0.0
+    def __call__(self, step: StepView) -> np.ndarray:
+        return np.where(step.tipped, -self.penalty, 0.0)
 
 
 @dataclass(frozen=True)
@@ -126,8 +130,8 @@ class Rollback(RewardTerm):
     def __post_init__(self) -> None:
         _weight(self.name, self.weight)
 
-    def __call__(self, step: StepView) -> float:
-        return -self.weight * max(0.0, -step.delta_distance_m)
+    def __call__(self, step: StepView) -> np.ndarray:
+        return -self.weight * np.maximum(0.0, -np.asarray(step.delta_distance_m))
 
 
 @dataclass(frozen=True)
@@ -144,8 +148,8 @@ class Creep(RewardTerm):
     def __post_init__(self) -> None:
         _weight(self.name, self.weight)
 
-    def __call__(self, step: StepView) -> float:
-        return -self.weight * abs(step.delta_distance_m)
+    def __call__(self, step: StepView) -> np.ndarray:
+        return -self.weight * np.abs(step.delta_distance_m)
 
 
 @dataclass(frozen=True)
@@ -164,9 +168,9 @@ class MotorEffort(RewardTerm):
     def __post_init__(self) -> None:
         _weight(self.name, self.weight)
 
-    def __call__(self, step: StepView) -> float:
-        u0, u1 = step.motor_fraction
-        return -self.weight * 0.5 * (u0 * u0 + u1 * u1) * step.dt
+    def __call__(self, step: StepView) -> np.ndarray:
+        u = np.asarray(step.motor_fraction)
+        return -self.weight * 0.5 * (u[..., 0] * u[..., 0] + u[..., 1] * u[..., 1]) * step.dt
 
 
 @dataclass(frozen=True)
@@ -189,8 +193,9 @@ class Overspeed(RewardTerm):
         check_range("overspeed.safe_speed_m_s", self.safe_speed_m_s, 0.0, 10.0, "m/s",
                     low_inclusive=False)
 
-    def __call__(self, step: StepView) -> float:
-        return -self.weight * max(0.0, abs(step.speed_m_s) - self.safe_speed_m_s) * step.dt
+    def __call__(self, step: StepView) -> np.ndarray:
+        return (-self.weight * np.maximum(0.0, np.abs(step.speed_m_s) - self.safe_speed_m_s)
+                * step.dt)
 
 
 @dataclass(frozen=True)
@@ -208,5 +213,5 @@ class Heading(RewardTerm):
     def __post_init__(self) -> None:
         _weight(self.name, self.weight)
 
-    def __call__(self, step: StepView) -> float:
-        return -self.weight * abs(step.heading_drift_rad) * step.dt
+    def __call__(self, step: StepView) -> np.ndarray:
+        return -self.weight * np.abs(step.heading_drift_rad) * step.dt
