@@ -229,6 +229,7 @@ class ChairBatch:
         self._rngs: list[np.random.Generator | None] = [None] * n
         # gathered state after the last step, per chair
         self._sensordata = np.zeros((n, first.model.nsensordata))
+        self._warnings = np.zeros((n, len(_WARNINGS)), dtype=np.int32)
         self._xmat = np.zeros((n, 9))
         self._xpos = np.zeros((n, 3))
         self._root_vel = np.zeros((n, 3))
@@ -334,11 +335,17 @@ class ChairBatch:
     def _bind_views(self) -> None:
         """Live views into each chair's ``MjData`` (rebound after unpickling)."""
         self._warning_numbers = [ph.data.warning.number for ph in self.physics]
+        f, v = self._frame_id, self._root_dof
+        # per chair: model, data, and the views step writes and gathers
+        self._views = [(ph.model, ph.data, ph.data.ctrl[:4], ph.data.sensordata,
+                        ph.data.xmat[f], ph.data.xpos[f], ph.data.qvel[v:v + 3], numbers)
+                       for ph, numbers in zip(self.physics, self._warning_numbers, strict=True)]
         self._reads_obs = [not isinstance(p, NoPush | PushStrokes) for p in self.push_models]
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
         del state["_warning_numbers"]  # views into the MjData, which unpickles as a copy
+        del state["_views"]
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
@@ -434,6 +441,8 @@ class ChairBatch:
         readings = self._readings
         for j, i in enumerate(idx.tolist()):
             model = self.push_models[i]
+            if type(model) is NoPush:
+                continue
             if self._reads_obs[i]:
                 row = readings[i]
                 measured = {name: row[s] for name, s in CHANNEL_SLICES.items()}
@@ -448,14 +457,17 @@ class ChairBatch:
         push = np.clip(push, -lim, lim)
         ctrl = np.concatenate((a, push), axis=1)
         sub = self.n_substeps - 1
-        half = 0.5 * self.control_dt
-        errors: dict[int, str] = {}
         self._steps[idx] += 1
         t1 = self._steps[idx] / self.control_hz  # exact; d.time carries k additions' rounding
+        clock = np.empty(len(idx))  # MuJoCo's clock after the step
+        ctrl_rows = ctrl.tolist()
+        times = t1.tolist()
+        views = self._views
+        sd, xmat, xpos, vel, warn = (self._sensordata, self._xmat, self._xpos, self._root_vel,
+                                     self._warnings)
         for j, i in enumerate(idx.tolist()):
-            ph = self.physics[i]
-            m, d = ph.model, ph.data
-            d.ctrl[:4] = ctrl[j]
+            m, d, c, d_sd, d_xmat, d_xpos, d_vel, d_warn = views[i]
+            c[:] = ctrl_rows[j]
             # mj_step split so that what is read is the state *after* the step: mj_step2
             # finishes the step begun by the last mj_step1 (acceleration with this ctrl, then
             # the integration), mj_step1 computes positions, velocities and their sensors at
@@ -464,11 +476,20 @@ class ChairBatch:
             if sub:
                 mujoco.mj_step(m, d, sub)
             mujoco.mj_step1(m, d)
-            if self._warning_numbers[i].any() or d.time < t0[j] + half:
-                errors[i] = self._warning_name(i)
-            else:
-                d.time = t1[j]
-            self._gather(i, d)
+            clock[j] = d.time
+            d.time = times[j]
+            sd[i] = d_sd
+            xmat[i] = d_xmat
+            xpos[i] = d_xpos
+            vel[i] = d_vel
+            warn[i] = d_warn
+        # a MuJoCo warning, or MuJoCo's reset of a bad state (its clock back at 0)
+        failed = warn[idx].any(axis=1) | (clock < t0 + 0.5 * self.control_dt)
+        errors: dict[int, str] = {}
+        for j in np.flatnonzero(failed).tolist():
+            i = int(idx[j])
+            errors[i] = self._warning_name(i)
+            self.physics[i].data.time = clock[j]  # MuJoCo's, as it reset it
         obs, info = self._outputs(idx, a, push, np.ones(len(idx), dtype=bool), errors)
         reward = np.zeros(n)
         terminated = np.zeros(n, dtype=bool)
