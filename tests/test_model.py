@@ -46,6 +46,9 @@ def _all_names() -> list[tuple[mujoco.mjtObj, str]]:
     pairs += [(obj.mjOBJ_SENSOR, n) for n in (names.GYRO_SENSOR, names.ACCELEROMETER_SENSOR,
                                               *names.ENCODER_SENSORS, *names.WHEEL_SPEED_SENSORS,
                                               names.FRAME_ORIENTATION_SENSOR,
+                                              *names.FRAME_AXIS_SENSORS,
+                                              names.FRAME_POSITION_SENSOR,
+                                              names.FRAME_VELOCITY_SENSOR,
                                               *names.CASTER_CONTACT_SENSORS,
                                               *names.FALL_CONTACT_SENSORS)]
     pairs += [(obj.mjOBJ_SITE, names.IMU_SITE), (obj.mjOBJ_CAMERA, names.TRACKING_CAMERA)]

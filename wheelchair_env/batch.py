@@ -3,10 +3,11 @@
 Every chair is its own :class:`~wheelchair_env.physics.ChairPhysics` (its own ``MjModel`` and
 ``MjData``: terrain, chair, rider and sensors may differ from chair to chair); the control
 rate and the reward weights are shared. The per-chair Python loop holds only the MuJoCo calls
-and one gather of ``sensordata``, the frame's ``xmat`` and ``xpos`` and the root ``qvel`` into
-preallocated (N, ·) arrays; the sensor model, the ground truth, the tip and region tests and
-the reward are numpy over the batch axis, elementwise, so chair i's numbers never depend on N
-or on its neighbours. Signs and units: SPEC §2.
+and one copy of ``sensordata`` (the model's sensors include the frame's axes, position and
+velocity: everything the step reads) into a preallocated (N, ·) array; the riders with push
+strokes, the sensor model, the ground truth, the tip and region tests and the reward are numpy
+over the batch axis, elementwise, so chair i's numbers never depend on N or on its neighbours.
+Signs and units: SPEC §2.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import numpy as np
 from wheelchair_env import names
 from wheelchair_env.chair_config import ChairConfig, RiderConfig, make_chair_config, rider_config
 from wheelchair_env.errors import ConfigError, check_number, check_range
-from wheelchair_env.phase_plane import classify_region
+from wheelchair_env.phase_plane import REGIONS, region_code
 from wheelchair_env.physics import (
     MAX_PHYSICS_TIMESTEP_S,
     ChairPhysics,
@@ -31,7 +32,14 @@ from wheelchair_env.physics import (
     any_touching,
     frame_angles,
 )
-from wheelchair_env.push import NoPush, PushModel, PushStrokes, make_push
+from wheelchair_env.push import (
+    NoPush,
+    PushModel,
+    PushStrokes,
+    StrokeArrays,
+    make_push,
+    stroke_torques,
+)
 from wheelchair_env.reward import RewardConfig
 from wheelchair_env.sensors import CHANNEL_SLICES, SensorBatch, SensorConfig, make_sensor_config
 from wheelchair_env.terrain import Terrain, make_terrain
@@ -49,6 +57,11 @@ MAX_INITIAL_SPEED_M_S = 3.0
 """Largest rolling-start speed, m/s: above a running pace, beyond any manual chair in use."""
 
 _WARNINGS = tuple(mujoco.mjtWarning(i).name for i in range(int(mujoco.mjtWarning.mjNWARNING)))
+
+_REGION_NAMES = np.array(REGIONS)  # indexed by region_code
+
+_SILENT = PushStrokes(peak_torque_nm=0.0)
+"""The stroke parameters of a chair without push strokes: no torque."""
 
 INFO_KEYS: tuple[str, ...] = (
     "time_s", "pitch_rad", "pitch_rate_rad_s", "phi_rad", "region", "roll_rad", "heading_rad",
@@ -210,12 +223,19 @@ class ChairBatch:
         for ph in self.physics[1:]:
             if (ph.model.nsensordata != first.model.nsensordata or ph.gyro != first.gyro
                     or ph.encoder != first.encoder or ph.accel != first.accel
-                    or ph.fall_contact != first.fall_contact):
+                    or ph.fall_contact != first.fall_contact or ph.frame_axes != first.frame_axes
+                    or ph.frame_position != first.frame_position
+                    or ph.frame_velocity != first.frame_velocity):
                 raise ConfigError("chairs", "models with different sensor layouts",
                                   "chairs whose models have the same sensors")
-        self._frame_id = first.frame_id
-        self._root_dof = first.root_dof
         self._gyro_y = first.gyro.start + 1
+        self._axes = first.frame_axes
+        self._position = first.frame_position
+        self._velocity = first.frame_velocity
+        # the frame's y axis (the axle) permuted for the cross product y × normal
+        y = first.frame_axes.start + 3
+        self._axle_yzx = [y + 1, y + 2, y]
+        self._axle_zxy = [y + 2, y, y + 1]
         self._wheel_speed_ids = list(range(first.wheel_speed.start, first.wheel_speed.stop))
         self._caster_ids = list(first.caster_contact)
         self._fall_ids = list(first.fall_contact)
@@ -224,20 +244,19 @@ class ChairBatch:
                            *range(first.accel.start, first.accel.stop)]
         self.action_low, self.action_high = (
             first.model.actuator_ctrlrange[first.motor_ids].T.copy())
+        self._strokes = StrokeArrays([_SILENT] * n)  # rows of chairs without strokes: 0
         self._all = np.arange(n)
         self._steps = np.zeros(n, dtype=np.int64)  # control steps since each chair's reset
         self._rngs: list[np.random.Generator | None] = [None] * n
         # gathered state after the last step, per chair
         self._sensordata = np.zeros((n, first.model.nsensordata))
         self._warnings = np.zeros((n, len(_WARNINGS)), dtype=np.int32)
-        self._xmat = np.zeros((n, 9))
-        self._xpos = np.zeros((n, 3))
-        self._root_vel = np.zeros((n, 3))
         # per chair: the chair's constants, and the terrain piece under its axle
         self._theta_tip = np.zeros(n)
         self._k = np.zeros(n)
-        self._peak = np.zeros(n)
+        self._peak = np.zeros((n, 1))
         self._push_limit = np.array([[ph.push_limit_nm] for ph in self.physics])
+        self._push_low = -self._push_limit
         for i in range(n):
             self._use_summary(i)
         self._piece_x0 = np.full(n, np.nan)  # nothing is inside: the first step looks it up
@@ -246,7 +265,8 @@ class ChairBatch:
         self._piece_x_ref = np.zeros(n)
         self._piece_cos = np.ones(n)
         self._piece_slope = np.zeros(n)
-        self._piece_normal = np.zeros((n, 3))
+        self._normal_zxy = np.zeros((n, 3))  # the surface normal, permuted for y × normal
+        self._normal_yzx = np.zeros((n, 3))
         self._off_terrain = np.zeros(n, dtype=bool)
         self._distance = np.zeros(n)  # distance along the path at the last step, m
         self._readings = np.zeros((n, 10))
@@ -273,7 +293,7 @@ class ChairBatch:
     @property
     def peak_motor_torque_nm(self) -> np.ndarray:
         """(N,) each chair's peak hub-motor torque, N·m (a copy)."""
-        return self._peak.copy()
+        return self._peak[:, 0].copy()
 
     @property
     def steps(self) -> np.ndarray:
@@ -298,9 +318,8 @@ class ChairBatch:
         Raises:
             ConfigError: an unknown name or type; nothing is changed.
         """
-        model = make_push(push)
-        self.push_models[i] = model
-        self._reads_obs[i] = not isinstance(model, NoPush | PushStrokes)
+        self.push_models[i] = make_push(push)
+        self._use_push(i)
 
     def set_rider(self, i: int, rider: RiderConfig | Mapping[str, float]) -> None:
         """Change chair ``i``'s rider (mass, CoM, inertia) in place, without a recompile, as
@@ -332,15 +351,28 @@ class ChairBatch:
         self._k[i] = summary.k_rad_s
         self._peak[i] = summary.peak_motor_torque_nm
 
+    def _use_push(self, i: int) -> None:
+        """Sort chair ``i``'s rider: push strokes (evaluated for the batch at once), no push,
+        or another model (called alone, with the readings when it may use them)."""
+        model = self.push_models[i]
+        strokes = type(model) is PushStrokes
+        self._strokes.put(i, model if strokes else _SILENT)
+        others = [j for j in self._other_push if j != i]
+        if not strokes and type(model) is not NoPush:
+            others = sorted([*others, i])
+        self._other_push = others
+        self._reads_obs[i] = not isinstance(model, NoPush | PushStrokes)
+
     def _bind_views(self) -> None:
         """Live views into each chair's ``MjData`` (rebound after unpickling)."""
         self._warning_numbers = [ph.data.warning.number for ph in self.physics]
-        f, v = self._frame_id, self._root_dof
         # per chair: model, data, and the views step writes and gathers
-        self._views = [(ph.model, ph.data, ph.data.ctrl[:4], ph.data.sensordata,
-                        ph.data.xmat[f], ph.data.xpos[f], ph.data.qvel[v:v + 3], numbers)
-                       for ph, numbers in zip(self.physics, self._warning_numbers, strict=True)]
-        self._reads_obs = [not isinstance(p, NoPush | PushStrokes) for p in self.push_models]
+        self._views = [(ph.model, ph.data, ph.data.ctrl[:4], ph.data.sensordata)
+                       for ph in self.physics]
+        self._reads_obs = [False] * self.n
+        self._other_push: list[int] = []
+        for i in range(self.n):
+            self._use_push(i)
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
@@ -398,12 +430,12 @@ class ChairBatch:
             self._gather(i, ph.data)
         self._piece_x0[idx] = np.nan  # looked up anew
         self._off_terrain[idx] = False
-        x = self._xpos[idx, 0]
-        self._locate(idx, x)
+        x = self._sensordata[idx, self._position.start]
+        self._locate(idx, idx, x)
         self._distance[idx] = self._piece_s_ref[idx] + (x - self._piece_x_ref[idx]) / \
             self._piece_cos[idx]
         zero = np.zeros((len(idx), 2))
-        obs, info = self._outputs(idx, zero, zero, np.zeros(len(idx), dtype=bool), {})
+        obs, info = self._outputs(idx, zero, zero, False, {})
         for j, i in enumerate(idx.tolist()):
             if starts[j] == (0.0, 0.0):
                 self.physics[i].set_parking_brake(False)
@@ -432,41 +464,29 @@ class ChairBatch:
         if a.shape != (n, 2):
             raise ValueError(f"action must have shape ({n}, 2), got {a.shape}")
         idx = self._all if active is None else np.flatnonzero(active)
-        a = a[idx]
+        every = len(idx) == n
+        if not every:
+            a = a[idx]
         if not np.isfinite(a).all():
             raise ValueError(f"action must be finite, got {a.tolist()}")
-        a = np.clip(a, self.action_low, self.action_high)
-        t0 = self._steps[idx] / self.control_hz
-        push = np.zeros((len(idx), 2))
-        readings = self._readings
-        for j, i in enumerate(idx.tolist()):
-            model = self.push_models[i]
-            if type(model) is NoPush:
-                continue
-            if self._reads_obs[i]:
-                row = readings[i]
-                measured = {name: row[s] for name, s in CHANNEL_SLICES.items()}
-            else:
-                measured = {}
-            push[j] = model.torques(float(t0[j]), measured)
-        if not np.isfinite(push).all():
-            j = int(np.flatnonzero(~np.isfinite(push).all(axis=1))[0])
-            raise ValueError(f"push model {self.push_models[int(idx[j])]!r} gave torques "
-                             f"{push[j].tolist()} at t = {t0[j]} s; they must be finite")
-        lim = self._push_limit[idx]
-        push = np.clip(push, -lim, lim)
-        ctrl = np.concatenate((a, push), axis=1)
-        sub = self.n_substeps - 1
+        a = np.minimum(np.maximum(a, self.action_low), self.action_high)
+        t0 = self._steps / self.control_hz  # (N,) each chair's clock, s
+        push = stroke_torques(self._strokes, t0)  # (N, 2), N·m; 0 for chairs without strokes
+        if self._other_push:
+            self._other_torques(push, t0, None if every else active)
+        push = np.minimum(np.maximum(push, self._push_low), self._push_limit)
+        if not every:
+            push, t0 = push[idx], t0[idx]
+        ctrl_rows = np.concatenate((a, push), axis=1).tolist()
         self._steps[idx] += 1
-        t1 = self._steps[idx] / self.control_hz  # exact; d.time carries k additions' rounding
-        clock = np.empty(len(idx))  # MuJoCo's clock after the step
-        ctrl_rows = ctrl.tolist()
-        times = t1.tolist()
-        views = self._views
-        sd, xmat, xpos, vel, warn = (self._sensordata, self._xmat, self._xpos, self._root_vel,
-                                     self._warnings)
+        t1 = self._steps / self.control_hz  # exact; d.time carries k additions' rounding
+        times = (t1 if every else t1[idx]).tolist()
+        half = 0.5 * self.control_dt
+        reset_by_mujoco: dict[int, float] = {}  # chair: MuJoCo's clock, back near 0
+        sub = self.n_substeps - 1
+        views, sd = self._views, self._sensordata
         for j, i in enumerate(idx.tolist()):
-            m, d, c, d_sd, d_xmat, d_xpos, d_vel, d_warn = views[i]
+            m, d, c, d_sd = views[i]
             c[:] = ctrl_rows[j]
             # mj_step split so that what is read is the state *after* the step: mj_step2
             # finishes the step begun by the last mj_step1 (acceleration with this ctrl, then
@@ -476,50 +496,80 @@ class ChairBatch:
             if sub:
                 mujoco.mj_step(m, d, sub)
             mujoco.mj_step1(m, d)
-            clock[j] = d.time
+            if d.time < times[j] - half:
+                reset_by_mujoco[i] = d.time
             d.time = times[j]
             sd[i] = d_sd
-            xmat[i] = d_xmat
-            xpos[i] = d_xpos
-            vel[i] = d_vel
-            warn[i] = d_warn
-        # a MuJoCo warning, or MuJoCo's reset of a bad state (its clock back at 0)
-        failed = warn[idx].any(axis=1) | (clock < t0 + 0.5 * self.control_dt)
+        # the chairs that failed: a MuJoCo warning (the counters of the stepped chairs,
+        # gathered and tested at once), or MuJoCo's reset of a bad state
+        numbers = self._warning_numbers
+        if every:
+            warn = np.concatenate(numbers, out=self._warnings.reshape(-1))
+        else:
+            warn = np.array([numbers[i] for i in idx.tolist()], dtype=np.int32)
         errors: dict[int, str] = {}
-        for j in np.flatnonzero(failed).tolist():
-            i = int(idx[j])
-            errors[i] = self._warning_name(i)
-            self.physics[i].data.time = clock[j]  # MuJoCo's, as it reset it
-        obs, info = self._outputs(idx, a, push, np.ones(len(idx), dtype=bool), errors)
-        reward = np.zeros(n)
-        terminated = np.zeros(n, dtype=bool)
-        truncated = np.zeros(n, dtype=bool)
-        r = info["reward_progress"][idx] + info["reward_rider_effort"][idx] + \
-            info["reward_tip"][idx]
-        reward[idx] = r
-        terminated[idx] = info["tipped"][idx] | (info["physics_error"][idx] != "")
-        truncated[idx] = info["off_terrain"][idx]
+        if warn.any() or reset_by_mujoco:
+            failed = np.flatnonzero(warn.reshape(len(idx), len(_WARNINGS)).any(axis=1))
+            for i in sorted({*idx[failed].tolist(), *reset_by_mujoco}):
+                errors[i] = self._warning_name(i)
+                if i in reset_by_mujoco:
+                    self.physics[i].data.time = reset_by_mujoco[i]  # MuJoCo's, as it reset it
+        obs, info = self._outputs(idx, a, push, True, errors)
+        if every:
+            reward = info["reward_progress"] + info["reward_rider_effort"] + info["reward_tip"]
+            terminated = info["tipped"] | (info["physics_error"] != "") if errors else \
+                info["tipped"].copy()
+            truncated = info["off_terrain"].copy()
+        else:
+            reward = np.zeros(n)
+            terminated = np.zeros(n, dtype=bool)
+            truncated = np.zeros(n, dtype=bool)
+            reward[idx] = (info["reward_progress"][idx] + info["reward_rider_effort"][idx]
+                           + info["reward_tip"][idx])
+            terminated[idx] = info["tipped"][idx] | (info["physics_error"][idx] != "")
+            truncated[idx] = info["off_terrain"][idx]
         return obs, reward, terminated, truncated, info
 
+    def _other_torques(self, push: np.ndarray, t: np.ndarray, active: np.ndarray | None
+                       ) -> None:
+        """Write into ``push`` (N, 2) the torques of the active chairs whose rider is neither
+        push strokes nor no push, one call each, at their clocks ``t`` (N,) s.
+
+        Raises:
+            ValueError: a torque that is not finite.
+        """
+        readings = self._readings
+        for i in self._other_push:
+            if active is not None and not active[i]:
+                continue
+            model = self.push_models[i]
+            if self._reads_obs[i]:
+                row = readings[i]
+                measured = {name: row[s] for name, s in CHANNEL_SLICES.items()}
+            else:
+                measured = {}
+            push[i] = model.torques(float(t[i]), measured)
+            if not np.isfinite(push[i]).all():
+                raise ValueError(f"push model {model!r} gave torques {push[i].tolist()} at "
+                                 f"t = {t[i]} s; they must be finite")
+
     def _gather(self, i: int, d: mujoco.MjData) -> None:
-        """Copy chair ``i``'s sensordata, frame pose and root velocity into the batch arrays."""
-        f = self._frame_id
+        """Copy chair ``i``'s sensordata into the batch array."""
         self._sensordata[i] = d.sensordata
-        self._xmat[i] = d.xmat[f]
-        self._xpos[i] = d.xpos[f]
-        v = self._root_dof
-        self._root_vel[i] = d.qvel[v:v + 3]
 
     def _warning_name(self, i: int) -> str:
         numbers = self._warning_numbers[i]
         found = [_WARNINGS[k] for k in range(len(numbers)) if numbers[k] > 0]
         return ", ".join(found) if found else "simulation reset by MuJoCo (bad state)"
 
-    def _locate(self, idx: np.ndarray, x: np.ndarray) -> None:
-        """Look up the terrain piece under the axle of the chairs ``idx`` whose cached piece
-        does not hold ``x``; past either end of the built surface the end piece (its geometry
-        extended: distance stays finite) with the chair's off-terrain flag set."""
-        inside = (self._piece_x0[idx] <= x) & (x < self._piece_x1[idx])
+    def _locate(self, idx: np.ndarray, sel: slice | np.ndarray, x: np.ndarray) -> None:
+        """Look up the terrain piece under the axle of the chairs ``idx`` (rows ``sel`` of the
+        batch arrays) whose cached piece does not hold ``x``; past either end of the built
+        surface the end piece (its geometry extended: distance stays finite) with the chair's
+        off-terrain flag set."""
+        inside = (self._piece_x0[sel] <= x) & (x < self._piece_x1[sel])
+        if inside.all():
+            return
         for j in np.flatnonzero(~inside).tolist():
             i = int(idx[j])
             xi = float(x[j])
@@ -535,46 +585,55 @@ class ChairBatch:
             self._piece_x_ref[i] = piece.x_ref
             self._piece_cos[i] = math.cos(piece.slope)
             self._piece_slope[i] = piece.slope
-            self._piece_normal[i] = rotation(piece.slope, piece.cross)[:, 2]
+            normal = rotation(piece.slope, piece.cross)[:, 2]
+            self._normal_zxy[i] = normal[[2, 0, 1]]
+            self._normal_yzx[i] = normal[[1, 2, 0]]
 
     def _outputs(self, idx: np.ndarray, action: np.ndarray, push: np.ndarray,
-                 stepped: np.ndarray, errors: Mapping[int, str]
+                 stepped: bool, errors: Mapping[int, str]
                  ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
         """Observation and info of the chairs ``idx`` from their gathered state, the applied
-        ``action`` (n, 2) and ``push`` (n, 2) N·m; ``stepped`` (n,) False at a reset (no tip
+        ``action`` (n, 2) and ``push`` (n, 2) N·m; ``stepped`` False at a reset (no tip
         test), ``errors`` the MuJoCo warnings by chair. Merged into the batch's last outputs."""
-        every = len(idx) == self.n
+        n = len(idx)
+        every = n == self.n
         sel = slice(None) if every else idx
         s = self._sensordata[sel]
-        r = self._xmat[sel]
-        error = np.zeros(len(idx), dtype=bool)
-        error_names = np.full(len(idx), "", dtype=object)
-        for j, i in enumerate(idx.tolist()):
-            if i in errors:
+        error_names = np.full(n, "", dtype=object)
+        if errors:
+            error = np.zeros(n, dtype=bool)
+            for i, name in errors.items():
+                j = i if every else int(np.searchsorted(idx, i))
                 error[j] = True
-                error_names[j] = errors[i]
+                error_names[j] = name
         rate = -s[:, self._gyro_y]
-        pitch, roll, heading = frame_angles(r)
+        pitch, roll, heading = frame_angles(s[:, self._axes])
         phi = pitch - self._theta_tip[sel]
-        tipped = stepped & ~error & ((phi > TIP_MARGIN_RAD) | any_touching(s, self._fall_ids))
-        pos = self._xpos[sel]
+        if stepped:
+            tipped = (phi > TIP_MARGIN_RAD) | any_touching(s, self._fall_ids)
+            if errors:
+                tipped &= ~error
+        else:
+            tipped = np.zeros(n, dtype=bool)
+        pos = s[:, self._position]
         x = pos[:, 0]
-        self._locate(idx, x)
+        self._locate(idx, sel, x)
         distance = self._piece_s_ref[sel] + (x - self._piece_x_ref[sel]) / self._piece_cos[sel]
         off = self._off_terrain[sel]
         slope = np.where(off, np.nan, self._piece_slope[sel])
         # forward speed: the axle's velocity along the direction the wheels roll, in the
         # surface plane: axle axis (the frame's y axis) × surface normal, normalised
-        normal = self._piece_normal[sel]
-        f0 = r[:, 4] * normal[:, 2] - r[:, 7] * normal[:, 1]
-        f1 = r[:, 7] * normal[:, 0] - r[:, 1] * normal[:, 2]
-        f2 = r[:, 1] * normal[:, 1] - r[:, 4] * normal[:, 0]
-        v = self._root_vel[sel]
-        forward = (v[:, 0] * f0 + v[:, 1] * f1 + v[:, 2] * f2) / np.sqrt(
-            f0 * f0 + f1 * f1 + f2 * f2)
-        # MuJoCo reset a failed chair to qpos0: no progress from the failed state to that
-        progress = np.where(error, 0.0, distance - self._distance[sel])
-        self._distance[sel] = np.where(error, self._distance[sel], distance)
+        f = (s[:, self._axle_yzx] * self._normal_zxy[sel]
+             - s[:, self._axle_zxy] * self._normal_yzx[sel])
+        vf = s[:, self._velocity] * f
+        ff = f * f
+        forward = (vf[:, 0] + vf[:, 1] + vf[:, 2]) / np.sqrt(ff[:, 0] + ff[:, 1] + ff[:, 2])
+        progress = distance - self._distance[sel]
+        if errors:  # MuJoCo reset a failed chair to qpos0: no progress from there to that
+            progress[error] = 0.0
+            self._distance[sel] = np.where(error, self._distance[sel], distance)
+        else:
+            self._distance[sel] = distance
         rel = s[:, self._wheel_speed_ids]  # wheel speed relative to the frame, rad/s
         power = np.maximum(push * rel, 0.0)  # rider power per wheel, only positive work, W
         rider_power = power[:, 0] + power[:, 1]
@@ -587,7 +646,7 @@ class ChairBatch:
             "pitch_rad": pitch,
             "pitch_rate_rad_s": rate,
             "phi_rad": phi,
-            "region": classify_region(phi, rate, self._k[sel]),
+            "region": _REGION_NAMES[region_code(phi, rate, self._k[sel])],
             "roll_rad": roll,
             "heading_rad": heading,
             "wheel_speed_rad_s": rel - rate[:, None],  # ground-referenced wheel spin
@@ -597,7 +656,7 @@ class ChairBatch:
             "slope_rad": slope,
             "casters_on_ground": all_touching(s, self._caster_ids),
             "push_torque_nm": push,
-            "motor_torque_nm": self._peak[sel, None] * action,
+            "motor_torque_nm": self._peak[sel] * action,
             "rider_power_w": rider_power,
             "tipped": tipped,
             "reward_progress": rc.progress_weight * progress,
@@ -606,16 +665,15 @@ class ChairBatch:
             "physics_error": error_names,
             "off_terrain": off.copy(),
         }
-        if every or not self._info:
-            if not every:  # the first reset of some chairs: the others read zeros until theirs
+        if every:
+            self._readings = readings
+            self._info = new
+        else:
+            if not self._info:  # the first reset of some chairs: the others read zeros
                 self._readings = np.zeros((self.n, 10))
                 self._info = {k: np.zeros((self.n, *v.shape[1:]), dtype=v.dtype)
                               for k, v in new.items()}
                 self._info["physics_error"][:] = ""
-            else:
-                self._readings = readings
-                self._info = new
-        if not every:
             merged = self._readings.copy()
             merged[idx] = readings
             self._readings = merged

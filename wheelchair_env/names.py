@@ -43,6 +43,13 @@ ACCELEROMETER_SENSOR = "imu_accelerometer"
 ENCODER_SENSORS = ("left_wheel_encoder", "right_wheel_encoder")
 WHEEL_SPEED_SENSORS = ("left_wheel_speed", "right_wheel_speed")
 FRAME_ORIENTATION_SENSOR = "frame_orientation"
+FRAME_AXIS_SENSORS = ("frame_x_axis", "frame_y_axis", "frame_z_axis")
+"""The frame's x (forward), y (left) and z (up) axes in world coordinates, adjacent in
+``sensordata`` in this order: the columns of its rotation matrix."""
+FRAME_POSITION_SENSOR = "frame_position"
+"""World position of the frame's origin, the rear-axle centre, m."""
+FRAME_VELOCITY_SENSOR = "frame_linear_velocity"
+"""World linear velocity of the rear-axle centre, m/s."""
 CASTER_CONTACT_SENSORS = ("left_caster_contact", "right_caster_contact")
 FALL_CONTACT_SENSORS = (
     "push_handle_contact",

@@ -5,13 +5,14 @@ from __future__ import annotations
 import numpy as np
 
 REGIONS: tuple[str, str, str] = ("A", "B", "C")
+_NAMES = np.array(REGIONS)
 
 
-def classify_region(phi_rad, pitch_rate_rad_s, k_rad_s):
-    """Region of (φ, ωp) on the phase plane, SPEC §4: elementwise over arrays.
+def region_code(phi_rad, pitch_rate_rad_s, k_rad_s) -> np.ndarray:
+    """Index into :data:`REGIONS` of (φ, ωp) on the phase plane, SPEC §4, elementwise.
 
-    C (dangerous) above the stable separatrix ω = −k·φ; below it, A (proper safety) when
-    ωp < 0, else B (semi-safety).
+    C (2, dangerous) above the stable separatrix ω = −k·φ; below it, A (0, proper safety)
+    when ωp < 0, else B (1, semi-safety).
 
     Args:
         phi_rad: φ = θp − θtip, rad (negative in normal stance); a number or an array.
@@ -19,10 +20,20 @@ def classify_region(phi_rad, pitch_rate_rad_s, k_rad_s):
         k_rad_s: separatrix slope k, 1/s (> 0); a number or an array.
 
     Returns:
+        An integer array (0-d for numbers).
+    """
+    return np.where(pitch_rate_rad_s > -k_rad_s * phi_rad, 2,
+                    np.where(pitch_rate_rad_s < 0.0, 0, 1))
+
+
+def classify_region(phi_rad, pitch_rate_rad_s, k_rad_s):
+    """Region of (φ, ωp) on the phase plane, SPEC §4 (see :func:`region_code`): elementwise
+    over arrays.
+
+    Returns:
         ``"A"``, ``"B"`` or ``"C"`` for numbers; an array of them (dtype ``<U1``) otherwise.
     """
-    region = np.where(pitch_rate_rad_s > -k_rad_s * phi_rad, "C",
-                      np.where(pitch_rate_rad_s < 0.0, "A", "B"))
+    region = _NAMES[region_code(phi_rad, pitch_rate_rad_s, k_rad_s)]
     return str(region) if region.ndim == 0 else region
 
 

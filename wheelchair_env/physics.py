@@ -34,21 +34,23 @@ def _sensor_slice(model: mujoco.MjModel, name: str) -> slice:
     return slice(int(sensor.adr[0]), int(sensor.adr[0] + sensor.dim[0]))
 
 
-def frame_angles(xmat: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def frame_angles(axes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(pitch θp + nose-up, roll + left side up, heading + turning left), rad, of frames whose
-    rotation matrices are the rows of ``xmat`` (n, 9), row-major as MuJoCo's ``xmat``."""
-    pitch = np.arctan2(xmat[:, 6], np.hypot(xmat[:, 0], xmat[:, 3]))
-    return pitch, np.arctan2(xmat[:, 7], xmat[:, 8]), np.arctan2(xmat[:, 3], xmat[:, 0])
+    x, y and z axes in world coordinates are the rows of ``axes`` (n, 9): ``x = axes[:, 0:3]``,
+    ``y = axes[:, 3:6]``, ``z = axes[:, 6:9]`` (the columns of the rotation matrix R, so
+    ``axes[:, 3c + r]`` is R[r, c]; :data:`~wheelchair_env.names.FRAME_AXIS_SENSORS`)."""
+    pitch = np.arctan2(axes[:, 2], np.hypot(axes[:, 0], axes[:, 1]))
+    return pitch, np.arctan2(axes[:, 5], axes[:, 8]), np.arctan2(axes[:, 1], axes[:, 0])
 
 
 def all_touching(sensordata: np.ndarray, ids: Sequence[int]) -> np.ndarray:
     """(n,) True where every contact sensor ``ids`` reads a touch in rows of ``sensordata``."""
-    return np.all(sensordata[:, ids] > 0.0, axis=1)
+    return (sensordata[:, ids] > 0.0).all(axis=1)
 
 
 def any_touching(sensordata: np.ndarray, ids: Sequence[int]) -> np.ndarray:
     """(n,) True where some contact sensor ``ids`` reads a touch in rows of ``sensordata``."""
-    return np.any(sensordata[:, ids] > 0.0, axis=1)
+    return (sensordata[:, ids] > 0.0).any(axis=1)
 
 
 def _quat_from_matrix(rot: np.ndarray) -> np.ndarray:
@@ -101,6 +103,13 @@ class ChairPhysics:
         spd = [_sensor_slice(m, s) for s in names.WHEEL_SPEED_SENSORS]
         self.wheel_speed = slice(spd[0].start, spd[1].stop)
         self.caster_contact = [_sensor_slice(m, s).start for s in names.CASTER_CONTACT_SENSORS]
+        axes = [_sensor_slice(m, s) for s in names.FRAME_AXIS_SENSORS]
+        if [a.stop - a.start for a in axes] != [3, 3, 3] or not (
+                axes[0].stop == axes[1].start and axes[1].stop == axes[2].start):
+            raise RuntimeError("the frame axis sensors must be adjacent, x, y, z")
+        self.frame_axes = slice(axes[0].start, axes[2].stop)
+        self.frame_position = _sensor_slice(m, names.FRAME_POSITION_SENSOR)
+        self.frame_velocity = _sensor_slice(m, names.FRAME_VELOCITY_SENSOR)
         self.fall_contact = tuple(_sensor_slice(m, s).start for s in names.FALL_CONTACT_SENSORS)
         if len(self.fall_contact) != 4:
             raise RuntimeError("fallen_part_on_ground expects four fall contact sensors")
@@ -189,7 +198,7 @@ class ChairPhysics:
 
     def frame_angles(self) -> tuple[float, float, float]:
         """(pitch θp + nose-up, roll + left side up, heading + turning left), rad."""
-        pitch, roll, heading = frame_angles(self.data.xmat[self.frame_id][None, :])
+        pitch, roll, heading = frame_angles(self.data.sensordata[None, self.frame_axes])
         return float(pitch[0]), float(roll[0]), float(heading[0])
 
     def pitch_rate(self) -> float:

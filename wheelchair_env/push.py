@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -23,8 +23,6 @@ from wheelchair_env.errors import ConfigError, check_choice, check_range
 
 _array = np.array
 _NO_TORQUE = (0.0, 0.0)  # (left, right), N·m
-_sin = math.sin
-_PI = math.pi
 
 #: Stroke shapes of :class:`PushStrokes`.
 PUSH_SHAPES: tuple[str, ...] = ("half-sine", "trapezoid")
@@ -146,13 +144,7 @@ class PushStrokes(PushModel):
         n = self.n_strokes
         if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n < 1):
             raise ConfigError("n_strokes", n, "None or an integer ≥ 1")
-        # Precomputed for a cheap __call__ (not fields: excluded from eq/repr, rebuilt by replace).
-        period = 1.0 / float(self.cadence_hz)
-        object.__setattr__(self, "_period", period)
-        object.__setattr__(self, "_push_time", float(self.push_fraction) * period)
-        object.__setattr__(self, "_t0", float(self.start_s) + float(self.phase_s))
-        object.__setattr__(self, "_n_max", math.inf if n is None else float(n))
-        object.__setattr__(self, "_half_sine", self.shape == "half-sine")
+        object.__setattr__(self, "_arrays", StrokeArrays((self,)))  # a batch of one
 
     @classmethod
     def single(
@@ -185,32 +177,91 @@ class PushStrokes(PushModel):
     @property
     def period_s(self) -> float:
         """Stroke period 1/cadence_hz, s."""
-        return self._period
+        return 1.0 / float(self.cadence_hz)
 
     @property
     def push_time_s(self) -> float:
         """Hand-on-rim time of one stroke, push_fraction/cadence_hz, s."""
-        return self._push_time
+        return float(self.push_fraction) * self.period_s
 
     def __call__(self, t: float, measured: Mapping[str, np.ndarray]) -> np.ndarray:
-        return _array(self.torques(t, measured))
+        return stroke_torques(self._arrays, np.array([t], dtype=np.float64))[0]
 
     def torques(self, t: float, measured: Mapping[str, np.ndarray]) -> tuple[float, float]:
-        # Called every control step: module-level aliases, precomputed constants.
-        s = t - self._t0
-        if s < 0.0 or t >= self.stop_s:
-            return _NO_TORQUE
-        k, r = divmod(s, self._period)
-        push_time = self._push_time
-        if r >= push_time or k >= self._n_max:
-            return _NO_TORQUE
-        x = r / push_time
-        if self._half_sine:
-            f = _sin(_PI * x)
-        else:
-            f = min(1.0, x / self.ramp_fraction, (1.0 - x) / self.ramp_fraction)
-        tau = self.peak_torque_nm * f
-        return tau * self.left_scale, tau * self.right_scale
+        left, right = self(t, measured).tolist()
+        return left, right
+
+
+class StrokeArrays:
+    """The parameters of n :class:`PushStrokes` riders as arrays, for :func:`stroke_torques`.
+
+    Attributes:
+        t0: (n,) first stroke start, start_s + phase_s, s.
+        stop: (n,) stop_s, s.
+        period: (n,) stroke period 1/cadence_hz, s.
+        push_time: (n,) hand-on-rim time of a stroke, s.
+        n_max: (n,) number of strokes (inf: no limit).
+        peak: (n,) peak torque, N·m.
+        trapezoid: (n,) bool, the trapezoid shape (else the half-sine).
+        ramp: (n,) ramp_fraction of the trapezoid.
+        scales: (n, 2) left and right scale.
+    """
+
+    _FIELDS = ("t0", "stop", "period", "push_time", "n_max", "peak", "trapezoid", "ramp",
+               "scales")
+
+    def __init__(self, strokes: Sequence[PushStrokes]) -> None:
+        period = np.array([1.0 / float(p.cadence_hz) for p in strokes])
+        self.t0 = np.array([float(p.start_s) + float(p.phase_s) for p in strokes])
+        self.stop = np.array([float(p.stop_s) for p in strokes])
+        self.period = period
+        self.push_time = np.array([float(p.push_fraction) for p in strokes]) * period
+        self.n_max = np.array([math.inf if p.n_strokes is None else float(p.n_strokes)
+                               for p in strokes])
+        self.peak = np.array([float(p.peak_torque_nm) for p in strokes])
+        self.trapezoid = np.array([p.shape == "trapezoid" for p in strokes])
+        self.ramp = np.array([float(p.ramp_fraction) for p in strokes])
+        self.scales = np.array([[float(p.left_scale), float(p.right_scale)] for p in strokes])
+        self._summarise()
+
+    def put(self, i: int, strokes: PushStrokes) -> None:
+        """Make row ``i`` the parameters of ``strokes``."""
+        one = strokes._arrays
+        for name in self._FIELDS:
+            getattr(self, name)[i] = getattr(one, name)[0]
+        self._summarise()
+
+    def _summarise(self) -> None:
+        # which parts of the formula some rider needs (the others hold for every rider)
+        self.any_trapezoid = bool(self.trapezoid.any())
+        self.any_stop = bool(np.isfinite(self.stop).any())
+        self.any_limit = bool(np.isfinite(self.n_max).any())
+
+
+def stroke_torques(p: StrokeArrays, t: np.ndarray) -> np.ndarray:
+    """Hand-rim torques of n :class:`PushStrokes` riders (its formula; one row each).
+
+    Args:
+        p: the riders' parameters.
+        t: (n,) each rider's time, s.
+
+    Returns:
+        New (n, 2) float64 array (left, right), N·m, + forward.
+    """
+    # stroke k = ⌊(t − t0) / period⌋ (negative before the first), r s into it
+    k, r = np.divmod(t - p.t0, p.period)
+    on = (k >= 0.0) & (r < p.push_time)
+    if p.any_limit:
+        on &= k < p.n_max
+    if p.any_stop:
+        on &= t < p.stop
+    x = r / p.push_time
+    shape = np.sin(np.pi * x)
+    if p.any_trapezoid:
+        ramps = np.minimum(np.minimum(1.0, x / p.ramp), (1.0 - x) / p.ramp)
+        shape = np.where(p.trapezoid, ramps, shape)
+    tau = np.where(on, p.peak * shape, 0.0)
+    return tau[:, None] * p.scales
 
 
 @dataclass(frozen=True)

@@ -367,6 +367,8 @@ class SensorBatch:
         self._per_sample = np.zeros(n, dtype=bool)
         self._per_sample[self._faulty] = True
         self._any_quantised = bool(self._quantised.any())
+        self._all_quantised = bool(self._quantised.all())
+        self._advance = np.where(self._per_sample, 0, 1)  # rows a sample moves on
         # the noise of each chair's next samples: rows of the 8 additive noises of slots 2:10
         # (gyro white noise + bias b[k], accelerometer, push rim), the bias of each row (+ one
         # after), the next row to use; a chair with faults uses row 0, drawn per sample
@@ -442,32 +444,36 @@ class SensorBatch:
         """
         every = chairs is None
         idx = self._all if every else chairs
-        rows = self._row[idx]
-        for j in np.flatnonzero(rows == NOISE_BLOCK).tolist():
-            self._draw_block(int(idx[j]))
-        faulty = self._faulty
+        rows = self._row[idx]  # each chair's next row of noise (a copy)
+        due = rows == NOISE_BLOCK
+        if due.any():
+            for j in np.flatnonzero(due).tolist():
+                self._draw_block(int(idx[j]))
+            rows = self._row[idx]
         pos: dict[int, int] = {}
         bursts: dict[int, np.ndarray] = {}
-        if faulty:
-            pos = ({i: i for i in faulty} if every else
+        if self._faulty:
+            pos = ({i: i for i in self._faulty} if every else
                    {int(c): j for j, c in enumerate(idx.tolist()) if self._per_sample[c]})
             for i, j in pos.items():
                 bursts[i] = self._draw_sample(i, float(t[j]))
-        rows = self._row[idx]
-        self._row[idx] = np.where(self._per_sample[idx], 0, rows + 1)
         y = np.array(truth, dtype=np.float64)
         y[:, 2:] += self._noise[idx, rows]
+        # the next row: one on, or row 0 again for a chair drawing per sample
+        self._row[idx] = rows + self._advance[idx]
         for i, j in pos.items():
             self._faults[i].additive_faults(float(t[j]), y[j], bursts[i])
         if self._any_quantised:
+            # count = ⌊angle / step⌋, reading = count · step
             step = self._step if every else self._step[idx]
             enc = y[:, :2]
-            q = np.floor(enc / step) * step
-            y[:, :2] = np.where(self._quantised if every else self._quantised[idx], q, enc)
-        if every:
-            np.clip(y, self._lo, self._hi, out=y)
-        else:
-            np.clip(y, self._lo[idx], self._hi[idx], out=y)
+            if self._all_quantised:
+                np.multiply(np.floor(np.divide(enc, step, out=enc), out=enc), step, out=enc)
+            else:
+                q = np.floor(enc / step) * step
+                y[:, :2] = np.where(self._quantised if every else self._quantised[idx], q, enc)
+        lo, hi = (self._lo, self._hi) if every else (self._lo[idx], self._hi[idx])
+        np.minimum(np.maximum(y, lo, out=y), hi, out=y)  # saturation
         for i, j in pos.items():
             self._faults[i].holding_faults(float(t[j]), y[j])
         return y

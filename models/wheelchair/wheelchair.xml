@@ -178,6 +178,14 @@
     <jointvel name="left_wheel_speed" joint="left_drive_wheel_joint"/>
     <jointvel name="right_wheel_speed" joint="right_drive_wheel_joint"/>
     <framequat name="frame_orientation" objtype="body" objname="frame"/>
+    <!-- The frame's pose and velocity in world axes, for the env's ground truth: its axes (the
+         columns of its rotation matrix, in this order), the rear-axle centre and its velocity
+         (objtype xbody: the body's own frame, not its inertial frame). -->
+    <framexaxis name="frame_x_axis" objtype="xbody" objname="frame"/>
+    <frameyaxis name="frame_y_axis" objtype="xbody" objname="frame"/>
+    <framezaxis name="frame_z_axis" objtype="xbody" objname="frame"/>
+    <framepos name="frame_position" objtype="xbody" objname="frame"/>
+    <framelinvel name="frame_linear_velocity" objtype="xbody" objname="frame"/>
     <!-- Contact flags (1 = touching anything): casters on the ground, and parts that only touch
          the ground in a fall. -->
     <contact name="left_caster_contact" geom1="left_caster_wheel_collision" data="found" num="1"/>
