@@ -75,7 +75,7 @@ def cmd_run(args) -> int:
     from scenarios.library import load
     from scenarios.params import apply_params
     from scenarios.paths import check_output_dir, check_output_file
-    from scenarios.runner import make_env, run_scenario
+    from scenarios.runner import run_scenario
 
     scenario, values = apply_params(load(args.scenario), _sets(args))
     out = check_output_dir("--out", args.out or Path("out") / scenario.name)
@@ -86,9 +86,10 @@ def cmd_run(args) -> int:
         raise ConfigError("--spawn", True, "the rerun viewer on PATH (activate the venv the "
                           "package is in, or save with --rerun FILE.rrd and open it later "
                           "with `rerun FILE.rrd`)")
-    env = make_env(scenario)  # validates what only the compiled chair can (slope vs stability)
     record = args.rerun is not None or args.spawn
-    result = run_scenario(scenario, values, body_every=10 if record else 0, env=env)
+    # builds the chair first: what only the compiled chair can check (slope vs stability)
+    # fails before any step, and nothing has been written yet
+    result = run_scenario(scenario, values, body_every=10 if record else 0)
     out.mkdir(parents=True, exist_ok=True)
     if args.rerun is not None:
         Path(args.rerun).parent.mkdir(parents=True, exist_ok=True)

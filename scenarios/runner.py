@@ -1,4 +1,10 @@
-"""Run one scenario: env + controller loop → :class:`RunResult` (time series + metrics).
+"""Run scenarios: a batch of chairs + controllers stepped in lockstep → :class:`RunResult`
+(time series + metrics) per run.
+
+:func:`run_scenarios` puts every run in one :class:`~wheelchair_env.batch.ChairBatch`; runs
+with the same controller spec share one batched controller; a run that ends drops out. Chair i
+of a batch computes exactly what it would alone, so a run's result never depends on the
+others; :func:`run_scenario` is the batch of one.
 
 The loop keeps everything a recorder or a figure needs in preallocated arrays (one row per
 control step): the ground truth from ``info``, the controller's record (``ctrl_*``) and the
@@ -9,13 +15,18 @@ observation (``obs_*``). Body poses for the 3-D view are sampled only when asked
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+import mujoco
 import numpy as np
+from gymnasium.utils.seeding import np_random
 
 from scenarios.metrics import REGION_CODES, START_KEYS, compute_metrics
 from scenarios.scenario import Scenario
+from wheelchair_env.batch import ChairBatch, ChairSetup
+from wheelchair_env.errors import ConfigError, check_int
 
 #: Truth keys copied from ``info`` every step, and their width (1 = scalar).
 TRUTH_KEYS: dict[str, int] = {
@@ -91,102 +102,217 @@ class RunResult:
     start: dict[str, float] = field(default_factory=dict)
 
 
-def make_env(scenario: Scenario):
-    """The env of ``scenario`` (raises ConfigError, e.g. for a slope the chair cannot stand on).
-    """
-    from wheelchair_env.env import WheelchairEnv
+RunHook = Callable[[ChairBatch, int, np.ndarray], object]
+"""``hook(batch, i, stepped)``: called once after the reset with ``i = -1`` and no chair
+stepped, then after each lockstep step ``i`` (0-based) with the (N,) bool mask of the chairs
+that took it (their ``data.ctrl`` then holds that step's controls)."""
 
-    return WheelchairEnv(**scenario.env_kwargs())
+
+@dataclass
+class _Group:
+    """The runs that share one controller spec (name + parameters): one batched controller."""
+
+    index: np.ndarray  # (g,) batch indices, ascending
+    whole: bool  # the group is the whole batch (no gather needed)
+    controller: Any
+
+    def act(self, obs: Mapping[str, np.ndarray], torque: np.ndarray) -> None:
+        """Write the controller's (g, 2) N·m for the group's observation into ``torque``."""
+        if self.whole:
+            torque[:] = self.controller.act(obs)
+        else:
+            torque[self.index] = self.controller.act({k: v[self.index] for k, v in obs.items()})
+
+
+def _spec(scenario: Scenario) -> tuple[str, str]:
+    """What makes two runs' controllers the same: the name and the parameters."""
+    return scenario.controller, repr(sorted(scenario.controller_params.items()))
+
+
+def make_batch(scenarios: Sequence[Scenario]) -> ChairBatch:
+    """The :class:`~wheelchair_env.batch.ChairBatch` of ``scenarios``, one chair each.
+
+    Raises:
+        ConfigError: a part of a scenario is bad, or a chair cannot stand on its terrain (the
+            field is prefixed ``chairs[i].`` when there are several scenarios).
+    """
+    return ChairBatch([ChairSetup(**s.env_kwargs()) for s in scenarios])
+
+
+def run_scenarios(scenarios: Sequence[Scenario], params_list: Sequence[dict | None] | None = None,
+                  body_every: int = 0, *, on_step: RunHook | None = None) -> list[RunResult]:
+    """Simulate every scenario for its duration (or until its chair tips or physics fails),
+    all in one :class:`~wheelchair_env.batch.ChairBatch` stepped in lockstep.
+
+    Run i is seeded with its scenario's seed, as ``gym.Env.reset(seed=...)`` seeds
+    (``gymnasium.utils.seeding.np_random``). Runs whose controller spec (name and parameters)
+    is the same share one batched controller. A run that ends drops out of the batch (it is
+    no longer stepped); chair i of a batch computes exactly what it computes alone, so every
+    result equals, bit for bit, :func:`run_scenario` of its scenario.
+
+    Args:
+        scenarios: what to run (one control rate: the env default).
+        params_list: per scenario the ``--set`` values that made it (recorded in the
+            metrics), name → value, or None; None for all.
+        body_every: sample body poses every this many control steps (0: none), integer ≥ 0.
+        on_step: a :data:`RunHook` (benchmarks record the controls with it; tests inject
+            faults).
+
+    Returns:
+        One :class:`RunResult` per scenario, in order.
+
+    Raises:
+        ConfigError: a bad scenario part or ``body_every``; raised before any step.
+    """
+    scenarios = list(scenarios)
+    if not scenarios:
+        return []
+    params = [None] * len(scenarios) if params_list is None else list(params_list)
+    if len(params) != len(scenarios):
+        raise ConfigError("params_list", f"{len(params)} entries",
+                          f"one per scenario ({len(scenarios)})")
+    body_every = check_int("body_every", body_every, 0, 10**9)
+    batch = make_batch(scenarios)
+    n_runs = batch.n
+    dt = batch.control_dt
+    summaries = [ph.summary for ph in batch.physics]
+    obs, info = batch.reset(range(n_runs), [np_random(s.seed)[0] for s in scenarios])
+    # metrics count from the reset pose, not from step 1
+    starts = [{k: float(info[k][j]) for k in START_KEYS} for j in range(n_runs)]
+    specs: dict[tuple[str, str], list[int]] = {}
+    for j, s in enumerate(scenarios):
+        specs.setdefault(_spec(s), []).append(j)
+    groups = [_Group(np.array(idx), len(idx) == n_runs,
+                     scenarios[idx[0]].make_controller([summaries[j] for j in idx], dt))
+              for idx in specs.values()]
+    scale = np.array([[ch.torque_to_action(1.0)] for ch in summaries])  # N·m → action
+    steps = np.array([max(1, round(s.duration_s / dt)) for s in scenarios])
+    s = _allocate(int(steps.max()), n_runs)
+    bodies = [_BodySampler(batch.models[j], batch.datas[j], int(steps[j]), body_every)
+              if body_every > 0 else None for j in range(n_runs)]
+    active = np.ones(n_runs, dtype=bool)
+    ends = np.zeros(n_runs, dtype=np.int64)
+    errors: list[str | None] = [None] * n_runs
+    torque = np.zeros((n_runs, 2))
+    for g in groups:
+        g.act(obs, torque)
+    if on_step is not None:
+        on_step(batch, -1, np.zeros(n_runs, dtype=bool))
+    i = 0
+    while active.any():
+        stepped = active.copy()
+        action = np.clip(torque * scale, -1.0, 1.0)
+        obs, _, terminated, _, info = batch.step(action, stepped)
+        # The controllers read this step's observation now (their torque is for the next
+        # period), so row i holds their estimates of the same instant as the truth, time_s.
+        for g in groups:
+            if stepped[g.index].any():
+                g.act(obs, torque)
+                _store_record(s, i, g)
+        _store_step(s, i, info, obs)
+        failed = info["physics_error"]
+        for j in np.flatnonzero(stepped).tolist():
+            error = failed[j] or None
+            if bodies[j] is not None and error is None:  # not MuJoCo's reset pose
+                bodies[j].sample(i, float(info["time_s"][j]))
+            if terminated[j] or i + 1 >= steps[j]:
+                active[j] = False
+                errors[j] = error
+                # A step that ended on a MuJoCo warning describes the pose MuJoCo reset the
+                # simulation to, not the failed state: the series ends at the last valid step
+                # (one row kept when the very first step failed, so every series has a row).
+                ends[j] = i if error is not None and i > 0 else i + 1
+        if on_step is not None:
+            on_step(batch, i, stepped)
+        i += 1
+    results = []
+    for j, scenario in enumerate(scenarios):
+        series = {k: v[:ends[j], j].copy() for k, v in s.items()}
+        ch = summaries[j]
+        chair = ChairInfo(ch.k_rad_s, ch.theta_tip_rad, ch.wheel_radius_m,
+                          ch.peak_motor_torque_nm, ch.wheel_axis_inertia_kgm2,
+                          ch.wheel_axis_damping_nms)
+        metrics = {"scenario": scenario.name, "controller": scenario.controller,
+                   "params": dict(params[j] or {}), "seed": scenario.seed}
+        metrics.update(compute_metrics(series, dt, ch.k_rad_s, scenario.climb_distance_m,
+                                       errors[j], scenario.controller, starts[j]))
+        result = RunResult(scenario, dt, chair, series, metrics, start=starts[j])
+        if bodies[j] is not None:
+            from scenarios.geometry import model_shapes
+
+            result.bodies, result.body_time_s = bodies[j].finish()
+            result.geoms = model_shapes(batch.models[j])
+        results.append(result)
+    return results
 
 
 def run_scenario(scenario: Scenario, params: dict | None = None, *, body_every: int = 0,
-                 env=None) -> RunResult:
-    """Simulate ``scenario`` for its duration (or until the chair tips or physics fails).
+                 on_step: RunHook | None = None) -> RunResult:
+    """Simulate ``scenario`` for its duration (or until the chair tips or physics fails):
+    :func:`run_scenarios` of this one scenario.
 
     Args:
         scenario: what to run.
         params: the ``--set`` values that made it (recorded in the metrics), name → value.
         body_every: sample body poses every this many control steps (0: none).
-        env: an env already built from ``scenario`` (the CLI builds one to validate first).
+        on_step: a :data:`RunHook`.
+
+    Raises:
+        ConfigError: a bad part, e.g. a slope the chair cannot stand on; before any step.
     """
-    env = make_env(scenario) if env is None else env
-    u = env.unwrapped
-    dt = u.control_dt
-    ch = u.chair
-    obs, info = env.reset(seed=scenario.seed)
-    start = {k: float(info[k]) for k in START_KEYS}  # metrics count from here, not from step 1
-    ctrl = scenario.make_controller(ch, dt)
-    scale = ch.torque_to_action(1.0)
-    n = max(1, round(scenario.duration_s / dt))
-    s = _allocate(n)
-    codes = REGION_CODES
-    bodies = _BodySampler(u, n, body_every) if body_every > 0 else None
-    error = None
-    i = 0
-    torque = ctrl.act(obs)
-    for i in range(n):
-        action = np.clip(torque * scale, -1.0, 1.0)
-        obs, _, terminated, _, info = env.step(action)
-        # The controller reads this step's observation now (its torque is for the next
-        # period), so row i holds its estimates of the same instant as the truth, time_s.
-        torque = ctrl.act(obs)
-        rec = ctrl.record
-        s["time_s"][i] = info["time_s"]
-        for k in TRUTH_KEYS:
-            s[k][i] = info[k]
-        s["region"][i] = codes[info["region"]]
-        s["tipped"][i] = info["tipped"]
-        s["casters_on_ground"][i] = info["casters_on_ground"]
-        for k in CTRL_KEYS:
-            s["ctrl_" + k][i] = getattr(rec, k)
-        s["ctrl_region"][i] = codes[rec.region]
-        for k in OBS_KEYS:
-            s["obs_" + k][i] = obs[k]
-        if bodies is not None and "physics_error" not in info:  # not MuJoCo's reset pose
-            bodies.sample(i, info["time_s"])
-        if terminated:
-            error = info.get("physics_error")
-            break
-    # A step that ended on a MuJoCo warning describes the pose MuJoCo reset the simulation
-    # to, not the failed state: the series ends at the last valid step (one row kept when
-    # the very first step failed, so that every series has a row).
-    end = i if error is not None and i > 0 else i + 1
-    series = {k: v[:end] for k, v in s.items()}
-    chair = ChairInfo(ch.k_rad_s, ch.theta_tip_rad, ch.wheel_radius_m, ch.peak_motor_torque_nm,
-                      ch.wheel_axis_inertia_kgm2, ch.wheel_axis_damping_nms)
-    metrics = {"scenario": scenario.name, "controller": scenario.controller,
-               "params": dict(params or {}), "seed": scenario.seed}
-    metrics.update(compute_metrics(series, dt, ch.k_rad_s, scenario.climb_distance_m, error,
-                                   scenario.controller, start))
-    result = RunResult(scenario, dt, chair, series, metrics, start=start)
-    if bodies is not None:
-        from scenarios.geometry import model_shapes
-
-        result.bodies, result.body_time_s = bodies.finish()
-        result.geoms = model_shapes(u.model)
-    env.close()
-    return result
+    return run_scenarios([scenario], [params], body_every, on_step=on_step)[0]
 
 
-def _allocate(n: int) -> dict[str, np.ndarray]:
-    s: dict[str, np.ndarray] = {"time_s": np.zeros(n)}
+def _region_codes(region: np.ndarray) -> np.ndarray:
+    """(n,) codes of :data:`~scenarios.metrics.REGION_CODES` for (n,) region names."""
+    codes = np.full(region.shape, REGION_CODES[""], dtype=np.int8)
+    for name in ("A", "B", "C"):
+        codes[region == name] = REGION_CODES[name]
+    return codes
+
+
+def _store_step(s: dict[str, np.ndarray], i: int, info: Mapping[str, np.ndarray],
+                obs: Mapping[str, np.ndarray]) -> None:
+    """Row ``i`` of every run from the batch's ``info`` and observation (a finished run's
+    stale row is written too and cut off later)."""
+    s["time_s"][i] = info["time_s"]
+    for k in TRUTH_KEYS:
+        s[k][i] = info[k]
+    s["region"][i] = _region_codes(info["region"])
+    s["tipped"][i] = info["tipped"]
+    s["casters_on_ground"][i] = info["casters_on_ground"]
+    for k in OBS_KEYS:
+        s["obs_" + k][i] = obs[k]
+
+
+def _store_record(s: dict[str, np.ndarray], i: int, g: _Group) -> None:
+    """Row ``i`` of the group's runs from its controller's record."""
+    rec = g.controller.record
+    rows = slice(None) if g.whole else g.index
+    for k in CTRL_KEYS:
+        s["ctrl_" + k][i, rows] = getattr(rec, k)
+    s["ctrl_region"][i, rows] = _region_codes(np.asarray(rec.region))
+
+
+def _allocate(n: int, runs: int) -> dict[str, np.ndarray]:
+    """The series of ``runs`` runs of at most ``n`` steps: arrays (n, runs[, width])."""
+    s: dict[str, np.ndarray] = {"time_s": np.zeros((n, runs))}
     for table, prefix, fill in ((TRUTH_KEYS, "", 0.0), (CTRL_KEYS, "ctrl_", math.nan),
                                 (OBS_KEYS, "obs_", math.nan)):
         for k, w in table.items():
-            s[prefix + k] = np.full((n, w) if w > 1 else n, fill)
-    s["region"] = np.full(n, -1, dtype=np.int8)
-    s["ctrl_region"] = np.full(n, -1, dtype=np.int8)
-    s["tipped"] = np.zeros(n, dtype=bool)
-    s["casters_on_ground"] = np.zeros(n, dtype=bool)
+            s[prefix + k] = np.full((n, runs, w) if w > 1 else (n, runs), fill)
+    s["region"] = np.full((n, runs), -1, dtype=np.int8)
+    s["ctrl_region"] = np.full((n, runs), -1, dtype=np.int8)
+    s["tipped"] = np.zeros((n, runs), dtype=bool)
+    s["casters_on_ground"] = np.zeros((n, runs), dtype=bool)
     return s
 
 
 class _BodySampler:
     """Copies ``data.xpos``/``data.xquat`` of every body every ``every`` steps."""
 
-    def __init__(self, env, n: int, every: int) -> None:
-        self.data = env.data
-        model = env.model
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, n: int, every: int) -> None:
+        self.data = data
         self.names = [model.body(b).name for b in range(1, model.nbody)]
         m = (n + every - 1) // every
         self.every = every
@@ -194,7 +320,6 @@ class _BodySampler:
         self.quat = np.zeros((m, model.nbody - 1, 4))
         self.t = np.zeros(m)
         self.count = 0
-
     def sample(self, i: int, t: float) -> None:
         if i % self.every:
             return

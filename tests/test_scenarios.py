@@ -283,21 +283,13 @@ def test_a_run_that_ends_on_a_physics_error_keeps_the_last_valid_state():
     """Asserts that when a step ends on a MuJoCo warning the series and metrics end at the
     step before it (its row was MuJoCo's reset pose: distance back to the start), and the
     warning is reported."""
-    from scenarios.runner import make_env
-
     s, v = apply_params(load("hold-on-hill"), [("duration_s", "1.0")])
-    env = make_env(s)
-    u = env.unwrapped
-    step, calls = u.step, [0]
 
-    def failing_step(action):  # the 301st step starts from a NaN velocity
-        calls[0] += 1
-        if calls[0] == 301:
-            u.data.qvel[0] = np.nan
-        return step(action)
+    def break_after_300(batch, i, stepped):  # the 301st step starts from a NaN velocity
+        if i == 299:
+            batch.datas[0].qvel[0] = np.nan
 
-    u.step = failing_step
-    r = run_scenario(s, v, body_every=10, env=env)
+    r = run_scenario(s, v, body_every=10, on_step=break_after_300)
     m = r.metrics
     assert m["physics_error"] and len(r.series["time_s"]) == 300
     assert m["simulated_s"] == pytest.approx(0.3)
