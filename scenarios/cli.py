@@ -130,6 +130,7 @@ def cmd_sweep(args) -> int:
     from scenarios.paths import check_output_dir
     from scenarios.sweep import (
         RESULTS_FILE,
+        check_batch_size,
         format_table,
         parse_grid,
         plan_sweep,
@@ -141,13 +142,15 @@ def cmd_sweep(args) -> int:
     grid = parse_grid(args.grid)
     fixed = _sets(args)
     _check_jobs(args)
+    check_batch_size(args.batch_size)
     seed = base.seed if args.seed is None else args.seed
     plan_sweep(base, grid, args.seeds, seed, fixed)  # validate every point before writing
     out = check_output_dir("--out", args.out)
     client, executor = _executor(args)
     try:
         rows = run_sweep(base, grid, out, seeds=args.seeds, base_seed=seed,
-                         fixed=fixed, jobs=args.jobs, executor=executor,
+                         fixed=fixed, jobs=args.jobs, batch_size=args.batch_size,
+                         executor=executor,
                          progress=not args.no_progress)
     except KeyboardInterrupt:
         path = out / RESULTS_FILE
@@ -206,6 +209,8 @@ def _add_sets(p: argparse.ArgumentParser) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (``bench`` is only listed here; see :func:`main`)."""
+    from scenarios.sweep import DEFAULT_BATCH_SIZE
+
     ap = _Parser(prog=PROG, description="Power-assisted wheelchair testbed (Oh, Hata, Hori, "
                  "ACC 2005): scenarios, sweeps, reports.")
     sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -227,6 +232,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", type=int, default=1, help="seed replicates per grid point")
     p.add_argument("--seed", type=int, help="base seed (default: the scenario's)")
     p.add_argument("--jobs", type=int, default=1, help="worker processes")
+    p.add_argument("--batch-size", type=int, default=DEFAULT_BATCH_SIZE,
+                   help="most runs a worker steps together (results do not depend on it)")
     p.add_argument("--executor", choices=("process", "dask"), default="process")
     p.add_argument("--address", help="Dask scheduler, tcp://HOST:PORT (--executor dask)")
     p.add_argument("--out", required=True)

@@ -5,17 +5,19 @@
   from the base seed and the replicate index, never from the worker or the finishing order, and
   the same for every grid point (common random numbers: two β values see the same sensor noise,
   so their difference is the effect of β).
-* Execution: ``jobs = 1`` runs in this process; otherwise a pool of warm worker processes
-  (:func:`scenarios.pool.process_pool`: forked while this process has one thread, so workers
-  start in milliseconds), or any executor given (e.g. Dask's
-  ``distributed.Client(address).get_executor()``). Every run is submitted at once and the
-  workers pull the next one as they finish (no static split, so uneven run lengths, e.g. runs
-  that end early by tipping, leave no worker idle until the last run); the parent only writes
-  rows.
-* Results: one CSV row per finished run is appended to ``results.csv`` and flushed + fsynced at
-  once, so an interrupted sweep loses at most the runs in flight. Re-running the same sweep
-  skips the rows already present (key = scenario + grid values + seed); a torn last line left
-  by a crash is dropped and re-run.
+* Execution: the runs still to do are cut, in plan order, into batches of at most
+  ``batch_size`` (:func:`split_batches`); each batch is one lockstep
+  :class:`~wheelchair_env.batch.ChairBatch` (:func:`run_points`). ``jobs = 1`` runs them in
+  this process; otherwise a pool of warm worker processes (:func:`scenarios.pool.process_pool`:
+  forked while this process has one thread, so workers start in milliseconds), or any
+  executor given (e.g. Dask's ``distributed.Client(address).get_executor()``). With several
+  jobs there are at least 2·jobs batches (when there are that many runs), all submitted at
+  once; the workers pull the next one as they finish, so a batch of short runs (e.g. runs
+  that tip early) leaves no worker idle until the last batch. The parent only writes rows.
+* Results: the rows of a batch are appended to ``results.csv`` as it returns, each flushed +
+  fsynced at once, so an interrupted sweep loses at most the batches in flight. Re-running the
+  same sweep skips the rows already present (key = scenario + grid values + seed); a torn last
+  line left by a crash is dropped and re-run.
 * Identity: ``sweep.json`` in the folder records the base scenario, fully resolved (file
   contents, ``--set``, ``--controller``; before the grid) and its short hash
   (:func:`scenario_hash`). A sweep refuses to resume into a folder made from a different base
@@ -59,6 +61,10 @@ derives are 32-bit (:func:`derive_seed`), and a base seed of the same width keep
 SWEEP_WORKER_MODULES: tuple[str, ...] = ("scenarios.runner",)
 """What a sweep worker imports before its first run (the env, controllers, metrics)."""
 ID_COLUMNS: tuple[str, ...] = ("key", "scenario", "controller", "replicate", "seed")
+DEFAULT_BATCH_SIZE = 32
+"""Runs a worker steps together by default (``--batch-size``): enough to spread the per-step
+cost of the Python loop and the controller over many chairs; 32 ten-second runs hold ≈ 0.12 GB
+of time series while they run (twice that while the results are cut out)."""
 
 
 def derive_seed(base_seed: int, replicate: int) -> int:
@@ -185,17 +191,47 @@ def plan_sweep(scenario: Scenario, grid: Sequence[tuple[str, Sequence[str]]], se
     return points
 
 
-def run_point(scenario: Scenario, fixed: tuple, point: SweepPoint) -> dict[str, Any]:
-    """Run one point (in a worker) and return its CSV row (metrics, not yet formatted)."""
-    from scenarios.runner import run_scenario
+def run_points(scenario: Scenario, fixed: tuple, points: Sequence[SweepPoint]
+               ) -> list[dict[str, Any]]:
+    """Run ``points`` (in a worker) as one lockstep batch
+    (:func:`scenarios.runner.run_scenarios`); return their CSV rows (metrics, not yet
+    formatted), in the order of ``points``."""
+    from scenarios.runner import run_scenarios
 
-    s, values = apply_params(scenario, [*fixed, *point.assignments, ("seed", str(point.seed))])
-    m = run_scenario(s, values).metrics
-    row = {"key": point.key, "scenario": scenario.name, "controller": s.controller,
-           "replicate": point.replicate, "seed": point.seed}
-    row.update(dict(point.assignments))
-    row.update({k: m[k] for k in METRIC_NAMES})
-    return row
+    made = [apply_params(scenario, [*fixed, *p.assignments, ("seed", str(p.seed))])
+            for p in points]
+    results = run_scenarios([s for s, _ in made], [values for _, values in made])
+    rows = []
+    for p, (s, _), r in zip(points, made, results, strict=True):
+        row = {"key": p.key, "scenario": scenario.name, "controller": s.controller,
+               "replicate": p.replicate, "seed": p.seed}
+        row.update(dict(p.assignments))
+        row.update({k: r.metrics[k] for k in METRIC_NAMES})
+        rows.append(row)
+    return rows
+
+
+def run_point(scenario: Scenario, fixed: tuple, point: SweepPoint) -> dict[str, Any]:
+    """Run one point: :func:`run_points` of a batch of one."""
+    return run_points(scenario, fixed, [point])[0]
+
+
+def split_batches(points: Sequence[SweepPoint], jobs: int, batch_size: int
+                  ) -> list[list[SweepPoint]]:
+    """``points`` cut, in order, into batches of at most ``batch_size``; with ``jobs`` > 1
+    into at least 2·``jobs`` batches when there are that many points, so that every worker
+    has work and one that finishes early takes another batch."""
+    n = len(points)
+    wanted = 2 * jobs if jobs > 1 else 1
+    size = max(1, min(batch_size, -(-n // wanted)))
+    return [list(points[i:i + size]) for i in range(0, n, size)]
+
+
+def check_batch_size(batch_size: Any) -> int:
+    """``batch_size`` if it is an integer ≥ 1, else ConfigError on ``--batch-size``."""
+    if isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1:
+        raise ConfigError("--batch-size", batch_size, "an integer ≥ 1")
+    return int(batch_size)
 
 
 def _cell(v: Any) -> str:
@@ -289,7 +325,8 @@ def claim_folder(out_dir: Path, resolved: Scenario) -> None:
 
 def run_sweep(scenario: Scenario, grid: Sequence[tuple[str, Sequence[str]]], out_dir: Path, *,
               seeds: int = 1, base_seed: int | None = None, fixed: Sequence[tuple[str, str]] = (),
-              jobs: int = 1, executor: Executor | None = None, progress: bool = False,
+              jobs: int = 1, batch_size: int = DEFAULT_BATCH_SIZE,
+              executor: Executor | None = None, progress: bool = False,
               on_row: Callable[[dict[str, str]], None] | None = None) -> list[dict[str, str]]:
     """Run (or resume) a sweep; return every row of the sweep, in plan order.
 
@@ -301,11 +338,15 @@ def run_sweep(scenario: Scenario, grid: Sequence[tuple[str, Sequence[str]]], out
         seeds: seed replicates per grid point.
         base_seed: base seed (default: the scenario's seed).
         fixed: ``--set`` assignments for every run.
-        jobs: worker processes when no ``executor`` is given (1: in this process).
+        jobs: worker processes when no ``executor`` is given (1: in this process); with an
+            executor, the number of its workers the batches are cut for.
+        batch_size: most runs stepped together in one batch (:func:`split_batches`),
+            integer ≥ 1; the rows are the same whatever it is.
         executor: any ``concurrent.futures.Executor`` (not shut down here).
         progress: show a tqdm progress bar.
         on_row: called after each row is written (tests use it to interrupt a sweep).
     """
+    batch_size = check_batch_size(batch_size)
     base = scenario.seed if base_seed is None else base_seed
     points = plan_sweep(scenario, grid, seeds, base, fixed)
     out_dir = Path(out_dir)
@@ -314,17 +355,18 @@ def run_sweep(scenario: Scenario, grid: Sequence[tuple[str, Sequence[str]]], out
     results = ResultsFile(out_dir / RESULTS_FILE, columns)
     todo = [p for p in points if p.key not in results.keys]
     fixed = tuple(fixed)
+    batches = split_batches(todo, int(jobs), batch_size)
     bar = None
     own = None
     futures = []
     try:
         if todo and (executor is not None or jobs > 1):
             if executor is None:
-                own = executor = process_pool(min(int(jobs), len(todo)),
+                own = executor = process_pool(min(int(jobs), len(batches)),
                                               modules=SWEEP_WORKER_MODULES)
             # Submit before the progress bar starts its monitor thread: a fork pool forks
             # its workers at the first submit (see scenarios.pool).
-            futures = [executor.submit(run_point, scenario, fixed, p) for p in todo]
+            futures = [executor.submit(run_points, scenario, fixed, b) for b in batches]
         if progress:
             from tqdm import tqdm
 
@@ -340,12 +382,14 @@ def run_sweep(scenario: Scenario, grid: Sequence[tuple[str, Sequence[str]]], out
 
         if not futures:
             with blas_thread_limit(1):  # as in the pool's workers (scenarios.blas_threads)
-                for p in todo:
-                    done(run_point(scenario, fixed, p))
+                for b in batches:
+                    for row in run_points(scenario, fixed, b):
+                        done(row)
         else:
             try:
                 for f in as_completed(futures):
-                    done(f.result())
+                    for row in f.result():
+                        done(row)
             except BaseException:
                 for f in futures:
                     f.cancel()

@@ -52,6 +52,8 @@ def test_run_writes_metrics_json_with_every_metric(tmp_path, capsys):
     (["sweep", "tip-over", "--grid", "beta=1", "--seed", "-1"], "--seed = -1"),
     (["sweep", "tip-over", "--grid", "beta=1,1.0"], "each value once"),
     (["sweep", "tip-over", "--grid", "beta=1", "--jobs", "0"], "--jobs = 0"),
+    (["sweep", "tip-over", "--grid", "beta=1", "--batch-size", "0"], "--batch-size = 0"),
+    (["sweep", "tip-over", "--grid", "beta=1", "--batch-size", "two"], "--batch-size"),
     (["report", "--jobs", "0"], "--jobs = 0"),
     (["demo", "--jobs", "-2"], "--jobs = -2"),
 ])
@@ -95,7 +97,7 @@ def test_ctrl_c_in_a_sweep_is_one_line_exit_130_and_the_same_command_resumes(tmp
     and how to resume, exits 130, and the same command then completes the sweep."""
     import scenarios.sweep as sweep
 
-    real = sweep.run_point
+    real = sweep.run_points
     calls = []
 
     def interrupted_after_one(*a):
@@ -104,16 +106,16 @@ def test_ctrl_c_in_a_sweep_is_one_line_exit_130_and_the_same_command_resumes(tmp
             raise KeyboardInterrupt
         return real(*a)
 
-    monkeypatch.setattr(sweep, "run_point", interrupted_after_one)
+    monkeypatch.setattr(sweep, "run_points", interrupted_after_one)
     out = tmp_path / "s"
     argv = ["sweep", "tip-over", "--grid", "beta=0.5,3", "--set", "duration_s=0.05",
-            "--no-progress", "--out", str(out)]
+            "--batch-size", "1", "--no-progress", "--out", str(out)]
     assert main(argv) == 130
     err = capsys.readouterr().err
     assert err.strip().splitlines() == [
         f"wheelchair-testbed: interrupted; 1 rows in {out / 'results.csv'}; run the same "
         "command again to resume"]
-    monkeypatch.setattr(sweep, "run_point", real)
+    monkeypatch.setattr(sweep, "run_points", real)
     assert main(argv) == 0
     assert "2 runs in" in capsys.readouterr().out
 

@@ -17,6 +17,7 @@ from scenarios.sweep import (
     plan_sweep,
     run_sweep,
     scenario_hash,
+    split_batches,
 )
 from wheelchair_env.errors import ConfigError
 
@@ -61,6 +62,40 @@ def test_jobs_2_gives_the_same_rows_as_jobs_1(tmp_path, reference):
     rows = _sweep(tmp_path, jobs=2)
     assert rows == reference
     assert len(reference) == 4 and len(_file_rows(tmp_path)) == 4
+
+
+def test_rows_are_the_same_whatever_the_batch_size_and_the_jobs(tmp_path):
+    """Asserts that a sweep whose runs differ in length and controller spec gives the same
+    rows, to the last digit, in batches of 1, of 3 and all in one, on 1 and on 2 workers."""
+    grid = [("beta", ["0.5", "3"]), ("duration_s", ["0.05", "0.12"])]
+    scenario = load("tip-over")
+    runs = {}
+    for jobs in (1, 2):
+        for size in (1, 3, 4):
+            runs[jobs, size] = run_sweep(scenario, grid, tmp_path / f"j{jobs}b{size}",
+                                         jobs=jobs, batch_size=size)
+    first = runs[1, 1]
+    assert len(first) == 4 and len({r["simulated_s"] for r in first}) == 2
+    for rows in runs.values():
+        assert rows == first
+
+
+def test_a_batch_size_below_one_is_refused_before_the_folder_exists(tmp_path):
+    """Asserts that --batch-size 0 raises ConfigError naming --batch-size, writing nothing."""
+    with pytest.raises(ConfigError, match=r"^--batch-size = 0 .*integer ≥ 1"):
+        _sweep(tmp_path / "x", batch_size=0)
+    assert not (tmp_path / "x").exists()
+
+
+def test_batches_are_cut_in_plan_order_at_most_batch_size_and_twice_per_worker():
+    """Asserts that split_batches keeps the plan order, respects the batch size and gives
+    two workers at least four batches when there are four points."""
+    plan = plan_sweep(load("tip-over"), GRID, 5, 0, FIXED)  # 10 points
+    for jobs, size, lengths in ((1, 32, [10]), (1, 4, [4, 4, 2]), (2, 32, [3, 3, 3, 1]),
+                                (2, 2, [2] * 5), (4, 32, [2] * 5)):
+        batches = split_batches(plan, jobs, size)
+        assert [len(b) for b in batches] == lengths
+        assert [p for b in batches for p in b] == plan
 
 
 def test_a_progress_bar_on_two_workers_gives_the_same_rows(tmp_path, reference, capsys):
