@@ -10,7 +10,7 @@ import pytest
 from scenarios.library import builtin_names, load
 from scenarios.metrics import METRIC_NAMES, compute_metrics
 from scenarios.params import PARAMS, apply_params
-from scenarios.runner import run_scenario
+from scenarios.runner import run_scenario, run_scenarios
 from scenarios.scenario import load_scenario_file, scenario_from_dict
 from wheelchair_env.errors import ConfigError
 
@@ -160,12 +160,12 @@ def test_every_set_name_reaches_a_run(name):
 
 def test_more_bd_means_less_rollback_on_hold_on_hill():
     """Asserts that a larger Bd rolls the unpushed chair back less (eq. 11: creep d/(B+Bd))."""
+    made = [apply_params(load("hold-on-hill"), [("duration_s", "3"), ("bd", bd)])
+            for bd in ("5", "80")]
     rollback = []
-    for bd in ("5", "80"):
-        s, v = apply_params(load("hold-on-hill"), [("duration_s", "3"), ("bd", bd)])
-        m = run_scenario(s, v).metrics
-        assert m["rider_work_j"] == 0.0  # no push at all
-        rollback.append(m["rollback_m"])
+    for r in run_scenarios([s for s, _ in made], [v for _, v in made]):
+        assert r.metrics["rider_work_j"] == 0.0  # no push at all
+        rollback.append(r.metrics["rollback_m"])
     # Creep speed ∝ 1/(B + Bd): 16× more damping must at least halve the roll-back.
     assert rollback[1] < 0.5 * rollback[0]
 
@@ -174,9 +174,9 @@ def test_beta_3_does_not_tip_where_constant_alpha_tips():
     """Asserts the paper's claim on tip-over: constant α = 3 tips, the α law with β = 3 does not
     (Fig. 11), and the margin to the separatrix says so too."""
     base = load("tip-over")
-    conv = run_scenario(apply_params(base, [("controller", "conventional"),
-                                            ("duration_s", "2.5")])[0]).metrics
-    law = run_scenario(apply_params(base, [("beta", "3"), ("duration_s", "2.5")])[0]).metrics
+    conv, law = (r.metrics for r in run_scenarios(
+        [apply_params(base, [("controller", "conventional"), ("duration_s", "2.5")])[0],
+         apply_params(base, [("beta", "3"), ("duration_s", "2.5")])[0]]))
     assert conv["tipped"] and conv["min_separatrix_margin_rad_s"] < 0.0
     assert conv["time_in_region_c_s"] > 0.0
     assert not law["tipped"] and law["min_separatrix_margin_rad_s"] > 0.0
@@ -256,14 +256,42 @@ def test_run_variants_refuses_a_job_count_below_one(jobs):
 
 def test_lateral_compensation_reduces_heading_drift_on_the_cross_slope():
     """Asserts that the lateral compensator (SPEC §6) turns the chair downhill less."""
-    drift = {}
-    for lateral in ("on", "off"):
-        s, v = apply_params(load("cross-slope"), [("duration_s", "10"), ("lateral", lateral)])
-        drift[lateral] = abs(run_scenario(s, v).metrics["heading_drift_rad"])
+    made = [apply_params(load("cross-slope"), [("duration_s", "10"), ("lateral", lateral)])
+            for lateral in ("on", "off")]
+    results = run_scenarios([s for s, _ in made], [v for _, v in made])
+    drift = {lateral: abs(r.metrics["heading_drift_rad"])
+             for lateral, r in zip(("on", "off"), results, strict=True)}
     # Measured on the 5° built-in, 10 s (≈ 12 m): 0.014 rad with vs 0.31 rad without. The issue
     # asks for at least halving; ask for that with margin against seed-to-seed spread.
     assert drift["off"] > 0.1  # the downhill turn is real
     assert drift["on"] < 0.5 * drift["off"]
+
+
+def test_every_run_of_a_batch_equals_the_run_alone_to_the_bit():
+    """Asserts that runs stepped together (two sharing a controller spec, one that tips and
+    drops out early, other scenarios, controllers and lengths) give, series, metrics and body
+    poses, exactly what each gives alone; and that body sampling leaves the numbers alone."""
+    tip = load("tip-over")
+    made = [apply_params(tip, [("controller", "conventional"), ("duration_s", "1.0")]),
+            apply_params(load("hill-climb"), [("duration_s", "0.2")]),
+            apply_params(tip, [("controller", "conventional"), ("duration_s", "0.3"),
+                               ("seed", "4")]),
+            apply_params(load("cross-slope"), [("duration_s", "0.25"), ("controller", "none")])]
+    together = run_scenarios([s for s, _ in made], [v for _, v in made], body_every=7)
+    assert together[0].metrics["tipped"] and together[0].metrics["simulated_s"] < 1.0
+    plain = run_scenarios([s for s, _ in made], [v for _, v in made])
+    for (s, v), r, p in zip(made, together, plain, strict=True):
+        alone = run_scenario(s, v, body_every=7)
+        assert r.metrics == alone.metrics == p.metrics and r.start == alone.start
+        assert r.series.keys() == alone.series.keys()
+        for k, x in r.series.items():
+            assert x.dtype == alone.series[k].dtype, k
+            assert np.array_equal(x, alone.series[k], equal_nan=True), k
+            assert np.array_equal(x, p.series[k], equal_nan=True), k
+        assert np.array_equal(r.body_time_s, alone.body_time_s)
+        for name, (pos, quat) in r.bodies.items():
+            assert np.array_equal(pos, alone.bodies[name][0]), name
+            assert np.array_equal(quat, alone.bodies[name][1]), name
 
 
 def test_controller_estimates_are_stored_with_the_truth_of_the_same_instant():
