@@ -4,12 +4,14 @@
 ``python -m scenarios.bench_command ...`` runs it alone.
 
     wheelchair-testbed bench [--tasks ID ...] [--policies NAME ...] [--episodes N]
-                             [--seed S] [--jobs N] [--max-episode-steps N] [--out DIR]
+                             [--seed S] [--jobs N] [--batch-size N] [--max-episode-steps N]
+                             [--out DIR]
 
-All (task, policy, episode) runs go into one pool of ``--jobs`` warm processes, longest
-episodes first, each process reusing one env per task (``scenarios.evaluation.run_units``);
-episode ``i`` of every task uses seed ``S + i``, so the leaderboard does not depend on
-``--jobs`` (byte-identical files, tested).
+The episodes of each (task, policy) run in lockstep batches of up to ``--batch-size`` in the
+task's native vector env, and the batches go into one pool of ``--jobs`` warm processes,
+longest first, each process reusing its envs (``scenarios.evaluation.run_units``); episode
+``i`` of every task uses seed ``S + i``, so the leaderboard depends on neither ``--jobs`` nor
+``--batch-size`` (byte-identical files, tested).
 """
 
 from __future__ import annotations
@@ -21,6 +23,8 @@ from collections.abc import Sequence
 
 from scenarios.eval_policies import BASELINES
 from scenarios.evaluation import (
+    DEFAULT_BATCH_SIZE,
+    MAX_BATCH_SIZE,
     MAX_EPISODE_STEPS,
     MAX_EPISODES,
     MAX_JOBS,
@@ -57,6 +61,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help=f"episodes per task and policy (default {DEFAULT_EPISODES})")
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode (default 0)")
     p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--batch-size", type=int, default=DEFAULT_BATCH_SIZE,
+                   help="episodes stepped in lockstep per batch (default "
+                        f"{DEFAULT_BATCH_SIZE}; the results do not depend on it)")
     p.add_argument("--max-episode-steps", type=int, default=None,
                    help="episode length in steps for every task, in place of each task's "
                         "own (quick runs; a longer value lengthens the episodes)")
@@ -67,7 +74,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 CLI_NAMES: dict[str, str] = {
     "tasks": "--tasks", "policies": "--policies", "episodes": "--episodes", "seed": "--seed",
-    "jobs": "--jobs", "max_episode_steps": "--max-episode-steps"}
+    "jobs": "--jobs", "max_episode_steps": "--max-episode-steps",
+    "batch_size": "--batch-size"}
 """The command-line option of each argument of :func:`bench`, for error messages."""
 
 _PY_NAMES: dict[str, str] = {k: k for k in CLI_NAMES}
@@ -75,7 +83,8 @@ _PY_NAMES: dict[str, str] = {k: k for k in CLI_NAMES}
 
 def check_bench_args(tasks: Sequence[str], policies: Sequence[str], episodes: int, seed: int,
                      jobs: int, max_episode_steps: int | None,
-                     names: dict[str, str] = _PY_NAMES) -> None:
+                     names: dict[str, str] = _PY_NAMES,
+                     batch_size: int = DEFAULT_BATCH_SIZE) -> None:
     """Validate :func:`bench`'s arguments; ``names`` gives the name each error shows
     (:data:`CLI_NAMES` for the command line).
 
@@ -94,28 +103,32 @@ def check_bench_args(tasks: Sequence[str], policies: Sequence[str], episodes: in
     check_int(names["episodes"], episodes, 1, MAX_EPISODES)
     check_int(names["seed"], seed, 0, MAX_SEED - episodes + 1)  # episode i uses seed + i
     check_int(names["jobs"], jobs, 1, MAX_JOBS)
+    check_int(names["batch_size"], batch_size, 1, MAX_BATCH_SIZE)
     if max_episode_steps is not None:
         check_int(names["max_episode_steps"], max_episode_steps, 1, MAX_EPISODE_STEPS)
 
 
 def bench(tasks: Sequence[str], policies: Sequence[str], episodes: int, seed: int = 0,
-          jobs: int = 1, max_episode_steps: int | None = None) -> list[EvaluationResult]:
+          jobs: int = 1, max_episode_steps: int | None = None,
+          batch_size: int = DEFAULT_BATCH_SIZE) -> list[EvaluationResult]:
     """Evaluate every policy on every task; results in (task, policy) order.
 
     Raises:
         ConfigError: see :func:`check_bench_args`.
     """
     tasks, policies = list(tasks), list(policies)
-    check_bench_args(tasks, policies, episodes, seed, jobs, max_episode_steps)
-    return _bench(tasks, policies, episodes, seed, jobs, max_episode_steps)
+    check_bench_args(tasks, policies, episodes, seed, jobs, max_episode_steps,
+                     batch_size=batch_size)
+    return _bench(tasks, policies, episodes, seed, jobs, max_episode_steps, batch_size)
 
 
 def _bench(tasks: list[str], policies: list[str], episodes: int, seed: int, jobs: int,
-           max_episode_steps: int | None) -> list[EvaluationResult]:
+           max_episode_steps: int | None,
+           batch_size: int = DEFAULT_BATCH_SIZE) -> list[EvaluationResult]:
     """:func:`bench` on arguments :func:`check_bench_args` has accepted."""
     keys = [(t, p) for t in tasks for p in policies]
     units = [(p, t, seed + i, max_episode_steps, {}) for t, p in keys for i in range(episodes)]
-    done = run_units(units, jobs)
+    done = run_units(units, jobs, batch_size)
     return [EvaluationResult(env_id=t, policy=p, seed=seed,
                              episodes=tuple(done[k * episodes:(k + 1) * episodes]))
             for k, (t, p) in enumerate(keys)]
@@ -127,12 +140,12 @@ def run(args: argparse.Namespace) -> int:
     try:
         tasks, policies = list(args.tasks), list(args.policies)
         check_bench_args(tasks, policies, args.episodes, args.seed, args.jobs,
-                         args.max_episode_steps, CLI_NAMES)
+                         args.max_episode_steps, CLI_NAMES, args.batch_size)
         out = check_output_dir("--out", args.out)
         for name in LEADERBOARD_FILES.values():
             check_output_file("--out", out / name)
         results = _bench(tasks, policies, args.episodes, args.seed, args.jobs,
-                         args.max_episode_steps)
+                         args.max_episode_steps, args.batch_size)
     except ConfigError as e:
         print(f"{PROG}: error: {e}", file=sys.stderr)
         return 2

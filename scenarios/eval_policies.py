@@ -12,7 +12,12 @@ episode's drawn chair in ``env.unwrapped.chair``) and ``__call__(observation) ->
   ``FlattenObservation``);
 * any ``obs -> action`` callable (:class:`CallablePolicy`).
 
-For ``jobs > 1`` the policy is pickled into worker processes: pass a name, or an object of an
+A policy that can run several episodes at once (the baselines, a controller, the random policy,
+a deterministic SB3 model) also has ``reset_batch(vec_env, seeds)``, after the native vector
+env's ``reset(seed=seeds)``, and is then called with the batched observation ((N, k) arrays) and
+returns (N, 2) actions; row i is what the policy gives episode i alone, bit for bit, so an
+evaluation's results do not depend on its batch size. Any other policy runs one episode at a
+time. For ``jobs > 1`` the policy is pickled into worker processes: pass a name, or an object of an
 importable class / a module-level function (checked before any episode runs). Results are the
 same for any ``jobs`` when what a policy does in an episode follows from its ``reset(env,
 seed)`` and the observations: a policy that draws from a process-global generator
@@ -49,6 +54,18 @@ class EvalPolicy(Protocol):
 
     def __call__(self, observation: Any) -> np.ndarray:
         """The action for one observation."""
+
+
+def batchable(policy: Any) -> bool:
+    """Whether ``policy`` (an :class:`EvalPolicy`) can run a batch of episodes at once: it has
+    ``reset_batch(vec_env, seeds)`` and does not refuse it (``supports_batch``, default True)."""
+    return callable(getattr(policy, "reset_batch", None)) and bool(
+        getattr(policy, "supports_batch", True))
+
+
+def vector_chairs(vec_env: Any) -> list[Any]:
+    """The chair summary of each env of a native vector env, after its reset."""
+    return list(vec_env.unwrapped.chairs)
 
 
 _FLOAT_ACTION_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
@@ -126,6 +143,13 @@ class ControllerPolicy:
         u = env.unwrapped
         self._fn = as_policy(self.controller, u.chair, u.control_dt)
 
+    def reset_batch(self, vec_env: Any, seeds: list[int]) -> None:
+        """Reset the controller for the N chairs of ``vec_env`` (one batched controller)."""
+        from controllers import as_policy
+
+        self._fn = as_policy(self.controller, vector_chairs(vec_env),
+                             vec_env.unwrapped.control_dt)
+
     def __call__(self, observation: Any) -> np.ndarray:
         if self._fn is None:
             raise RuntimeError("ControllerPolicy.reset(env, seed) must come before a call")
@@ -159,27 +183,57 @@ class SB3Policy:
         self._space: spaces.Space | None = None
         self._state: Any = None
         self._start = True
+        self._states: list[Any] | None = None  # per episode of a batch
+        self._starts: list[bool] = []
 
-    def reset(self, env: gym.Env, seed: int) -> None:
-        space = env.observation_space
+    @property
+    def supports_batch(self) -> bool:
+        """Deterministic models only: a sampling model is seeded per episode (see above)."""
+        return self.deterministic
+
+    def _use_space(self, space: spaces.Space) -> None:
         flatten = self.flatten
         if flatten is None:
             flatten = isinstance(getattr(self.model, "observation_space", None), spaces.Box) \
                 and isinstance(space, spaces.Dict)
         self._space = space if flatten else None
+
+    def reset_batch(self, vec_env: Any, seeds: list[int]) -> None:
+        """Start N deterministic episodes; each row is predicted alone (a batched forward
+        pass may round differently from a single one, and the results must not depend on
+        the batch)."""
+        self._use_space(vec_env.single_observation_space)
+        self._states = [None] * len(seeds)
+        self._starts = [True] * len(seeds)
+
+    def reset(self, env: gym.Env, seed: int) -> None:
+        self._use_space(env.observation_space)
+        self._states = None
         self._state = None
         self._start = True
         seeder = getattr(self.model, "set_random_seed", None)
         if not self.deterministic and callable(seeder):
             seeder(int(seed) % 2**32)  # SB3 seeds NumPy's legacy generator: below 2**32
 
-    def __call__(self, observation: Any) -> np.ndarray:
+    def _predict(self, observation: Any, state: Any, start: bool) -> tuple[np.ndarray, Any]:
         x = spaces.flatten(self._space, observation) if self._space is not None else observation
-        action, self._state = self.model.predict(
-            x, state=self._state, episode_start=np.array([self._start]),
-            deterministic=self.deterministic)
-        self._start = False
-        return as_action(action)
+        action, state = self.model.predict(x, state=state, episode_start=np.array([start]),
+                                           deterministic=self.deterministic)
+        return as_action(action), state
+
+    def __call__(self, observation: Any) -> np.ndarray:
+        if self._states is None:
+            action, self._state = self._predict(observation, self._state, self._start)
+            self._start = False
+            return action
+        rows = []
+        for i in range(len(self._states)):
+            row = {k: v[i] for k, v in observation.items()} if isinstance(observation, dict) \
+                else observation[i]
+            action, self._states[i] = self._predict(row, self._states[i], self._starts[i])
+            self._starts[i] = False
+            rows.append(np.asarray(action, dtype=np.float64).reshape(-1))
+        return np.stack(rows)
 
 
 class RandomPolicy:
@@ -190,18 +244,28 @@ class RandomPolicy:
     """
 
     def __init__(self) -> None:
-        self._rng: np.random.Generator | None = None
+        self._rngs: list[np.random.Generator] | None = None
+        self._batched = False
         self._low = self._high = np.zeros(0)
 
     def reset(self, env: gym.Env, seed: int) -> None:
-        self._rng = np.random.default_rng([RANDOM_STREAM, int(seed)])
+        self._rngs = [np.random.default_rng([RANDOM_STREAM, int(seed)])]
+        self._batched = False
         self._low = env.action_space.low.astype(np.float64)
         self._high = env.action_space.high.astype(np.float64)
 
+    def reset_batch(self, vec_env: Any, seeds: list[int]) -> None:
+        """One generator per episode, seeded from its own seed (as :meth:`reset`)."""
+        self._rngs = [np.random.default_rng([RANDOM_STREAM, int(s)]) for s in seeds]
+        self._batched = True
+        self._low = vec_env.single_action_space.low.astype(np.float64)
+        self._high = vec_env.single_action_space.high.astype(np.float64)
+
     def __call__(self, observation: Any) -> np.ndarray:
-        if self._rng is None:
+        if self._rngs is None:
             raise RuntimeError("RandomPolicy.reset(env, seed) must come before a call")
-        return self._rng.uniform(self._low, self._high).astype(np.float32)
+        rows = np.stack([r.uniform(self._low, self._high) for r in self._rngs])
+        return (rows if self._batched else rows[0]).astype(np.float32)
 
 
 def make_policy(policy: Any, **params: Any) -> EvalPolicy:
@@ -243,4 +307,5 @@ def policy_name(policy: Any) -> str:
 
 
 __all__ = ["BASELINES", "CallablePolicy", "ControllerPolicy", "EvalPolicy",
-           "RandomPolicy", "SB3Policy", "as_action", "make_policy", "policy_name"]
+           "RandomPolicy", "SB3Policy", "as_action", "batchable", "make_policy", "policy_name",
+           "vector_chairs"]

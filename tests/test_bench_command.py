@@ -52,17 +52,26 @@ def test_run_writes_markdown_and_csv_leaderboards(tmp_path, capsys):
     assert "wrote" in capsys.readouterr().out
 
 
-def test_leaderboard_is_the_same_with_one_or_two_jobs(tmp_path):
-    """Asserts that --jobs 2 writes byte-identical CSVs to --jobs 1."""
+def test_leaderboard_is_the_same_with_any_jobs_and_batch_size(tmp_path):
+    """Asserts that --jobs 2 and --batch-size 1 write byte-identical CSVs to --jobs 1 with
+    the default batch size."""
     out = {}
-    for jobs in ("1", "2"):
+    for jobs, batch in (("1", "16"), ("2", "16"), ("1", "1")):
+        folder = tmp_path / f"{jobs}-{batch}"
         args = _parse(["bench", "--tasks", TASKS[0], "--policies", "random", "paper",
                        "--episodes", "2", "--max-episode-steps", STEPS, "--jobs", jobs,
-                       "--out", str(tmp_path / jobs)])
+                       "--batch-size", batch, "--out", str(folder)])
         assert bench_command.run(args) == 0
-        out[jobs] = ((tmp_path / jobs / "leaderboard.csv").read_text(),
-                     (tmp_path / jobs / "episodes.csv").read_text())
-    assert out["1"] == out["2"]
+        out[jobs, batch] = ((folder / "leaderboard.csv").read_text(),
+                            (folder / "episodes.csv").read_text())
+    assert out["1", "16"] == out["2", "16"] == out["1", "1"]
+
+
+def test_a_batch_size_of_zero_exits_with_status_2_naming_the_option(tmp_path, capsys):
+    """Asserts that --batch-size 0 gives exit status 2 and names --batch-size."""
+    args = _parse(["bench", "--batch-size", "0", "--out", str(tmp_path)])
+    assert bench_command.run(args) == 2
+    assert "--batch-size" in capsys.readouterr().err
 
 
 def test_unknown_task_exits_with_status_2_and_names_the_choices(tmp_path, capsys):

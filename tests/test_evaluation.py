@@ -17,7 +17,14 @@ from scenarios.eval_policies import (
     SB3Policy,
     make_policy,
 )
-from scenarios.evaluation import EnvCache, evaluate, run_episode, run_units, unit_cost
+from scenarios.evaluation import (
+    EnvCache,
+    evaluate,
+    plan_batches,
+    run_episode,
+    run_units,
+    unit_cost,
+)
 from scenarios.pool import start_method
 from wheelchair_env.errors import ConfigError
 
@@ -29,6 +36,19 @@ STEPS = 200
 def zero_policy(observation):
     """Module-level (picklable) policy: motors off."""
     return np.zeros(2, np.float32)
+
+
+class FullThrottle:
+    """Both motors at full forward torque, for one episode or a batch (picklable)."""
+
+    def reset(self, env, seed) -> None:
+        self.shape = (2,)
+
+    def reset_batch(self, vec_env, seeds) -> None:
+        self.shape = (len(seeds), 2)
+
+    def __call__(self, observation):
+        return np.ones(self.shape, np.float32)
 
 
 def test_evaluate_runs_the_episodes_with_consecutive_seeds_deterministically():
@@ -355,3 +375,39 @@ def test_evaluate_refuses_arguments_of_the_wrong_type_naming_them(kwargs, field)
     episode runs."""
     with pytest.raises(ConfigError, match=field):
         evaluate("none", "WheelchairDescent-v0", **{"episodes": 1, **kwargs})
+
+
+@pytest.mark.parametrize("policy", ["paper", "random", "none"])
+def test_batched_episodes_equal_episodes_run_alone_bit_for_bit(policy):
+    """Asserts that evaluating 5 episodes in lockstep batches of 1, 2 and 5 (and in batches
+    over two processes) gives the same returns, lengths, success and metrics, to the bit."""
+    runs = [evaluate(policy, "WheelchairHillClimb-v0", episodes=5, seed=3, max_episode_steps=120,
+                     batch_size=b, jobs=j) for b, j in ((1, 1), (2, 1), (5, 1), (2, 2))]
+    for other in runs[1:]:
+        assert other.episodes == runs[0].episodes
+
+
+def test_an_episode_that_ends_early_leaves_its_batch_alone():
+    """Asserts that in a batch where one episode tips over early (a full motor command on a
+    hard push), that episode's result equals the same episode run alone, and the others run
+    to the full length."""
+    units = [(FullThrottle(), "WheelchairTipOver-v0", s, 1500, {}) for s in range(3)]
+    alone = [run_units([u], batch_size=1)[0] for u in units]
+    batched = run_units(units, batch_size=3)
+    assert batched == alone
+    assert min(r.length for r in alone) < 1500  # somebody tipped early: the case is covered
+
+
+def test_plan_batches_groups_consecutive_units_of_one_batchable_policy():
+    """Asserts that batches hold consecutive units of the same policy, task, length and
+    kwargs up to the batch size, and that a plain callable runs alone."""
+    units = [("paper", TASK, s, 10, {}) for s in range(5)]
+    units += [("paper", TASK, 9, 20, {}), (zero_policy, TASK, 0, 10, {}),
+              (zero_policy, TASK, 1, 10, {})]
+    assert plan_batches(units, 2) == [[0, 1], [2, 3], [4], [5], [6], [7]]
+
+
+def test_batch_size_out_of_range_is_refused_naming_it():
+    """Asserts that a batch size of 0 is a ConfigError naming batch_size."""
+    with pytest.raises(ConfigError, match="batch_size"):
+        evaluate("none", TASK, episodes=1, max_episode_steps=5, batch_size=0)

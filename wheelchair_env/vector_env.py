@@ -106,6 +106,22 @@ class _ChairVectorEnv(VectorEnv):
         """The N ``MjData``, one per env."""
         return self.batch.datas
 
+    @property
+    def chairs(self) -> list[Any]:
+        """The N chair summaries (``ChairSummary``: θtip, k, R, Jf, Bf, peak torque...), one
+        per env, for the riders of the current episodes; a controller is reset with them."""
+        return [ph.summary for ph in self.batch.physics]
+
+    @property
+    def control_dt(self) -> float:
+        """Control period, s."""
+        return self.batch.control_dt
+
+    @property
+    def n_substeps(self) -> int:
+        """Physics steps per control step."""
+        return self.batch.n_substeps
+
     # --- hooks of the plain and the task env ----------------------------------------------
 
     def _check_options(self, options: Any) -> Any:
