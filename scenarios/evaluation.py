@@ -443,6 +443,6 @@ def fmt_mean_std(mean: float, std: float) -> str:
     return f"{mean:.3g} ± {std:.2g}" if abs(mean) < 100 else f"{mean:.0f} ± {std:.0f}"
 
 
-__all__ = ["DEFAULT_BATCH_SIZE", "EPISODE_METRICS", "SUMMARY_METRICS", "EnvCache", "EpisodeResult", "EvaluationResult",
-           "evaluate", "fmt_mean_std", "plan_batches", "run_episode", "run_units",
-           "unit_cost"]
+__all__ = ["DEFAULT_BATCH_SIZE", "EPISODE_METRICS", "SUMMARY_METRICS", "EnvCache",
+           "EpisodeResult", "EvaluationResult", "evaluate", "fmt_mean_std", "plan_batches",
+           "run_episode", "run_units", "unit_cost"]
