@@ -1,12 +1,19 @@
 """Scenario metrics, computed from the ground truth in ``info`` (SI units, ``None`` = n/a).
 
+The episode metrics every run has, scenario or task episode (:data:`EPISODE_KEYS`: distance,
+roll-back, rider and motor work, heading drift, tipped, simulated time), are defined once, in
+:class:`wheelchair_env.tasks.episode_stats.EpisodeStats`: the runner streams them over its
+batch and hands them to :func:`compute_metrics`, which computes only the scenario metrics from
+the stored time series (and streams a stored series through ``EpisodeStats`` itself when it is
+given none, e.g. for a scripted trajectory).
+
 "Start" is the state the reset put the chair in (the reset's ``info``), not the first step:
 the env settles the chair on its wheels at reset, so on a ramp the path coordinate does not start
-at 0 (≈ −0.025 m up a 1:12 ramp, +0.027 m going down), as in
-``wheelchair_env.tasks.episode_stats``.
+at 0 (≈ −0.025 m up a 1:12 ramp, +0.027 m going down).
 
 Every metric is a plain float/bool/str or ``None`` so that ``metrics.json`` and the sweep CSV
-hold them directly. The definitions (signs as SPEC §2: pitch + nose-up, distance + forward):
+hold them directly. The definitions (signs as SPEC §2: pitch + nose-up, distance + forward;
+those of :data:`EPISODE_KEYS` are ``EpisodeStats``', restated here):
 
 ============================== ==================================================================
 name                           meaning
@@ -33,7 +40,8 @@ lateral_deviation_m            final minus start sideways position, m, + left
 observer_pitch_rmse_rad        RMS of θ̂p − θp, rad; None without an observer
 observer_speed_rmse_rad_s      RMS of ω̂f − ωf (ωf = mean ground-referenced wheel speed),
                                rad/s; None without an observer
-simulated_s                    simulated time actually run, s (shorter when the chair tipped)
+simulated_s                    simulated time of the steps in the series, s (shorter when the
+                               chair tipped or a step failed; the failed step not counted)
 final_speed_m_s                forward speed at the end, m/s
 max_alpha                      largest assistance ratio used; None for controller ``none``
 physics_error                  the MuJoCo warning that ended the run, or None
@@ -66,6 +74,34 @@ START_KEYS: tuple[str, ...] = ("distance_m", "lateral_deviation_m", "heading_rad
 REGION_CODES: Mapping[str, int] = {"A": 0, "B": 1, "C": 2, "": -1}
 """Integer codes of the phase-plane regions in the time series (−1: no estimate)."""
 
+EPISODE_KEYS: tuple[str, ...] = ("distance_m", "rollback_m", "rider_work_j", "motor_work_j",
+                                 "heading_drift_rad", "tipped", "simulated_s")
+"""The metrics taken from :class:`~wheelchair_env.tasks.episode_stats.EpisodeStats`."""
+
+_STREAMED = ("distance_m", "rider_power_w", "motor_torque_nm", "wheel_speed_rad_s",
+             "pitch_rate_rad_s", "forward_speed_m_s", "heading_rad", "tipped")
+"""The series keys :class:`EpisodeStats` reads."""
+
+
+def stream_episode(series: Mapping[str, np.ndarray], dt: float,
+                   start: Mapping[str, float] | None = None) -> dict[str, float | bool]:
+    """:meth:`EpisodeStats.metrics` of a stored series: one update per row, from ``start``
+    (the reset's ``info``: at least ``distance_m`` and ``heading_rad``; None: from 0).
+
+    Args:
+        series: a run's arrays (see :func:`compute_metrics`).
+        dt: control period, s.
+        start: the pose the metrics count from.
+    """
+    from wheelchair_env.tasks.episode_stats import EpisodeStats
+
+    stats = EpisodeStats(dt)
+    stats.start(None if start is None else {k: start[k] for k in ("distance_m", "heading_rad")})
+    columns = [(k, series[k]) for k in _STREAMED]
+    for i in range(len(series["time_s"])):
+        stats.update({k: v[i] for k, v in columns})
+    return stats.metrics()
+
 
 def _f(x) -> float | None:
     x = float(x)
@@ -83,8 +119,10 @@ def compute_metrics(series: Mapping[str, np.ndarray], dt: float, k_rad_s: float,
                     climb_distance_m: float | None = None,
                     physics_error: str | None = None,
                     controller: str = "",
-                    start: Mapping[str, float] | None = None) -> dict:
-    """All of :data:`METRIC_NAMES` from a run's time series (see ``scenarios.runner``).
+                    start: Mapping[str, float] | None = None,
+                    episode: Mapping[str, float | bool] | None = None) -> dict:
+    """All of :data:`METRIC_NAMES`: :data:`EPISODE_KEYS` from ``episode``, the others from a
+    run's time series (see ``scenarios.runner``).
 
     Args:
         series: the run's arrays (truth keys as in ``info``, ``ctrl_*`` from the controller
@@ -97,18 +135,21 @@ def compute_metrics(series: Mapping[str, np.ndarray], dt: float, k_rad_s: float,
         start: the reset's ``info`` (at least :data:`START_KEYS`): distance, sideways position
             and heading are measured from it. None: from path coordinate 0, sideways 0 and
             heading 0 (a scripted trajectory).
+        episode: the run's :meth:`EpisodeStats.metrics
+            <wheelchair_env.tasks.episode_stats.EpisodeStats.metrics>`, streamed over the
+            valid steps of the series; None: streamed here (:func:`stream_episode`).
     """
     from wheelchair_env.phase_plane import separatrix_margin
 
     t = series["time_s"]
     n = len(t)
+    ep = stream_episode(series, dt, start) if episode is None else episode
     tipped = series["tipped"]
     tip_idx = np.flatnonzero(tipped)
-    d0, y0, h0 = (0.0, 0.0, 0.0) if start is None else (float(start[k]) for k in START_KEYS)
+    d0, y0 = (0.0, 0.0) if start is None else (float(start[k]) for k in START_KEYS[:2])
     dist = series["distance_m"] - d0  # from the start, m, + forward
     margin = separatrix_margin(series["phi_rad"], series["pitch_rate_rad_s"], k_rad_s)
     wheel = series["wheel_speed_rad_s"]
-    rel = wheel + series["pitch_rate_rad_s"][:, None]  # wheel speed relative to the frame
     motor = series["motor_torque_nm"]
     push = series["push_torque_nm"]
     climb = None
@@ -119,27 +160,25 @@ def compute_metrics(series: Mapping[str, np.ndarray], dt: float, k_rad_s: float,
     tail = slice(int(n * (1.0 - STEADY_FRACTION)), n)
     if not tip_idx.size and n >= 4 and not np.any(np.abs(push[tail]) > 0.0):
         steady = float(np.mean(motor[tail].sum(axis=1)))
-    heading = series["heading_rad"]
-    drift = math.remainder(float(heading[-1]) - h0, 2.0 * math.pi)
     alpha = series["ctrl_alpha"]
     return {
-        "tipped": bool(tip_idx.size),
+        "tipped": bool(ep["tipped"]),
         "tip_time_s": float(t[tip_idx[0]]) if tip_idx.size else None,
         "max_pitch_rad": float(np.max(series["pitch_rad"])),
         "min_separatrix_margin_rad_s": float(np.min(margin)),
         "time_in_region_c_s": float(np.count_nonzero(series["region"] == REGION_CODES["C"])
                                     * dt),
-        "distance_m": float(dist[-1]),
+        "distance_m": float(ep["distance_m"]),
         "climb_time_s": climb,
-        "rollback_m": float(np.max(np.maximum.accumulate(np.maximum(dist, 0.0)) - dist)),
-        "rider_work_j": float(np.sum(series["rider_power_w"]) * dt),
-        "motor_work_j": float(np.sum(np.maximum(0.0, motor * rel)) * dt),
+        "rollback_m": float(ep["rollback_m"]),
+        "rider_work_j": float(ep["rider_work_j"]),
+        "motor_work_j": float(ep["motor_work_j"]),
         "steady_motor_torque_nm": steady,
-        "heading_drift_rad": drift,
+        "heading_drift_rad": float(ep["heading_drift_rad"]),
         "lateral_deviation_m": float(series["lateral_deviation_m"][-1]) - y0,
         "observer_pitch_rmse_rad": _rmse(series["ctrl_theta_p"], series["pitch_rad"]),
         "observer_speed_rmse_rad_s": _rmse(series["ctrl_omega_f"], wheel.mean(axis=1)),
-        "simulated_s": float(n * dt),
+        "simulated_s": float(ep["simulated_s"]),
         "final_speed_m_s": float(series["forward_speed_m_s"][-1]),
         "max_alpha": None if controller == "none" else _f(np.nanmax(alpha) if
                                                           np.isfinite(alpha).any() else math.nan),

@@ -27,6 +27,7 @@ from scenarios.metrics import REGION_CODES, START_KEYS, compute_metrics
 from scenarios.scenario import Scenario
 from wheelchair_env.batch import ChairBatch, ChairSetup
 from wheelchair_env.errors import ConfigError, check_int
+from wheelchair_env.tasks.episode_stats import EpisodeStats
 
 #: Truth keys copied from ``info`` every step, and their width (1 = scalar).
 TRUTH_KEYS: dict[str, int] = {
@@ -179,6 +180,8 @@ def run_scenarios(scenarios: Sequence[Scenario], params_list: Sequence[dict | No
     obs, info = batch.reset(range(n_runs), [np_random(s.seed)[0] for s in scenarios])
     # metrics count from the reset pose, not from step 1
     starts = [{k: float(info[k][j]) for k in START_KEYS} for j in range(n_runs)]
+    episode = EpisodeStats(dt, n_runs)  # the metrics every episode has, streamed
+    episode.start(info)
     specs: dict[tuple[str, str], list[int]] = {}
     for j, s in enumerate(scenarios):
         specs.setdefault(_spec(s), []).append(j)
@@ -211,6 +214,8 @@ def run_scenarios(scenarios: Sequence[Scenario], params_list: Sequence[dict | No
                 _store_record(s, i, g)
         _store_step(s, i, info, obs)
         failed = info["physics_error"]
+        # a failed step's info is MuJoCo's reset pose: not part of the run's series
+        episode.update(info, stepped & (failed == ""))
         for j in np.flatnonzero(stepped).tolist():
             error = failed[j] or None
             if bodies[j] is not None and error is None:  # not MuJoCo's reset pose
@@ -235,7 +240,8 @@ def run_scenarios(scenarios: Sequence[Scenario], params_list: Sequence[dict | No
         metrics = {"scenario": scenario.name, "controller": scenario.controller,
                    "params": dict(params[j] or {}), "seed": scenario.seed}
         metrics.update(compute_metrics(series, dt, ch.k_rad_s, scenario.climb_distance_m,
-                                       errors[j], scenario.controller, starts[j]))
+                                       errors[j], scenario.controller, starts[j],
+                                       episode.metrics(j)))
         result = RunResult(scenario, dt, chair, series, metrics, start=starts[j])
         if bodies[j] is not None:
             from scenarios.geometry import model_shapes
