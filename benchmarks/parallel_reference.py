@@ -184,10 +184,12 @@ def same_work_ratio(work: Callable[[Sequence[Any]], object], items: Sequence[Any
 
 
 def alternating_rounds(what: str, run: Callable[[int], object], jobs: int, rounds: int,
-                       reference: Callable[[], float]) -> None:
+                       reference: Callable[[], float], target: str = "≥ 1.8×"
+                       ) -> tuple[list[float], list[float], list[float]]:
     """Time ``run(1)`` against ``run(jobs)``, then ``reference()`` (a same-work ratio) and
     :func:`matched_bare_ratio` (bare physics as long as ``run(1)``), in each of ``rounds``
-    rounds; print each round and the medians.
+    rounds; print each round and the medians (``target``: the speed-up's, as printed); return
+    the rounds' (speed-ups, same-work references, bare ratios).
 
     ``run(j)`` does the benchmark's whole workload with ``j`` jobs and returns something the
     two runs must agree on exactly (rows, or the repr of the results); a difference stops the
@@ -218,8 +220,9 @@ def alternating_rounds(what: str, run: Callable[[int], object], jobs: int, round
               f"({workers / c1:.3f}×), parent {parent:.2f} s | same-work reference "
               f"{ratio:.2f}×, bare mj_step of the same length {bare:.2f}×")
     print(f"median of {rounds} rounds: {what} speed-up {statistics.median(ratios):.2f}× "
-          f"(target ≥ 1.8×), same-work reference {statistics.median(references):.2f}×, bare "
+          f"(target {target}), same-work reference {statistics.median(references):.2f}×, bare "
           f"mj_step of the same length {statistics.median(bares):.2f}×")
+    return ratios, references, bares
 
 
 @dataclass
