@@ -309,8 +309,8 @@ def test_controller_estimates_are_stored_with_the_truth_of_the_same_instant():
 
 def test_a_run_that_ends_on_a_physics_error_keeps_the_last_valid_state():
     """Asserts that when a step ends on a MuJoCo warning the series and metrics end at the
-    step before it (its row was MuJoCo's reset pose: distance back to the start), and the
-    warning is reported."""
+    step before it (its row was MuJoCo's reset pose: distance back to the start), the streamed
+    episode metrics leave the failed step out too, and the warning is reported."""
     s, v = apply_params(load("hold-on-hill"), [("duration_s", "1.0")])
 
     def break_after_300(batch, i, stepped):  # the 301st step starts from a NaN velocity
@@ -321,6 +321,10 @@ def test_a_run_that_ends_on_a_physics_error_keeps_the_last_valid_state():
     m = r.metrics
     assert m["physics_error"] and len(r.series["time_s"]) == 300
     assert m["simulated_s"] == pytest.approx(0.3)
+    # the episode metrics the runner streamed are those of the series it kept
+    kept = compute_metrics(r.series, r.dt, r.chair.k_rad_s, s.climb_distance_m,
+                           m["physics_error"], s.controller, r.start)
+    assert kept == {k: m[k] for k in METRIC_NAMES}
     short = run_scenario(*apply_params(load("hold-on-hill"), [("duration_s", "0.3")]))
     for k in ("distance_m", "final_speed_m_s", "max_pitch_rad", "rider_work_j"):
         assert m[k] == short.metrics[k], k  # the same 300 valid steps
