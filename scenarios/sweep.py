@@ -5,15 +5,14 @@
   from the base seed and the replicate index, never from the worker or the finishing order, and
   the same for every grid point (common random numbers: two β values see the same sensor noise,
   so their difference is the effect of β).
-* Execution: the runs still to do are cut, in plan order, into batches of at most
-  ``batch_size`` (:func:`split_batches`); each batch is one lockstep
-  :class:`~wheelchair_env.batch.ChairBatch` (:func:`run_points`). ``jobs = 1`` runs them in
+* Execution: the runs still to do are cut, in plan order, into the fewest batches of at most
+  ``batch_size`` that give every worker as many (:func:`split_batches`); each batch is one
+  lockstep :class:`~wheelchair_env.batch.ChairBatch` (:func:`run_points`). ``jobs = 1`` runs them in
   this process; otherwise a pool of warm worker processes (:func:`scenarios.pool.process_pool`:
   forked while this process has one thread, so workers start in milliseconds), or any
-  executor given (e.g. Dask's ``distributed.Client(address).get_executor()``). With several
-  jobs there are at least 2·jobs batches (when there are that many runs), all submitted at
-  once; the workers pull the next one as they finish, so a batch of short runs (e.g. runs
-  that tip early) leaves no worker idle until the last batch. The parent only writes rows.
+  executor given (e.g. Dask's ``distributed.Client(address).get_executor()``). The batches
+  are all submitted at once and the workers pull the next one as they finish. The parent only
+  writes rows.
 * Results: the rows of a batch are appended to ``results.csv`` as it returns, each flushed +
   fsynced at once, so an interrupted sweep loses at most the batches in flight. Re-running the
   same sweep skips the rows already present (key = scenario + grid values + seed); a torn last
@@ -218,13 +217,25 @@ def run_point(scenario: Scenario, fixed: tuple, point: SweepPoint) -> dict[str, 
 
 def split_batches(points: Sequence[SweepPoint], jobs: int, batch_size: int
                   ) -> list[list[SweepPoint]]:
-    """``points`` cut, in order, into batches of at most ``batch_size``; with ``jobs`` > 1
-    into at least 2·``jobs`` batches when there are that many points, so that every worker
-    has work and one that finishes early takes another batch."""
+    """``points`` cut, in order, into the fewest batches of at most ``batch_size`` whose
+    number is a multiple of ``jobs`` (so every worker gets as many), sizes differing by at
+    most one.
+
+    Few, large batches: a lockstep step costs the controller and the batch core nearly the
+    same whatever the number of chairs, so a batch cut in two costs that twice.
+    """
     n = len(points)
-    wanted = 2 * jobs if jobs > 1 else 1
-    size = max(1, min(batch_size, -(-n // wanted)))
-    return [list(points[i:i + size]) for i in range(0, n, size)]
+    if n == 0:
+        return []
+    count = max(jobs, -(-n // batch_size))
+    count = min(n, -(-count // jobs) * jobs)
+    size, extra = divmod(n, count)
+    out, at = [], 0
+    for k in range(count):
+        end = at + size + (1 if k < extra else 0)
+        out.append(list(points[at:end]))
+        at = end
+    return out
 
 
 def check_batch_size(batch_size: Any) -> int:

@@ -67,7 +67,7 @@ def test_jobs_2_gives_the_same_rows_as_jobs_1(tmp_path, reference):
 def test_rows_are_the_same_whatever_the_batch_size_and_the_jobs(tmp_path):
     """Asserts that a sweep whose runs differ in length and controller spec gives the same
     rows, to the last digit, in batches of 1, of 3 and all in one, on 1 and on 2 workers."""
-    grid = [("beta", ["0.5", "3"]), ("duration_s", ["0.05", "0.12"])]
+    grid = [("duration_s", ["0.05", "0.12"]), ("beta", ["0.5", "3"])]  # both β in a batch
     scenario = load("tip-over")
     runs = {}
     for jobs in (1, 2):
@@ -87,15 +87,16 @@ def test_a_batch_size_below_one_is_refused_before_the_folder_exists(tmp_path):
     assert not (tmp_path / "x").exists()
 
 
-def test_batches_are_cut_in_plan_order_at_most_batch_size_and_twice_per_worker():
-    """Asserts that split_batches keeps the plan order, respects the batch size and gives
-    two workers at least four batches when there are four points."""
+def test_batches_are_cut_in_plan_order_at_most_batch_size_and_as_many_per_worker():
+    """Asserts that split_batches keeps the plan order, respects the batch size, gives every
+    worker as many batches and cuts them to sizes that differ by at most one."""
     plan = plan_sweep(load("tip-over"), GRID, 5, 0, FIXED)  # 10 points
-    for jobs, size, lengths in ((1, 32, [10]), (1, 4, [4, 4, 2]), (2, 32, [3, 3, 3, 1]),
-                                (2, 2, [2] * 5), (4, 32, [2] * 5)):
+    for jobs, size, lengths in ((1, 32, [10]), (1, 4, [4, 3, 3]), (2, 32, [5, 5]),
+                                (2, 3, [3, 3, 2, 2]), (4, 32, [3, 3, 2, 2]), (16, 32, [1] * 10)):
         batches = split_batches(plan, jobs, size)
         assert [len(b) for b in batches] == lengths
         assert [p for b in batches for p in b] == plan
+    assert split_batches([], 2, 4) == []
 
 
 def test_a_progress_bar_on_two_workers_gives_the_same_rows(tmp_path, reference, capsys):
