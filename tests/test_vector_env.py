@@ -10,6 +10,7 @@ from gymnasium.vector import AutoresetMode
 import wheelchair_env  # noqa: F401 (registers the ids)
 from wheelchair_env.chair_config import RiderConfig
 from wheelchair_env.env import WheelchairEnv
+from wheelchair_env.errors import ConfigError
 from wheelchair_env.faults import BiasStep, Dropout, NoiseBurst, Stuck
 from wheelchair_env.push import PushStrokes
 from wheelchair_env.sensors import SensorConfig
@@ -149,3 +150,22 @@ def test_vector_env_spaces_and_autoreset_follow_gymnasium():
     with pytest.raises(ValueError, match="shape"):
         venv.step(np.zeros(2))
     venv.close()
+
+
+@pytest.mark.parametrize("seed", [7, None])
+def test_a_refused_rider_in_options_puts_the_vector_task_envs_generators_back(seed):
+    """Asserts that a task vector env refusing a rider given in options (known only after the
+    draw) leaves every env's generator as it was, seeded or not, as the single task env does:
+    the next unseeded reset equals that of a twin vector env that never saw the refused one."""
+    make = lambda: gym.make_vec("WheelchairHillClimb-v0", num_envs=2,  # noqa: E731
+                                vectorization_mode="vector_entry_point", max_episode_steps=6)
+    venv, twin = make(), make()
+    venv.reset(seed=1)
+    twin.reset(seed=1)
+    light = RiderConfig(mass_kg=20.0, com_forward_m=0.0, com_height_m=0.7)  # tips on the hill
+    with pytest.raises(ConfigError, match="terrain slope"):
+        venv.reset(seed=seed, options={"rider": light})
+    obs, info = venv.reset()
+    obs_twin, info_twin = twin.reset()
+    np.testing.assert_array_equal(obs["gyro"], obs_twin["gyro"])
+    np.testing.assert_array_equal(info["rider_mass_kg"], info_twin["rider_mass_kg"])

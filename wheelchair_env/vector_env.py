@@ -112,6 +112,11 @@ class _ChairVectorEnv(VectorEnv):
         start_options(options)
         return options
 
+    def _may_refuse(self, options: Any) -> bool:
+        """Whether a reset with these checked options may still be refused after the
+        generators have drawn (then they are put back)."""
+        return False
+
     def _reset_chairs(self, idx: np.ndarray, options: Any
                       ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
         return self.batch.reset(idx, [self._rngs[i] for i in idx.tolist()],
@@ -137,10 +142,22 @@ class _ChairVectorEnv(VectorEnv):
         checked = self._check_options(opts)  # first: a refused reset changes nothing
         idx = np.flatnonzero(mask)
         seeds = _seeds(seed, self.num_envs)
+        saved = None
+        if self._may_refuse(checked):  # the generators and their states, to put back
+            saved = [(self._rngs[i], None if self._rngs[i] is None
+                      else self._rngs[i].bit_generator.state) for i in idx.tolist()]
         for i in idx.tolist():
             if seeds[i] is not None or self._rngs[i] is None:
                 self._rngs[i], _ = seeding.np_random(seeds[i])
-        obs, info = self._reset_chairs(idx, checked)
+        try:
+            obs, info = self._reset_chairs(idx, checked)
+        except ConfigError:
+            if saved is not None:
+                for i, (rng, state) in zip(idx.tolist(), saved, strict=True):
+                    self._rngs[i] = rng
+                    if rng is not None:
+                        rng.bit_generator.state = state
+            raise
         self._autoreset[idx] = False
         self._elapsed[idx] = 0
         return obs, self._vector_info(info, mask, mask)
@@ -363,6 +380,12 @@ class WheelchairTaskVectorEnv(_ChairVectorEnv):
 
     def _check_options(self, options: Any) -> Any:
         return self.task_batch.check_options(options)
+
+    def _may_refuse(self, options: Any) -> bool:
+        # as the single task env: a rider given in options is refused only once the model has
+        # it, after the draw, and the generators are then put back; a refused drawn rider
+        # leaves them advanced, so that the next unseeded reset draws another
+        return "rider" in options
 
     def _reset_chairs(self, idx: np.ndarray, options: Any
                       ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
