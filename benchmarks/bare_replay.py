@@ -12,7 +12,7 @@ took the same physics steps.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import mujoco
 import numpy as np
@@ -58,4 +58,35 @@ def replay_seconds(model: mujoco.MjModel, start: mujoco.MjData, controls: np.nda
     t0 = time.perf_counter()
     for row in rows:
         ctrl[:] = row
+    return total - (time.perf_counter() - t0)
+
+
+def replay_batch_seconds(models: Sequence[mujoco.MjModel], starts: Sequence[mujoco.MjData],
+                         controls: np.ndarray, n_substeps: int,
+                         end_qpos: Sequence[np.ndarray]) -> float:
+    """Seconds of bare ``mj_step`` over the replay of a batch's ``controls`` (steps, N, nu):
+    per control step, every chair in turn, as the batch steps them (``n_substeps`` each),
+    from copies of ``starts``; the time of writing the controls subtracted.
+
+    Raises:
+        RuntimeError: a chair's replay did not end at its ``end_qpos``.
+    """
+    datas = [snapshot(m, d) for m, d in zip(models, starts, strict=True)]
+    chairs = list(zip(models, datas, [d.ctrl for d in datas], strict=True))
+    rows = [list(step) for step in controls]
+    step = mujoco.mj_step
+    t0 = time.perf_counter()
+    for row in rows:
+        for (model, data, ctrl), u in zip(chairs, row, strict=True):
+            ctrl[:] = u
+            step(model, data, n_substeps)
+    total = time.perf_counter() - t0
+    for i, (data, qpos) in enumerate(zip(datas, end_qpos, strict=True)):
+        if not np.array_equal(data.qpos, qpos):
+            raise RuntimeError(f"the bare replay of chair {i} left the batch's trajectory "
+                               f"(max |Δqpos| {np.max(np.abs(data.qpos - qpos)):.3g})")
+    t0 = time.perf_counter()
+    for row in rows:
+        for (_, _, ctrl), u in zip(chairs, row, strict=True):
+            ctrl[:] = u
     return total - (time.perf_counter() - t0)

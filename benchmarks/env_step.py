@@ -1,22 +1,23 @@
-"""Benchmark: env steps per second and the ratio of ``env.step`` to bare ``mujoco.mj_step``.
+"""Benchmark: the env's step against bare ``mujoco.mj_step`` on the very same physics steps.
 
-Same model, the same physics steps (1 kHz control = 1 physics step per env step), all sensors
-and noise on, the default push. Each repeat resets the env with the same seed (so every repeat
-is the same run), warms it up (the chair rolling, casters aligned), times ``--steps`` env
-steps, then replays the controls that run applied on bare ``mj_step`` from the same start
-state (``benchmarks/bare_replay.py``: the replay is checked to end where the env did). Printed:
-the ratio of the fastest env run to the fastest replay, and the median of the per-repeat
-ratios. Gymnasium's InvertedPendulum-v5 spends
-about 2.1× its bare physics time per step at ``frame_skip=1``
-(``benchmarks/gymnasium_reference.py``).
+Measured: the single env (``WheelchairEnv.step``) and the native vector env
+(``WheelchairVectorEnv.step``) at N chairs (``--sizes``, default 1, 16, 64). Same model, 1 kHz
+control (1 physics step per env step), all sensors and noise on, the default push, a constant
+action. Each repeat resets with the same seed (so every repeat is the same run), warms up (the
+chair rolling, casters aligned), times ``--steps`` steps (``--steps // N`` for the vector env, at
+least 200; no env may end during them: the vector env must not autoreset), then replays the
+controls that run applied on bare ``mj_step`` from the same start state
+(``benchmarks/bare_replay.py``; every chair's replay is checked to end where the env did; the
+vector env's chairs are replayed in turn per step, as the batch steps them). Printed per env:
+µs per step and per chair, bare µs per chair, the ratio of the fastest env run to the fastest
+replay, and the median of the per-repeat ratios. Gymnasium's InvertedPendulum-v5 spends about
+2.1× its bare physics time per step at ``frame_skip=1`` (``benchmarks/gymnasium_reference.py``).
 
-Run: ``python -m benchmarks.env_step [--steps N] [--repeats R] [--terrain NAME] [--seed S]``.
+Run: ``python -m benchmarks.env_step [--steps N] [--repeats R] [--terrain NAME] [--seed S]
+[--sizes 1,16,64]``.
 
-Wall-clock times on a shared machine are noisy (min over repeats helps). Instruction counts are
-repeatable under load: run a script that resets, warms up and then steps N times under
-``PYTHONHASHSEED=0 valgrind --tool=callgrind`` for N = 0 and N = 20000 in separate processes and
-divide the difference by N; ``callgrind_annotate --inclusive=yes`` gives ``mj_step1`` and
-``mj_step2``'s own share.
+Wall-clock times on a shared machine are noisy: the minimum over repeats and the bare replay
+timed in the same repeat, right after, keep the ratio meaningful.
 """
 
 from __future__ import annotations
@@ -24,23 +25,87 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
 
-from benchmarks.bare_replay import record_controls, replay_seconds, snapshot
+from benchmarks.bare_replay import record_controls, replay_batch_seconds, replay_seconds, snapshot
 from wheelchair_env.env import WheelchairEnv
+from wheelchair_env.vector_env import WheelchairVectorEnv
 
 WARM_UP_STEPS = 200
 """Env steps before timing: the chair rolling under the default push, casters aligned."""
 
+ACTION = 0.1
+"""Hub-motor command of every step, fraction of the peak torque."""
 
-def _start(env: WheelchairEnv, seed: int, action: np.ndarray) -> mujoco.MjData:
-    """Reset with ``seed``, warm up, and return a copy of the state timing starts from."""
-    env.reset(seed=seed)
-    for _ in range(WARM_UP_STEPS):
-        env.step(action)
-    return snapshot(env.model, env.data)
+
+def _single(terrain: str, seed: int, steps: int) -> tuple[float, float]:
+    """(env s per step, bare s per step) of one repeat of the single env."""
+    env = WheelchairEnv(terrain=terrain)
+    action = np.full(2, ACTION)
+
+    def start() -> mujoco.MjData:
+        env.reset(seed=seed)
+        for _ in range(WARM_UP_STEPS):
+            env.step(action)
+        return snapshot(env.model, env.data)
+
+    start()
+    step = env.step
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        _, _, terminated, truncated, _ = step(action)
+    elapsed = time.perf_counter() - t0
+    if terminated or truncated:
+        raise RuntimeError("the env ended during the timed steps")
+    first = start()  # the same run again, its controls recorded
+    controls = record_controls(env.data, lambda: env.step(action), steps)
+    bare = replay_seconds(env.model, first, controls, env.n_substeps, env.data.qpos)
+    return elapsed / steps, bare / steps
+
+
+def _vector(n: int, terrain: str, seed: int, steps: int) -> tuple[float, float]:
+    """(vector env s per step, bare s per step of the n chairs) of one repeat."""
+    venv = WheelchairVectorEnv(n, terrain=terrain)
+    actions = np.full((n, 2), ACTION)
+    datas = venv.datas
+
+    def start() -> list[mujoco.MjData]:
+        venv.reset(seed=seed)
+        for _ in range(WARM_UP_STEPS):
+            venv.step(actions)
+        return [snapshot(m, d) for m, d in zip(venv.models, datas, strict=True)]
+
+    start()
+    step = venv.step
+    ended = False
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        _, _, terminated, truncated, _ = step(actions)
+        ended |= bool(terminated.any() or truncated.any())
+    elapsed = time.perf_counter() - t0
+    if ended:
+        raise RuntimeError("an env ended during the timed steps (it would autoreset)")
+    first = start()
+    controls = np.empty((steps, n, datas[0].ctrl.size))
+    for k in range(steps):
+        venv.step(actions)
+        controls[k] = [d.ctrl for d in datas]
+    bare = replay_batch_seconds(venv.models, first, controls, venv.batch.n_substeps,
+                                [d.qpos for d in datas])
+    return elapsed / steps, bare / steps
+
+
+def _report(label: str, n: int, run: Callable[[], tuple[float, float]], repeats: int) -> None:
+    pairs = [run() for _ in range(repeats)]
+    t_env = min(e for e, _ in pairs)
+    t_bare = min(b for _, b in pairs)
+    median = statistics.median(e / b for e, b in pairs)
+    print(f"{label:>18}: {t_env * 1e6:8.1f} µs per step, {t_env / n * 1e6:6.1f} µs per chair; "
+          f"bare mj_step {t_bare / n * 1e6:5.1f} µs per chair; ratio {t_env / t_bare:.2f} "
+          f"(fastest of {repeats}), median of paired ratios {median:.2f}")
 
 
 def main() -> None:
@@ -49,27 +114,18 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--terrain", default="flat")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--sizes", default="1,16,64",
+                        help="vector env sizes, comma-separated ('' for none)")
     args = parser.parse_args()
-    env = WheelchairEnv(terrain=args.terrain)
-    action = np.array([0.1, 0.1])
-    env_times, bare_times = [], []
-    for _ in range(args.repeats):
-        _start(env, args.seed, action)
-        step = env.step
-        t0 = time.perf_counter()
-        for _ in range(args.steps):
-            step(action)
-        env_times.append((time.perf_counter() - t0) / args.steps)
-        start = _start(env, args.seed, action)  # the same run again, its controls recorded
-        controls = record_controls(env.data, lambda: env.step(action), args.steps)
-        bare = replay_seconds(env.model, start, controls, env.n_substeps, env.data.qpos)
-        bare_times.append(bare / args.steps)
-    t_env, t_bare = min(env_times), min(bare_times)
-    median = statistics.median(e / b for e, b in zip(env_times, bare_times, strict=True))
-    print(f"terrain {args.terrain}: env.step {t_env * 1e6:.1f} µs "
-          f"({1.0 / t_env:,.0f} steps/s), bare mj_step {t_bare * 1e6:.1f} µs on the same steps")
-    print(f"ratio env.step / mj_step = {t_env / t_bare:.2f} (fastest of {args.repeats}), "
-          f"median of paired ratios {median:.2f}")
+    sizes = [int(s) for s in args.sizes.split(",") if s.strip()]
+    print(f"terrain {args.terrain}, {args.steps} steps (vector env: steps // N, at least 200)")
+    _report("WheelchairEnv", 1, lambda: _single(args.terrain, args.seed, args.steps),
+            args.repeats)
+    for n in sizes:
+        steps = max(200, args.steps // n)
+        _report(f"vector env N = {n}", n,
+                lambda n=n, steps=steps: _vector(n, args.terrain, args.seed, steps),
+                args.repeats)
 
 
 if __name__ == "__main__":
