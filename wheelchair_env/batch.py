@@ -72,6 +72,11 @@ INFO_KEYS: tuple[str, ...] = (
 """Keys of :attr:`ChairBatch` ``info``, each an array with leading axis N."""
 
 
+def _columns(*columns: int) -> np.ndarray:
+    """Columns of ``sensordata`` as an index array (a list would be converted every step)."""
+    return np.array(columns, dtype=np.intp)
+
+
 def reset_options(options: Any, allowed: Sequence[str]) -> dict[str, Any]:
     """``reset``'s ``options`` as a dict whose keys are all in ``allowed``.
 
@@ -234,14 +239,14 @@ class ChairBatch:
         self._velocity = first.frame_velocity
         # the frame's y axis (the axle) permuted for the cross product y × normal
         y = first.frame_axes.start + 3
-        self._axle_yzx = [y + 1, y + 2, y]
-        self._axle_zxy = [y + 2, y, y + 1]
-        self._wheel_speed_ids = list(range(first.wheel_speed.start, first.wheel_speed.stop))
-        self._caster_ids = list(first.caster_contact)
-        self._fall_ids = list(first.fall_contact)
-        self._truth_ids = [*range(first.encoder.start, first.encoder.stop),
-                           *range(first.gyro.start, first.gyro.stop),
-                           *range(first.accel.start, first.accel.stop)]
+        self._axle_yzx = _columns(y + 1, y + 2, y)
+        self._axle_zxy = _columns(y + 2, y, y + 1)
+        self._wheel_speed_ids = first.wheel_speed  # a slice: left, right
+        self._caster_ids = _columns(*first.caster_contact)
+        self._fall_ids = _columns(*first.fall_contact)
+        self._truth_ids = _columns(*range(first.encoder.start, first.encoder.stop),
+                                   *range(first.gyro.start, first.gyro.stop),
+                                   *range(first.accel.start, first.accel.stop))
         self.action_low, self.action_high = (
             first.model.actuator_ctrlrange[first.motor_ids].T.copy())
         self._strokes = StrokeArrays([_SILENT] * n)  # rows of chairs without strokes: 0
