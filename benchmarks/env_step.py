@@ -1,6 +1,7 @@
 """Benchmark: the env's step against bare ``mujoco.mj_step`` on the very same physics steps.
 
-Measured: the single env (``WheelchairEnv.step``) and the native vector env
+Measured: the single env (``WheelchairEnv.step``, and ``gym.make("WheelchairSlope-v0")`` with
+Gymnasium's wrappers), the batch core (``ChairBatch.step``) and the native vector env
 (``WheelchairVectorEnv.step``) at N chairs (``--sizes``, default 1, 16, 64). Same model, 1 kHz
 control (1 physics step per env step), all sensors and noise on, the default push, a constant
 action. Each repeat resets with the same seed (so every repeat is the same run), warms up (the
@@ -27,12 +28,15 @@ import statistics
 import time
 from collections.abc import Callable
 
+import gymnasium as gym
 import mujoco
 import numpy as np
 
 from benchmarks.bare_replay import record_controls, replay_batch_seconds, replay_seconds, snapshot
 from wheelchair_env.env import WheelchairEnv
 from wheelchair_env.vector_env import WheelchairVectorEnv
+
+ENV_ID = "WheelchairSlope-v0"
 
 WARM_UP_STEPS = 200
 """Env steps before timing: the chair rolling under the default push, casters aligned."""
@@ -41,16 +45,19 @@ ACTION = 0.1
 """Hub-motor command of every step, fraction of the peak torque."""
 
 
-def _single(terrain: str, seed: int, steps: int) -> tuple[float, float]:
-    """(env s per step, bare s per step) of one repeat of the single env."""
-    env = WheelchairEnv(terrain=terrain)
+def _single(terrain: str, seed: int, steps: int, registered: bool) -> tuple[float, float]:
+    """(env s per step, bare s per step) of one repeat of the single env (``registered``:
+    made by ``gym.make``, with its wrappers)."""
+    env = (gym.make(ENV_ID, terrain=terrain) if registered
+           else WheelchairEnv(terrain=terrain))
+    core = env.unwrapped
     action = np.full(2, ACTION)
 
     def start() -> mujoco.MjData:
         env.reset(seed=seed)
         for _ in range(WARM_UP_STEPS):
             env.step(action)
-        return snapshot(env.model, env.data)
+        return snapshot(core.model, core.data)
 
     start()
     step = env.step
@@ -61,13 +68,14 @@ def _single(terrain: str, seed: int, steps: int) -> tuple[float, float]:
     if terminated or truncated:
         raise RuntimeError("the env ended during the timed steps")
     first = start()  # the same run again, its controls recorded
-    controls = record_controls(env.data, lambda: env.step(action), steps)
-    bare = replay_seconds(env.model, first, controls, env.n_substeps, env.data.qpos)
+    controls = record_controls(core.data, lambda: env.step(action), steps)
+    bare = replay_seconds(core.model, first, controls, core.n_substeps, core.data.qpos)
     return elapsed / steps, bare / steps
 
 
-def _vector(n: int, terrain: str, seed: int, steps: int) -> tuple[float, float]:
-    """(vector env s per step, bare s per step of the n chairs) of one repeat."""
+def _vector(n: int, terrain: str, seed: int, steps: int, core: bool) -> tuple[float, float]:
+    """(s per step, bare s per step of the n chairs) of one repeat of the vector env, or of
+    its batch core ``ChairBatch.step`` (``core``)."""
     venv = WheelchairVectorEnv(n, terrain=terrain)
     actions = np.full((n, 2), ACTION)
     datas = venv.datas
@@ -79,7 +87,7 @@ def _vector(n: int, terrain: str, seed: int, steps: int) -> tuple[float, float]:
         return [snapshot(m, d) for m, d in zip(venv.models, datas, strict=True)]
 
     start()
-    step = venv.step
+    step = venv.batch.step if core else venv.step
     ended = False
     t0 = time.perf_counter()
     for _ in range(steps):
@@ -103,7 +111,7 @@ def _report(label: str, n: int, run: Callable[[], tuple[float, float]], repeats:
     t_env = min(e for e, _ in pairs)
     t_bare = min(b for _, b in pairs)
     median = statistics.median(e / b for e, b in pairs)
-    print(f"{label:>18}: {t_env * 1e6:8.1f} µs per step, {t_env / n * 1e6:6.1f} µs per chair; "
+    print(f"{label:>28}: {t_env * 1e6:8.1f} µs per step, {t_env / n * 1e6:6.1f} µs per chair; "
           f"bare mj_step {t_bare / n * 1e6:5.1f} µs per chair; ratio {t_env / t_bare:.2f} "
           f"(fastest of {repeats}), median of paired ratios {median:.2f}")
 
@@ -119,13 +127,16 @@ def main() -> None:
     args = parser.parse_args()
     sizes = [int(s) for s in args.sizes.split(",") if s.strip()]
     print(f"terrain {args.terrain}, {args.steps} steps (vector env: steps // N, at least 200)")
-    _report("WheelchairEnv", 1, lambda: _single(args.terrain, args.seed, args.steps),
-            args.repeats)
-    for n in sizes:
-        steps = max(200, args.steps // n)
-        _report(f"vector env N = {n}", n,
-                lambda n=n, steps=steps: _vector(n, args.terrain, args.seed, steps),
+    for registered, label in ((False, "WheelchairEnv"), (True, f"gym.make({ENV_ID})")):
+        _report(label, 1, lambda r=registered: _single(args.terrain, args.seed, args.steps, r),
                 args.repeats)
+    for core, label in ((True, "ChairBatch"), (False, "vector env")):
+        for n in sizes:
+            steps = max(200, args.steps // n)
+            _report(f"{label} N = {n}", n,
+                    lambda n=n, steps=steps, core=core: _vector(n, args.terrain, args.seed,
+                                                                steps, core),
+                    args.repeats)
 
 
 if __name__ == "__main__":
