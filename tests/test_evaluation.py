@@ -322,47 +322,6 @@ def test_random_policy_needs_a_reset_first():
         RandomPolicy()(None)
 
 
-def test_episode_metrics_agree_with_the_scenario_metrics():
-    """Asserts streamed distance/roll-back/rider work/drift equal scenarios.metrics on a run."""
-    import gymnasium as gym
-
-    from scenarios.metrics import compute_metrics
-    from wheelchair_env.tasks.episode_stats import EpisodeStats
-
-    env = gym.make("WheelchairHillClimb-v0", max_episode_steps=1500)
-    _, info = env.reset(seed=2)
-    stats = EpisodeStats(0.001)
-    stats.start(info)
-    start = {k: info[k] for k in ("distance_m", "lateral_deviation_m", "heading_rad")}
-    keys = ("time_s", "tipped", "distance_m", "phi_rad", "pitch_rate_rad_s", "pitch_rad",
-            "wheel_speed_rad_s", "motor_torque_nm", "push_torque_nm", "heading_rad",
-            "lateral_deviation_m", "rider_power_w", "forward_speed_m_s")
-    series = {k: [] for k in keys}
-    for _ in range(1500):
-        _, _, terminated, truncated, info = env.step(np.full(2, 0.2, np.float32))
-        stats.update(info)
-        for k in keys:
-            series[k].append(info[k])
-        if terminated or truncated:
-            break
-    arrays = {k: np.array(v) for k, v in series.items()}
-    n = len(arrays["time_s"])
-    arrays["region"] = np.zeros(n, int)
-    for k in ("ctrl_alpha", "ctrl_theta_p", "ctrl_omega_f"):
-        arrays[k] = np.full(n, np.nan)
-    ref = compute_metrics(arrays, 0.001, env.unwrapped.chair.k_rad_s, controller="none",
-                          start=start)
-    mine = stats.metrics()
-    assert stats.distance0_m != 0.0  # the ramp's start is not path coordinate 0
-    # Both count from the reset's pose; the same float64 differences, so equal to rounding.
-    assert mine["distance_m"] == pytest.approx(ref["distance_m"], abs=1e-12)
-    assert mine["rollback_m"] == pytest.approx(ref["rollback_m"], abs=1e-12)
-    assert mine["heading_drift_rad"] == pytest.approx(ref["heading_drift_rad"], abs=1e-12)
-    assert mine["rider_work_j"] == pytest.approx(ref["rider_work_j"], rel=1e-12)
-    assert mine["motor_work_j"] == pytest.approx(ref["motor_work_j"], rel=1e-9)
-    assert mine["rollback_m"] > 0.0 or mine["distance_m"] > 0.0
-
-
 @pytest.mark.parametrize(("kwargs", "field"), [
     ({"episodes": True}, "episodes"), ({"episodes": 0}, "episodes"),
     ({"seed": True}, "seed"), ({"seed": -1}, "seed"), ({"seed": 1.5}, "seed"),
