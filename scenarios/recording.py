@@ -44,7 +44,7 @@ CAMERA_FOV_Y_RAD = 0.9
 """The camera's vertical field of view, rad (about 52°)."""
 
 RGB = tuple[int, int, int]
-#: Okabe-Ito colour-blind-safe palette.
+#: Colours: the Okabe-Ito colour-blind-safe palette, plus a violet separatrix and greys.
 TRUTH, ESTIMATE, MODEL = (0, 114, 178), (230, 159, 0), (204, 121, 167)
 SEPARATRIX = (120, 60, 200)
 TORQUE_COLORS: dict[str, RGB] = {"push": (0, 158, 115), "assist": (86, 180, 233),
