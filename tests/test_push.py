@@ -14,19 +14,21 @@ from wheelchair_env.push import (
     CallablePush,
     CruisingRider,
     NoPush,
-    PushModel,
     PushStrokes,
+    StrokeArrays,
     make_push,
+    stroke_torques,
 )
 
 H = 1e-4  # sampling step of the torque profiles, s
 M: dict = {}  # scripted models ignore the readings
 
 
-def profile(model: PushModel, t_end: float, h: float = H) -> tuple[np.ndarray, np.ndarray]:
-    """Torque sampled at the midpoints of [0, t_end] with step h: (t, τ (n, 2))."""
+def profile(model: PushStrokes, t_end: float, h: float = H) -> tuple[np.ndarray, np.ndarray]:
+    """Torque sampled at the midpoints of [0, t_end] with step h: (t, τ (n, 2)), the model's
+    formula evaluated at once for the n times (its parameters broadcast)."""
     t = (np.arange(round(t_end / h)) + 0.5) * h
-    return t, np.array([model(ti, M) for ti in t])
+    return t, stroke_torques(StrokeArrays((model,)), t)
 
 
 def onsets_and_offsets(t: np.ndarray, on: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -87,6 +89,14 @@ def test_n_strokes_limits_the_number_of_strokes():
     t, tau = profile(PushStrokes(n_strokes=3), 10.0)
     on, _ = onsets_and_offsets(t, tau[:, 0] > 0)
     assert on.size == 3
+
+
+def test_the_profile_at_once_equals_the_model_called_at_each_time():
+    """Asserts that the batched formula over n times equals n calls of the model, bit for
+    bit, for both shapes and a limited, stopped rider."""
+    for p in (PushStrokes(n_strokes=2, stop_s=2.2), PushStrokes(shape="trapezoid")):
+        t, tau = profile(p, 3.0, h=1e-3)
+        np.testing.assert_array_equal(tau, np.array([p(ti, M) for ti in t]))
 
 
 def test_left_and_right_scales_multiply_each_wheel():

@@ -243,7 +243,7 @@ def stroke_torques(p: StrokeArrays, t: np.ndarray) -> np.ndarray:
 
     Args:
         p: the riders' parameters.
-        t: (n,) each rider's time, s.
+        t: (n,) each rider's time, s (or times of a batch of one rider, broadcast).
 
     Returns:
         New (n, 2) float64 array (left, right), N·m, + forward.
