@@ -482,7 +482,7 @@ class ChairBatch:
         push = np.minimum(np.maximum(push, self._push_low), self._push_limit)
         if not every:
             push, t0 = push[idx], t0[idx]
-        ctrl_rows = np.concatenate((a, push), axis=1).tolist()
+        ctrl = np.concatenate((a, push), axis=1)
         self._steps[idx] += 1
         t1 = self._steps / self.control_hz  # exact; d.time carries k additions' rounding
         times = (t1 if every else t1[idx]).tolist()
@@ -492,7 +492,7 @@ class ChairBatch:
         views, sd = self._views, self._sensordata
         for j, i in enumerate(idx.tolist()):
             m, d, c, d_sd = views[i]
-            c[:] = ctrl_rows[j]
+            c[:] = ctrl[j]
             # mj_step split so that what is read is the state *after* the step: mj_step2
             # finishes the step begun by the last mj_step1 (acceleration with this ctrl, then
             # the integration), mj_step1 computes positions, velocities and their sensors at
