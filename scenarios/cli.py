@@ -1,4 +1,4 @@
-"""``wheelchair-testbed``: list, run, sweep, report, demo (and ``bench`` from issue 5).
+"""``wheelchair-testbed``: list, run, sweep, report, demo and bench.
 
 Errors (unknown scenario, parameter, or a value out of range; an output path that cannot be
 written) print one line naming it and the allowed values, exit with code 2 and write nothing.
@@ -245,7 +245,7 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--out", default=default)
         p.add_argument("--jobs", type=int, default=2)
         _add_sets(p)
-    sub.add_parser("bench", help="Gymnasium benchmark suite (issue 5)", add_help=False)
+    sub.add_parser("bench", help="Gymnasium benchmark suite", add_help=False)
     return ap
 
 
