@@ -1,40 +1,39 @@
-"""Closed-loop tests of the paper's controllers in WheelchairSlope-v0 (SPEC §3-§6 claims)."""
+"""Closed-loop tests of the paper's controllers in WheelchairSlope-v0 (SPEC §3-§6 claims).
+
+The runs a claim compares (with and without a part, a grid of gains, both directions) are
+independent and run as one batch (:func:`tests.closed_loop.run_batch`); each chair gives, to
+the bit, what it gives alone in ``gym.make("WheelchairSlope-v0", ...)`` reset with seed 0.
+"""
 
 from __future__ import annotations
 
 import math
 
-import gymnasium as gym
 import numpy as np
 import pytest
 
-import wheelchair_env  # noqa: F401  (registers the env)
-from controllers import as_policy, make_controller
+from controllers import make_controller
 from controllers.gravity import GravityParams
 from controllers.lateral import LateralParams
+from tests.closed_loop import Loop, Trace, run_batch
+from wheelchair_env.batch import ChairSetup
 from wheelchair_env.env import WheelchairEnv
 from wheelchair_env.faults import gyro_noise_burst
 from wheelchair_env.push import CallablePush, PushStrokes
 from wheelchair_env.sensors import SensorConfig
 
 
-def _run(name, seconds, terrain="flat", terrain_params=None, push="none", sensors="default",
-         **params):
-    env = gym.make("WheelchairSlope-v0", terrain=terrain, terrain_params=terrain_params,
-                   push=push, sensors=sensors)
-    u = env.unwrapped
-    ctrl = make_controller(name, **params)
-    policy = as_policy(ctrl, u.chair, u.control_dt)
-    obs, info = env.reset(seed=0)
-    rows, tipped = [], False
-    for _ in range(round(seconds / u.control_dt)):
-        obs, _, term, _, info = env.step(policy(obs))
-        rows.append((info, ctrl.record, obs))
-        if term:
-            tipped = info["tipped"]
-            break
-    env.close()
-    return rows, tipped, u.chair
+def _loop(name, terrain="flat", terrain_params=None, push="none", sensors="default",
+          seconds=None, **params) -> Loop:
+    """One run of controller ``name`` with ``params`` in the env with these arguments, seed 0
+    (push none by default)."""
+    return Loop(name, params, ChairSetup(terrain=terrain, terrain_params=terrain_params,
+                                         push=push, sensors=sensors), seconds=seconds)
+
+
+def _tipped(trace: Trace) -> bool:
+    """Whether the run ended by tipping over (its last step)."""
+    return trace.terminated and bool(trace.info["tipped"][-1])
 
 
 HARD_PUSH = PushStrokes.single(15.0, 0.3, 0.5)  # 15 N·m per wheel for 0.5 s, from 0.3 s
@@ -42,49 +41,57 @@ HARD_PUSH = PushStrokes.single(15.0, 0.3, 0.5)  # 15 N·m per wheel for 0.5 s, f
 
 def test_alpha_law_survives_a_push_that_tips_the_conventional_unit():
     """Asserts the constant-α unit tips on a hard push and the α law (β = 3) does not."""
-    _, tipped_conv, _ = _run("conventional", 2.0, push=HARD_PUSH)
-    rows, tipped_paper, _ = _run("paper", 2.0, push=HARD_PUSH, beta=3.0)
-    assert tipped_conv
-    assert not tipped_paper
-    assert max(r[0]["phi_rad"] for r in rows) < -0.1  # a margin of > 0.1 rad to the balance
+    conv, paper = run_batch([_loop("conventional", push=HARD_PUSH),
+                             _loop("paper", push=HARD_PUSH, beta=3.0)], 2.0,
+                            info=("tipped", "phi_rad"))
+    assert _tipped(conv)
+    assert not _tipped(paper)
+    assert paper.info["phi_rad"].max() < -0.1  # a margin of > 0.1 rad to the balance
 
 
 def test_weaker_beta_lets_the_pitch_come_closer_to_the_balance_point():
     """Asserts peak φ at β = 0.5 is closer to 0 than at β = 3 (paper's Fig. 11 ordering)."""
     peaks = {}
-    for beta in (0.5, 3.0):
-        rows, tipped, _ = _run("paper", 2.0, push=HARD_PUSH, beta=beta)
-        assert not tipped
-        peaks[beta] = max(r[0]["phi_rad"] for r in rows)
+    betas = (0.5, 3.0)
+    runs = run_batch([_loop("paper", push=HARD_PUSH, beta=b) for b in betas], 2.0,
+                     info=("tipped", "phi_rad"))
+    for beta, run in zip(betas, runs, strict=True):
+        assert not _tipped(run), beta
+        peaks[beta] = run.info["phi_rad"].max()
     assert peaks[0.5] > peaks[3.0] + 0.05
 
 
-@pytest.mark.parametrize("angle_deg", [5.0, -5.0])
-def test_gravity_compensation_creeps_at_d_over_b_plus_bd(angle_deg):
-    """Asserts a parked-free chair on a 5° ramp creeps at d/(B+Bd) (10 %), torque ≈ −Bd/(B+Bd)·d.
+def test_gravity_compensation_creeps_at_d_over_b_plus_bd():
+    """Asserts a parked-free chair on a 5° ramp, up (+5°) and down (−5°), creeps at d/(B+Bd)
+    (10 %), torque ≈ −Bd/(B+Bd)·d.
 
     10 %: the real chair's damping and rolling losses differ from the summary's Bf by a
     fraction of an N·m·s/rad against B + Bd ≈ 41. Downhill (−5°) the same torque magnitude brakes.
     """
-    rows, tipped, chair = _run("paper", 3.0, terrain="ramp",
-                               terrain_params={"angle_deg": angle_deg})
-    assert not tipped
-    bd = 40.0
-    d = -chair.total_mass_kg * chair.gravity_m_s2 * chair.wheel_radius_m * math.sin(
-        math.radians(angle_deg))
-    b = chair.wheel_axis_damping_nms
-    w = np.mean([np.mean(r[0]["wheel_speed_rad_s"]) for r in rows[-500:]])
-    torque = np.mean([np.sum(r[0]["motor_torque_nm"]) for r in rows[-1000:]])
-    assert w == pytest.approx(d / (b + bd), rel=0.10)
-    assert torque == pytest.approx(-bd / (b + bd) * d, rel=0.10)
-    # the observer separates the slope: d̂f ≈ d
-    assert np.mean([r[1].d_f for r in rows[-500:]]) == pytest.approx(d, rel=0.05)
+    angles = (5.0, -5.0)
+    runs = run_batch([_loop("paper", terrain="ramp", terrain_params={"angle_deg": a})
+                      for a in angles], 3.0,
+                     info=("tipped", "wheel_speed_rad_s", "motor_torque_nm"), record=("d_f",))
+    for angle_deg, run in zip(angles, runs, strict=True):
+        chair = run.chair
+        assert not _tipped(run), angle_deg
+        bd = 40.0
+        d = -chair.total_mass_kg * chair.gravity_m_s2 * chair.wheel_radius_m * math.sin(
+            math.radians(angle_deg))
+        b = chair.wheel_axis_damping_nms
+        w = np.mean(run.info["wheel_speed_rad_s"][-500:].mean(axis=1))
+        torque = np.mean(run.info["motor_torque_nm"][-1000:].sum(axis=1))
+        assert w == pytest.approx(d / (b + bd), rel=0.10), angle_deg
+        assert torque == pytest.approx(-bd / (b + bd) * d, rel=0.10), angle_deg
+        # the observer separates the slope: d̂f ≈ d
+        assert np.mean(run.record["d_f"][-500:]) == pytest.approx(d, rel=0.05), angle_deg
 
 
 def test_without_compensation_the_chair_accelerates_down_the_ramp():
     """Asserts the bare chair is already 5× faster than the compensated creep after 3 s."""
-    rows, _, _ = _run("none", 3.0, terrain="ramp", terrain_params={"angle_deg": 5.0})
-    assert abs(np.mean(rows[-1][0]["wheel_speed_rad_s"])) > 5 * 0.64
+    (run,) = run_batch([_loop("none", terrain="ramp", terrain_params={"angle_deg": 5.0})],
+                       3.0, info=("wheel_speed_rad_s",))
+    assert abs(np.mean(run.info["wheel_speed_rad_s"][-1])) > 5 * 0.64
 
 
 def test_lateral_compensation_at_least_halves_the_heading_drift_on_a_5deg_cross_slope():
@@ -99,13 +106,15 @@ def test_lateral_compensation_at_least_halves_the_heading_drift_on_a_5deg_cross_
     quantisation artefact.
     """
     heads = {}
-    for lateral in (False, True):
-        rows, tipped, _ = _run("paper", 8.0, terrain="cross_slope",
-                               terrain_params={"angle_deg": 5.0}, push="default",
-                               lateral=lateral)
-        assert not tipped
-        at = next(r for r in rows if r[0]["distance_m"] >= 10.0)
-        heads[lateral] = abs(at[0]["heading_rad"])
+    laterals = (False, True)
+    runs = run_batch([_loop("paper", terrain="cross_slope", terrain_params={"angle_deg": 5.0},
+                            push="default", lateral=lateral) for lateral in laterals], 8.0,
+                     info=("tipped", "distance_m", "heading_rad"))
+    for lateral, run in zip(laterals, runs, strict=True):
+        assert not _tipped(run), lateral
+        at = int(np.argmax(run.info["distance_m"] >= 10.0))
+        assert run.info["distance_m"][at] >= 10.0, lateral  # it did get to 10 m
+        heads[lateral] = abs(run.info["heading_rad"][at])
     assert heads[False] > 0.03  # the drift is real
     assert heads[True] <= 0.5 * heads[False]
 
@@ -117,14 +126,16 @@ def test_observer_pitch_survives_the_gyro_burst_where_gyro_integration_drifts():
     Measured (seed 0): observer 2.1 mrad, integrated gyro 9.0 mrad.
     """
     sensors = SensorConfig(faults=(gyro_noise_burst(),))
-    rows, tipped, _ = _run("paper", 12.0, push="default", sensors=sensors)
-    assert not tipped
-    dt = rows[1][0]["time_s"] - rows[0][0]["time_s"]
-    truth = np.array([r[0]["pitch_rad"] for r in rows])
-    est = np.array([r[1].theta_p for r in rows])
-    gyro = np.array([-r[2]["gyro"][1] for r in rows])
+    (run,) = run_batch([_loop("paper", push="default", sensors=sensors)], 12.0,
+                       info=("tipped", "time_s", "pitch_rad"), record=("theta_p",),
+                       obs=("gyro",))
+    assert not _tipped(run)
+    t = run.info["time_s"]
+    dt = t[1] - t[0]
+    truth = run.info["pitch_rad"]
+    est = run.record["theta_p"]
+    gyro = -run.obs["gyro"][:, 1]
     integ = truth[0] + np.cumsum(gyro) * dt
-    t = np.array([r[0]["time_s"] for r in rows])
     after = t >= 10.0
     err_obs = np.max(np.abs(est[after] - truth[after]))
     err_int = np.max(np.abs(integ[after] - truth[after]))
@@ -132,18 +143,17 @@ def test_observer_pitch_survives_the_gyro_burst_where_gyro_integration_drifts():
     assert err_int > 2 * err_obs
 
 
-def _run_fast(seconds, terrain="flat", push="none", **params):
-    """As :func:`_run` at 500 Hz (the claims below are steady-state or slow: the 2-DOF loop's
-    time constants are 0.1-1.3 s) with the env built directly; returns (info rows, chair)."""
-    env = WheelchairEnv(terrain=terrain, push=push, control_hz=500.0)
-    policy = as_policy(make_controller("paper", **params), env.chair, env.control_dt)
-    obs, info = env.reset(seed=0)
-    rows = []
-    for _ in range(round(seconds * 500.0)):
-        obs, _, term, _, info = env.step(policy(obs))
-        assert not term
-        rows.append(info)
-    return rows, env.chair
+#: The claims run at this rate are steady-state or slow (the 2-DOF loop's time constants are
+#: 0.1-1.3 s), Hz.
+FAST_HZ = 500.0
+
+
+def _run_fast(loops, seconds=None, info=("wheel_speed_rad_s",)):
+    """:func:`run_batch` at :data:`FAST_HZ`, each run checked to have gone its full length."""
+    runs = run_batch(loops, seconds, control_hz=FAST_HZ, info=info)
+    for lp, run in zip(loops, runs, strict=True):
+        assert not run.terminated, lp.params
+    return runs
 
 
 def test_steady_motor_torque_on_the_ramp_grows_with_bd():
@@ -160,21 +170,24 @@ def test_steady_motor_torque_on_the_ramp_grows_with_bd():
     unsettled 21 N·m as a shortfall.)
     """
     torques = []
-    for bd in (10.0, 20.0, 40.0, 80.0):
-        params = GravityParams(damping_nms=bd)
-        probe = WheelchairEnv(terrain="ramp", push="none", control_hz=500.0).chair
-        tau = (probe.wheel_axis_inertia_kgm2 + params.inertia_kgm2) / (
-            probe.wheel_axis_damping_nms + bd)
-        n_last = round(tau * 500.0)
-        rows, chair = _run_fast(max(6.0 * tau, 3.0), terrain="ramp", lateral=False,
-                                damping_nms=bd)
+    gains = (10.0, 20.0, 40.0, 80.0)
+    probe = WheelchairEnv(terrain="ramp", push="none", control_hz=FAST_HZ).chair
+    taus = [(probe.wheel_axis_inertia_kgm2 + GravityParams(damping_nms=bd).inertia_kgm2)
+            / (probe.wheel_axis_damping_nms + bd) for bd in gains]
+    runs = _run_fast([_loop("paper", terrain="ramp", seconds=max(6.0 * tau, 3.0),
+                            lateral=False, damping_nms=bd) for bd, tau in zip(gains, taus,
+                                                                              strict=True)],
+                     info=("wheel_speed_rad_s", "motor_torque_nm"))
+    for bd, tau, run in zip(gains, taus, runs, strict=True):
+        n_last = round(tau * FAST_HZ)
+        chair = run.chair
         d = chair.total_mass_kg * chair.gravity_m_s2 * chair.wheel_radius_m * math.sin(
             math.atan(1.0 / 12.0))
         b = chair.wheel_axis_damping_nms
-        torque = np.mean([np.sum(r["motor_torque_nm"]) for r in rows[-n_last:]])
-        speed = np.mean([np.mean(r["wheel_speed_rad_s"]) for r in rows[-n_last:]])
-        assert torque == pytest.approx(bd / (b + bd) * d, rel=0.10)
-        assert speed == pytest.approx(-d / (b + bd), rel=0.10)
+        torque = np.mean(run.info["motor_torque_nm"][-n_last:].sum(axis=1))
+        speed = np.mean(run.info["wheel_speed_rad_s"][-n_last:].mean(axis=1))
+        assert torque == pytest.approx(bd / (b + bd) * d, rel=0.10), bd
+        assert speed == pytest.approx(-d / (b + bd), rel=0.10), bd
         torques.append(torque)
     assert torques[0] < torques[1] < torques[2]
 
@@ -189,13 +202,14 @@ def test_derivative_filter_cuts_the_compensation_noise_but_not_its_mean_or_the_c
     ((J+Jd)/(B+Bd) ≈ 0.36 s).
     """
     stats = []
-    for tau in (0.0, 0.01):
-        rows, tipped, _ = _run("paper", 6.0, terrain="ramp", lateral=False,
-                               derivative_filter_s=tau)
-        assert not tipped
-        late = rows[2000:]
-        torque = np.array([sum(r[1].torque_gravity) for r in late])
-        speed = np.mean([np.mean(r[0]["wheel_speed_rad_s"]) for r in late])
+    taus = (0.0, 0.01)
+    runs = run_batch([_loop("paper", terrain="ramp", lateral=False, derivative_filter_s=tau)
+                      for tau in taus], 6.0, info=("tipped", "wheel_speed_rad_s"),
+                     record=("torque_gravity",))
+    for tau, run in zip(taus, runs, strict=True):
+        assert not _tipped(run), tau
+        torque = run.record["torque_gravity"][2000:].sum(axis=1)
+        speed = np.mean(run.info["wheel_speed_rad_s"][2000:].mean(axis=1))
         stats.append((torque.mean(), torque.std(), speed))
     (m0, s0, v0), (m1, s1, v1) = stats
     assert s1 < s0 / 3.0
@@ -215,13 +229,18 @@ def test_gravity_compensator_leaves_the_push_response_on_level_ground_unchanged(
     0.29 rad/s against a 17.4 rad/s peak (1.7 %). With the defaults the gate cuts the forward
     compensation while α dips during each stroke: 0.88 rad/s against 13.3 (6.6 %), bounded at 8 %.
     """
-    for params, tol in (({"gate_compensators": False, "monotone_fade": False}, 0.05), ({}, 0.08)):
+    cases = (({"gate_compensators": False, "monotone_fade": False}, 0.05), ({}, 0.08))
+    loops = []
+    for params, _ in cases:
         lag = {k: v for k, v in params.items() if k == "monotone_fade"}
-        without, _ = _run_fast(4.0, push="default", lateral=False, gravity=False, **lag)
-        with_, _ = _run_fast(4.0, push="default", lateral=False, **params)
-        w0 = np.array([np.mean(r["wheel_speed_rad_s"]) for r in without])
-        w1 = np.array([np.mean(r["wheel_speed_rad_s"]) for r in with_])
-        assert np.max(np.abs(w1 - w0)) < tol * np.max(np.abs(w0))
+        loops += [_loop("paper", push="default", lateral=False, gravity=False, **lag),
+                  _loop("paper", push="default", lateral=False, **params)]
+    runs = _run_fast(loops, 4.0)
+    for k, (params, tol) in enumerate(cases):
+        without, with_ = runs[2 * k], runs[2 * k + 1]
+        w0 = without.info["wheel_speed_rad_s"].mean(axis=1)
+        w1 = with_.info["wheel_speed_rad_s"].mean(axis=1)
+        assert np.max(np.abs(w1 - w0)) < tol * np.max(np.abs(w0)), params
 
 
 def test_lateral_compensator_does_not_add_heading_drift_on_flat_ground():
@@ -235,26 +254,25 @@ def test_lateral_compensator_does_not_add_heading_drift_on_flat_ground():
     Measured (seed 0): 0.07 with, 0.06 mrad without.
     """
     heads = {}
-    for lateral in (False, True):
-        rows, _ = _run_fast(8.0, push="default", lateral=lateral)
-        heads[lateral] = max(abs(r["heading_rad"]) for r in rows)
+    laterals = (False, True)
+    runs = _run_fast([_loop("paper", push="default", lateral=lateral) for lateral in laterals],
+                     8.0, info=("heading_rad",))
+    for lateral, run in zip(laterals, runs, strict=True):
+        heads[lateral] = np.abs(run.info["heading_rad"]).max()
     assert heads[True] <= heads[False] + 5e-4
 
 
-def _limit_run(name, seconds, push, **params):
-    """(true forward speed m/s, summed motor torque N·m, record) per step at 500 Hz, flat."""
-    env = WheelchairEnv(terrain="flat", push=push, control_hz=500.0)
-    ctrl = make_controller(name, **params)
-    policy = as_policy(ctrl, env.chair, env.control_dt)
-    obs, info = env.reset(seed=0)
-    v, u, rec = [], [], []
-    for _ in range(round(seconds * 500.0)):
-        obs, _, term, _, info = env.step(policy(obs))
-        assert not term
-        v.append(info["forward_speed_m_s"])
-        u.append(float(np.sum(info["motor_torque_nm"])))
-        rec.append(ctrl.record)
-    return np.array(v), np.array(u), rec
+def _limit_runs(loops, seconds, record=()):
+    """Per loop (true forward speed m/s, summed motor torque N·m, the record fields) per step
+    at 500 Hz, flat."""
+    runs = run_batch(loops, seconds, control_hz=FAST_HZ,
+                     info=("forward_speed_m_s", "motor_torque_nm"), record=record)
+    out = []
+    for lp, run in zip(loops, runs, strict=True):
+        assert not run.terminated, (lp.controller, lp.params)
+        out.append((run.info["forward_speed_m_s"], run.info["motor_torque_nm"].sum(axis=1),
+                    run.record))
+    return out
 
 
 GENTLE_RIDER = PushStrokes(peak_torque_nm=6.0)  # alone: 0.9 m/s after 30 s
@@ -271,12 +289,14 @@ def test_speed_limit_holds_an_assisted_chair_below_6_km_h(name, params):
     12-15 s: after the taper has settled (it holds from ≈ 5 s). 1.8 m/s: the taper ends at
     1.67, plus a stroke's speed swing. Measured: 1.61 m/s with (both), 5.8-5.9 without.
     """
-    v, _, rec = _limit_run(name, 15.0, GENTLE_RIDER, **params)
+    (v, _, rec), (v_free, _, _) = _limit_runs(
+        [_loop(name, push=GENTLE_RIDER, **params),
+         _loop(name, push=GENTLE_RIDER, speed_limit=False, **params)], 15.0,
+        record=("speed_factor",))
     late = v[6000:]
     assert late.mean() > 1.2
     assert late.max() < 1.8
-    assert min(r.speed_factor for r in rec[6000:]) < 1.0  # it is the limit that acts
-    v_free, _, _ = _limit_run(name, 15.0, GENTLE_RIDER, speed_limit=False, **params)
+    assert rec["speed_factor"][6000:].min() < 1.0  # it is the limit that acts
     assert v_free[6000:].mean() > 3.0
 
 
@@ -294,11 +314,12 @@ def test_above_the_limit_the_motors_add_no_forward_torque():
     model, ≈ 2.3 m/s on the rider's strokes alone, runs ahead of the chair). Measured with the
     cut: ≤ 0 N·m.
     """
-    for name, params in (("paper", {}), ("conventional", {"alpha": 1.5})):
-        v, u, _ = _limit_run(name, 10.0, "default", **params)
+    units = (("paper", {}), ("conventional", {"alpha": 1.5}))
+    runs = _limit_runs([_loop(name, push="default", **params) for name, params in units], 10.0)
+    for (name, _), (v, u, _) in zip(units, runs, strict=True):
         fast = v >= 1.75
-        assert fast.sum() > 500  # at least 1 s above it
-        assert u[fast].max() <= 0.5
+        assert fast.sum() > 500, name  # at least 1 s above it
+        assert u[fast].max() <= 0.5, name
 
 
 def test_compensation_at_a_curb_stays_within_the_motor_limit():
@@ -309,15 +330,12 @@ def test_compensation_at_a_curb_stays_within_the_motor_limit():
 
     Measured (500 Hz, 5 s): ≤ 40 N·m with, 390 N·m without (1200 N·m after 8 s at 1 kHz).
     """
-    peak = None
-    worst = {}
-    for anti_windup in (True, False):
-        env = WheelchairEnv(terrain="step", push=PushStrokes(peak_torque_nm=30.0),
-                            control_hz=500.0)
-        peak = env.chair.peak_motor_torque_nm
+    worst, loops, raws = {}, [], {}
+    settings = (True, False)
+    for anti_windup in settings:
         ctrl = make_controller("paper", anti_windup=anti_windup)
         grav = ctrl.compensators[0]
-        raw = []
+        raw = raws[anti_windup] = []
         torque = grav.torque
 
         def spy(*args, torque=torque, raw=raw):
@@ -326,13 +344,14 @@ def test_compensation_at_a_curb_stays_within_the_motor_limit():
             return out
 
         grav.torque = spy
-        policy = as_policy(ctrl, env.chair, env.control_dt)
-        obs, info = env.reset(seed=0)
-        for _ in range(2500):
-            obs, _, term, _, info = env.step(policy(obs))
-            assert not term
-        assert info["distance_m"] < 0.6  # held: casters at the step (1 m), axle at 0.52 m
-        worst[anti_windup] = max(raw)
+        loops.append(Loop(ctrl, setup=ChairSetup(terrain="step", push=PushStrokes(
+            peak_torque_nm=30.0))))
+    runs = _run_fast(loops, 2500 / FAST_HZ, info=("distance_m",))
+    peak = runs[0].chair.peak_motor_torque_nm
+    for anti_windup, run in zip(settings, runs, strict=True):
+        # held: casters at the step (1 m), axle at 0.52 m
+        assert run.info["distance_m"][-1] < 0.6, anti_windup
+        worst[anti_windup] = max(raws[anti_windup])
     assert worst[True] <= peak + 1e-9
     assert worst[False] > 100.0
 
@@ -342,25 +361,26 @@ def _spin_push(t, measured):
     return (15.0, -15.0) if t < 1.0 else (0.0, 0.0)
 
 
-def _spin_run(lateral):
-    """Unwrapped heading, rad, at each step of :func:`_spin_push` (flat, 500 Hz), the times,
-    and the lateral compensator's left-wheel torque, N·m."""
-    env = WheelchairEnv(terrain="flat", push=CallablePush(_spin_push), control_hz=500.0)
-    ctrl = make_controller("paper", lateral=lateral)
-    policy = as_policy(ctrl, env.chair, env.control_dt)
-    obs, info = env.reset(seed=0)
-    heading, prev = 0.0, info["heading_rad"]
-    hs, ts, lat = [], [], []
-    for _ in range(round(5.0 * 500.0)):
-        obs, _, term, _, info = env.step(policy(obs))
-        assert not term
-        h = info["heading_rad"]
-        heading += (h - prev + math.pi) % (2.0 * math.pi) - math.pi
-        prev = h
-        hs.append(heading)
-        ts.append(info["time_s"])
-        lat.append(ctrl.record.torque_lateral[0])
-    return np.array(hs), np.array(ts), np.array(lat), env.chair
+def _spin_runs():
+    """Without and with the lateral compensator: the unwrapped heading, rad, at each step of
+    :func:`_spin_push` (flat, 500 Hz), the times, the lateral compensator's left-wheel torque,
+    N·m, and the chair."""
+    loops = [Loop("paper", {"lateral": lateral}, ChairSetup(push=CallablePush(_spin_push)))
+             for lateral in (False, True)]
+    runs = run_batch(loops, 5.0, control_hz=FAST_HZ, info=("heading_rad", "time_s"),
+                     record=("torque_lateral",))
+    out = []
+    for run in runs:
+        assert not run.terminated
+        heading, prev = 0.0, float(run.start["heading_rad"])
+        hs = []
+        for h in run.info["heading_rad"].tolist():
+            heading += (h - prev + math.pi) % (2.0 * math.pi) - math.pi
+            prev = h
+            hs.append(heading)
+        out.append((np.array(hs), run.info["time_s"], run.record["torque_lateral"][:, 0],
+                    run.chair))
+    return out
 
 
 def test_lateral_compensator_does_not_go_on_turning_the_chair_after_the_rider_stops_steering():
@@ -376,8 +396,7 @@ def test_lateral_compensator_does_not_go_on_turning_the_chair_after_the_rider_st
     pinned at the motor limit (84° from 1.5 to 5 s). (A ratio to the bare chair's coast was
     tried as the bound; that coast ranges 1-8° with what the eq. 8 lag leaves over.)
     """
-    off, t, _, chair = _spin_run(False)
-    on, _, lat, _ = _spin_run(True)
+    (off, t, _, chair), (on, _, lat, _) = _spin_runs()
     at = {x: int(np.argmin(np.abs(t - x))) for x in (1.5, 3.0, 4.0, 5.0)}
     assert abs(on[at[5.0]] - on[at[3.0]]) < math.radians(1.0)
     assert np.max(np.abs(lat[at[4.0]:])) < 0.5 * chair.peak_motor_torque_nm
@@ -427,7 +446,8 @@ def test_observer_pitch_is_right_from_the_first_step_on_a_ramp():
     observer's at-rest start is true: the env's first observation is of the parked chair; it
     read the brake-release transient and started 0.17 rad off, 0.07 at 0.5 s). 0.02 rad: one
     σ of the accelerometer noise over g plus the settled frame's 0.1° offset, with margin."""
-    rows, tipped, _ = _run("paper", 1.0, terrain="ramp")
-    assert not tipped
-    err = np.array([r[1].theta_p - r[0]["pitch_rad"] for r in rows])
+    (run,) = run_batch([_loop("paper", terrain="ramp")], 1.0, info=("tipped", "pitch_rad"),
+                       record=("theta_p",))
+    assert not _tipped(run)
+    err = run.record["theta_p"] - run.info["pitch_rad"]
     assert np.max(np.abs(err)) < 0.02
