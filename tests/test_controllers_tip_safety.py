@@ -10,11 +10,12 @@ from __future__ import annotations
 import math
 
 import gymnasium as gym
-import pytest
+import numpy as np
 
 import wheelchair_env  # noqa: F401  (registers the tasks)
 from controllers import as_policy, make_controller
-from wheelchair_env.env import WheelchairEnv
+from tests.closed_loop import Loop, run_batch
+from wheelchair_env.batch import ChairSetup
 from wheelchair_env.push import CallablePush
 
 TASK = "WheelchairHillClimb-v0"
@@ -24,26 +25,47 @@ TASK = "WheelchairHillClimb-v0"
 SEEDS = (0, 1, 4)
 
 
-def _episode(seed: int, seconds: float, **params) -> tuple[bool, float, float]:
-    """(tipped, peak φ in rad, distance along the ramp in m) of one task episode."""
-    env = gym.make(TASK)
-    u = env.unwrapped
-    obs, info = env.reset(seed=seed)
-    policy = as_policy(make_controller("paper", **params), u.chair, u.control_dt)
-    peak = -1.0
-    for _ in range(round(seconds / u.control_dt)):
-        obs, _, term, trunc, info = env.step(policy(obs))
-        peak = max(peak, info["phi_rad"])
-        if term or trunc:
-            break
-    env.close()
-    return info["tipped"], peak, info["distance_m"]
+def _episodes(runs: list[tuple[int, float, dict]]) -> list[tuple[bool, float, float]]:
+    """(tipped, peak φ in rad, distance along the ramp in m) of each task episode (seed,
+    seconds, paper controller parameters), all in one vector env: env i, seeded with its seed,
+    runs as ``gym.make(TASK)`` reset with it, until its length, termination or truncation;
+    one batched controller per parameter set."""
+    vec = gym.make_vec(TASK, num_envs=len(runs), vectorization_mode="vector_entry_point")
+    u = vec.unwrapped
+    obs, info = vec.reset(seed=[seed for seed, _, _ in runs])
+    groups: list[tuple[dict, list[int]]] = []
+    for i, (_, _, params) in enumerate(runs):
+        group = next((g for g in groups if g[0] == params), None)
+        if group is None:
+            groups.append((params, [i]))
+        else:
+            group[1].append(i)
+    policies = [(np.array(idx), as_policy(make_controller("paper", **params),
+                                          [u.chairs[i] for i in idx], u.control_dt))
+                for params, idx in groups]
+    steps = np.array([round(seconds / u.control_dt) for _, seconds, _ in runs])
+    n = len(runs)
+    peak, tipped, distance = np.full(n, -1.0), np.zeros(n, dtype=bool), np.zeros(n)
+    taken = np.zeros(n, dtype=np.int64)
+    running = taken < steps
+    action = np.zeros((n, 2), dtype=np.float32)
+    while running.any():
+        for idx, policy in policies:
+            action[idx] = policy({k: v[idx] for k, v in obs.items()})
+        action[~running] = 0.0  # ended: its env is reset next, and its controller not
+        obs, _, term, trunc, info = vec.step(action)
+        peak[running] = np.maximum(peak[running], info["phi_rad"][running])
+        tipped[running] = info["tipped"][running]
+        distance[running] = info["distance_m"][running]
+        taken[running] += 1
+        running &= ~(term | trunc) & (taken < steps)
+    vec.close()
+    return [(bool(tipped[i]), float(peak[i]), float(distance[i])) for i in range(n)]
 
 
-@pytest.mark.parametrize("seed", SEEDS)
-def test_full_paper_controller_climbs_the_ramp_without_tipping(seed):
-    """Asserts the ungated paper parts tip within 4 s and the default controller does not in
-    7 s, climbs at least 5 m and keeps > 0.1 rad from the balance point.
+def test_full_paper_controller_climbs_the_ramp_without_tipping():
+    """Asserts, for each seed, the ungated paper parts tip within 4 s and the default
+    controller does not in 7 s, climbs at least 5 m and keeps > 0.1 rad from the balance point.
 
     0.1 rad: the lowest peak margin of the three seeds is 0.16 rad (measured peaks of φ
     −0.16, −0.27, −0.19 rad), so a controller that merely survives by luck at the balance point
@@ -51,12 +73,16 @@ def test_full_paper_controller_climbs_the_ramp_without_tipping(seed):
     assisted-speed limit the chair climbs at ≤ 1.8 m/s (without it up to 2.9 m/s on the ramp)
     and seed 1 had 4.9 m at 6 s; measured 6.6-7.1 m in 7 s.
     """
-    tipped_before, _, _ = _episode(seed, 4.0, gate_compensators=False, monotone_fade=False)
-    tipped, peak, distance = _episode(seed, 7.0)
-    assert tipped_before
-    assert not tipped
-    assert peak < -0.1
-    assert distance > 5.0
+    ungated = {"gate_compensators": False, "monotone_fade": False}
+    runs = _episodes([(seed, 4.0, ungated) for seed in SEEDS]
+                     + [(seed, 7.0, {}) for seed in SEEDS])
+    for k, seed in enumerate(SEEDS):
+        tipped_before, _, _ = runs[k]
+        tipped, peak, distance = runs[len(SEEDS) + k]
+        assert tipped_before, seed
+        assert not tipped, seed
+        assert peak < -0.1, seed
+        assert distance > 5.0, seed
 
 
 def _curb_push(t: float, measured) -> tuple[float, float]:
@@ -75,18 +101,15 @@ def _curb_push(t: float, measured) -> tuple[float, float]:
 CURB_PUSH_S = 0.9
 
 
-def _curb(beta: float) -> tuple[bool, float, float]:
-    """(tipped, peak φ rad, distance m) over 4 s at the 5 cm step, paper controller."""
-    env = WheelchairEnv(terrain="step", push=CallablePush(_curb_push), control_hz=500.0)
-    policy = as_policy(make_controller("paper", beta=beta), env.chair, env.control_dt)
-    obs, info = env.reset(seed=0)
-    peak = -1.0
-    for _ in range(2000):
-        obs, _, term, _, info = env.step(policy(obs))
-        peak = max(peak, info["phi_rad"])
-        if term:
-            break
-    return info["tipped"], peak, info["distance_m"]
+def _curbs(betas: tuple[float, ...]) -> list[tuple[bool, float, float]]:
+    """(tipped, peak φ rad, distance m) over 4 s at the 5 cm step, paper controller, for each
+    β, in one batch (each chair as a ``WheelchairEnv`` at 500 Hz reset with seed 0)."""
+    loops = [Loop("paper", {"beta": beta}, ChairSetup(terrain="step",
+                                                      push=CallablePush(_curb_push)))
+             for beta in betas]
+    runs = run_batch(loops, 4.0, control_hz=500.0, info=("tipped", "phi_rad", "distance_m"))
+    return [(bool(r.info["tipped"][-1]), max(-1.0, float(r.info["phi_rad"].max())),
+             float(r.info["distance_m"][-1])) for r in runs]
 
 
 def test_beta_3_lifts_the_casters_over_the_curb_where_beta_half_tips():
@@ -104,9 +127,8 @@ def test_beta_3_lifts_the_casters_over_the_curb_where_beta_half_tips():
     Measured (seeds 0-2 alike): β = 3 2.5-2.8 m, φ ≤ −0.22; β = 0.5 tipped at ≈ 0.8 m. Without
     assistance the same rider rolls back off the step (−0.66 m).
     """
-    tipped, peak, distance = _curb(3.0)
+    (tipped, peak, distance), (tipped_half, _, _) = _curbs((3.0, 0.5))
     assert not tipped
     assert distance > 1.5
     assert peak < -0.1
-    tipped_half, _, _ = _curb(0.5)
     assert tipped_half
