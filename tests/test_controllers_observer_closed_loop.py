@@ -15,7 +15,9 @@ too small to show the drift the paper shows):
   motors are off (observer only), so the rider alone balances;
 * slope: the default 1:12 ramp, no push, the full paper controller (the chair creeps back).
 
-A second observer with the paper's encoder equation (y_enc = θf) runs on the same stream.
+A second observer with the paper's encoder equation (y_enc = θf) runs on the same stream. The
+three runs are independent and are stepped as one batch; each chair gives, to the bit, what a
+``WheelchairEnv`` of its own reset with seed 0 gives.
 """
 
 from __future__ import annotations
@@ -24,13 +26,15 @@ import math
 
 import numpy as np
 import pytest
+from gymnasium.utils import seeding
 
 from controllers import make_controller
 from controllers.assistance import ConstantRatio, PowerAssist
 from controllers.composed import PaperController
 from controllers.measurements import read_measurements
 from controllers.observer import KalmanObserver, ObserverParams
-from wheelchair_env.env import WheelchairEnv
+from wheelchair_env.batch import ChairBatch, ChairSetup
+from wheelchair_env.env import single_info
 from wheelchair_env.faults import BiasStep, gyro_noise_burst
 from wheelchair_env.sensors import SensorConfig
 
@@ -67,48 +71,70 @@ class WheelieRider:
         return 0.5 * tau, 0.5 * tau
 
 
-def _run(kind: str) -> dict:
-    rider = WheelieRider() if kind == "wheelie" else None
-    terrain, push = {"level": ("flat", "default"), "wheelie": ("flat", rider),
-                     "slope": ("ramp", "none")}[kind]
-    env = WheelchairEnv(terrain=terrain, push=push, sensors=SENSORS, control_hz=HZ)
-    chair, dt = env.chair, env.control_dt
-    if kind == "wheelie":
-        ctrl = PaperController(KalmanObserver(), PowerAssist(ConstantRatio(0.0)))
-    else:
-        ctrl = make_controller("paper", speed_limit=kind != "level")
-    ctrl.reset(chair, dt)
-    paper_form = KalmanObserver(ObserverParams(encoder_form="paper"))
-    paper_form.reset(chair, dt)
-    obs, info = env.reset(seed=0)
+KINDS = ("level", "wheelie", "slope")
+
+
+def _runs() -> dict:
+    """Each kind's run (module docstring), all three stepped in lockstep in one batch."""
+    rider = WheelieRider()
+    places = {"level": ("flat", "default"), "wheelie": ("flat", rider),
+              "slope": ("ramp", "none")}
+    batch = ChairBatch([ChairSetup(terrain=places[k][0], push=places[k][1], sensors=SENSORS)
+                        for k in KINDS], control_hz=HZ)
+    dt = batch.control_dt
+    chairs = [ph.summary for ph in batch.physics]
+    ctrls, paper_forms = [], []
+    for kind, chair in zip(KINDS, chairs, strict=True):
+        if kind == "wheelie":
+            ctrl = PaperController(KalmanObserver(), PowerAssist(ConstantRatio(0.0)))
+        else:
+            ctrl = make_controller("paper", speed_limit=kind != "level")
+        ctrl.reset(chair, dt)
+        paper_form = KalmanObserver(ObserverParams(encoder_form="paper"))
+        paper_form.reset(chair, dt)
+        ctrls.append(ctrl)
+        paper_forms.append(paper_form)
+    batch_obs, batch_info = batch.reset(range(len(KINDS)), [seeding.np_random(0)[0]
+                                                            for _ in KINDS])
     names = ("t", "pitch", "rate", "w", "enc", "gyro", "th", "wf", "df", "wf_paper", "casters")
-    rows = []
-    motor = (0.0, 0.0)
+    rows = {k: [] for k in KINDS}
+    motors = [(0.0, 0.0)] * len(KINDS)
+    action = np.zeros((len(KINDS), 2))
     for _ in range(round(DURATION_S * HZ)):
-        # the estimate from this observation belongs to the truth of the same instant
-        torque = ctrl.act(obs)
-        m = read_measurements(obs)
-        paper_form.step(m, m.push[0] + m.push[1] + motor[0] + motor[1], 0.0)
-        motor = tuple(torque.tolist())
-        e = ctrl.observer
-        rows.append((info["time_s"], info["pitch_rad"], info["pitch_rate_rad_s"],
-                     float(np.mean(info["wheel_speed_rad_s"])), 0.5 * (m.encoder[0] + m.encoder[1]),
-                     m.gyro_pitch_rate, e.theta_p, e.omega_f, e.d_f, paper_form.omega_f,
-                     info["casters_on_ground"]))
-        obs, _, term, _, info = env.step(torque / chair.peak_motor_torque_nm)
-        if rider is not None:
-            rider.truth = (info["pitch_rad"], info["pitch_rate_rad_s"],
-                           float(np.mean(info["wheel_speed_rad_s"])))
-        assert not term, f"{kind}: episode ended at {info['time_s']:.2f} s"
-    out = {k: np.array(v, dtype=float) for k, v in zip(names, zip(*rows, strict=True),
-                                                       strict=True)}
-    out["chair"], out["dt"] = chair, dt
+        for i, kind in enumerate(KINDS):
+            obs = {k: v[i] for k, v in batch_obs.items()}
+            info = single_info(batch_info, i)
+            # the estimate from this observation belongs to the truth of the same instant
+            torque = ctrls[i].act(obs)
+            m = read_measurements(obs)
+            motor = motors[i]
+            paper_forms[i].step(m, m.push[0] + m.push[1] + motor[0] + motor[1], 0.0)
+            motors[i] = tuple(torque.tolist())
+            e = ctrls[i].observer
+            rows[kind].append((info["time_s"], info["pitch_rad"], info["pitch_rate_rad_s"],
+                               float(np.mean(info["wheel_speed_rad_s"])),
+                               0.5 * (m.encoder[0] + m.encoder[1]), m.gyro_pitch_rate,
+                               e.theta_p, e.omega_f, e.d_f, paper_forms[i].omega_f,
+                               info["casters_on_ground"]))
+            action[i] = torque / chairs[i].peak_motor_torque_nm
+        batch_obs, _, term, _, batch_info = batch.step(action)
+        w = KINDS.index("wheelie")
+        rider.truth = (batch_info["pitch_rad"][w].item(),
+                       batch_info["pitch_rate_rad_s"][w].item(),
+                       float(np.mean(batch_info["wheel_speed_rad_s"][w])))
+        for i, kind in enumerate(KINDS):
+            assert not term[i], f"{kind}: episode ended at {batch_info['time_s'][i]:.2f} s"
+    out = {}
+    for kind, chair in zip(KINDS, chairs, strict=True):
+        out[kind] = {k: np.array(v, dtype=float)
+                     for k, v in zip(names, zip(*rows[kind], strict=True), strict=True)}
+        out[kind]["chair"], out[kind]["dt"] = chair, dt
     return out
 
 
 @pytest.fixture(scope="module")
 def runs() -> dict:
-    return {k: _run(k) for k in ("level", "wheelie", "slope")}
+    return _runs()
 
 
 def _lag_samples(est: np.ndarray, truth: np.ndarray, max_lag: int = 50) -> int:
