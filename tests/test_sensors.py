@@ -20,6 +20,7 @@ from wheelchair_env.faults import (
     gyro_noise_burst,
 )
 from wheelchair_env.sensors import (
+    CHANNEL_SLICES,
     NOISE_BLOCK,
     SensorBatch,
     SensorConfig,
@@ -130,17 +131,24 @@ def test_white_noise_has_the_configured_std_and_zero_mean(field, channel, std):
 
 def test_gyro_bias_random_walk_variance_grows_linearly_with_time():
     """Asserts Var(b(t) − b(0)) = σ_w²·t at two times over 1000 independent generators × 3 axes
-    (tolerance 5 standard errors of a variance estimate, σ²·√(2/(N−1)))."""
+    (tolerance 5 standard errors of a variance estimate, σ²·√(2/(N−1))).
+
+    The 1000 generators are the chairs of one SensorBatch (chair i draws from its own generator
+    only, so each gives what a SensorSuite with that generator gives)."""
     sigma_w, dt, m = 0.02, 0.1, 1000
     cfg = SensorConfig.ideal(gyro_bias_walk_rad_s_sqrt_s=sigma_w)
     steps = (50, 100)
-    reads = {k: [] for k in steps}
+    sensors = SensorBatch([cfg] * m, dt)
     for seed in range(m):
-        s = suite(cfg, seed, dt)
-        for k in range(steps[-1] + 1):
-            g = s.measure(k * dt, truth())["gyro"]
-            if k in reads:
-                reads[k].append(g)
+        sensors.reset(seed, np.random.default_rng(seed))
+    tr = truth()
+    still = np.tile(np.concatenate((tr.encoder_rad, tr.gyro_rad_s, tr.accel_m_s2,
+                                    tr.pushrim_torque_nm)), (m, 1))
+    reads = {}
+    for k in range(steps[-1] + 1):
+        g = sensors.measure(np.full(m, k * dt), still)[:, CHANNEL_SLICES["gyro"]]
+        if k in steps:
+            reads[k] = g
     for k in steps:
         x = np.ravel(reads[k])
         expected = sigma_w**2 * k * dt
