@@ -16,7 +16,7 @@ demo: $(BIN)/python
 test: $(BIN)/python
 	$(BIN)/python -m pip install -e ".[test]"
 	$(BIN)/ruff check .
-	MUJOCO_GL=egl $(BIN)/python -m pytest -q
+	MUJOCO_GL=egl $(BIN)/python -m pytest -q -n 2 --dist loadgroup
 
 bench: $(BIN)/python
 	$(BIN)/python -m pip install -e .

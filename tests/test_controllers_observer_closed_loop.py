@@ -38,6 +38,9 @@ from wheelchair_env.env import single_info
 from wheelchair_env.faults import BiasStep, gyro_noise_burst
 from wheelchair_env.sensors import SensorConfig
 
+#: The tests share the module's runs: under pytest-xdist they run in one worker (one batch).
+pytestmark = pytest.mark.xdist_group("observer_closed_loop")
+
 HZ = 500.0
 DURATION_S = 12.5
 BURST_S = 10.0
