@@ -1,46 +1,94 @@
-"""The README's tables of names against the code (a renamed or removed name fails here)."""
+"""The README runs as written: its Python, its commands and its links (short runs)."""
 
 from __future__ import annotations
 
+import argparse
 import re
+import shlex
 from pathlib import Path
 
 import pytest
 
-from controllers import PARAMETERS, make_controller
-from scenarios.params import PARAMS
+from scenarios.bench_command import add_parser as add_bench_parser
+from scenarios.cli import build_parser
 
-README = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+ROOT = Path(__file__).resolve().parents[1]
+README = (ROOT / "README.md").read_text(encoding="utf-8")
 
-
-def _controller_rows() -> dict[str, str]:
-    """name → the 'main parameters' cell of the README's make_controller table."""
-    rows = re.findall(r"^\| `(\w+)` \|[^|]*\| (.*) \|$", README, flags=re.MULTILINE)
-    return {name: cell for name, cell in rows if name in PARAMETERS}
+#: Long loops of the examples, shortened so the whole README runs in seconds.
+SHORTER = {"range(2000)": "range(20)", "num_envs=64": "num_envs=4", "(64, 2)": "(4, 2)"}
 
 
-def test_the_readme_lists_every_named_controller():
-    """Asserts the table has a row for none, conventional and paper."""
-    assert set(_controller_rows()) == set(PARAMETERS)
+def _blocks(text: str, lang: str) -> list[str]:
+    return re.findall(rf"^```{lang}\n(.*?)^```$", text, flags=re.MULTILINE | re.DOTALL)
 
 
-@pytest.mark.parametrize("name", sorted(PARAMETERS))
-def test_controller_parameters_in_the_readme_exist_and_their_choices_build(name):
-    """Asserts every parameter name in the controller's README row is accepted, and every
-    value listed in ``(`a`/`b`)`` after one builds a controller."""
-    cell = _controller_rows()[name]
-    choices = dict(re.findall(r"`(\w+)` \((`\w+`(?:/`\w+`)+)\)", cell))
-    values = {v for vs in choices.values() for v in re.findall(r"`(\w+)`", vs)}
-    names = set(re.findall(r"`(\w+)`", cell)) - values
-    assert names <= PARAMETERS[name], sorted(names - PARAMETERS[name])
-    for key, vs in choices.items():
-        for v in re.findall(r"`(\w+)`", vs):
-            make_controller(name, **{key: v})
+def _shortened(code: str) -> str:
+    for long, short in SHORTER.items():
+        code = code.replace(long, short)
+    return code
 
 
-def test_the_readme_lists_every_set_name():
-    """Asserts the README's list of --set names is exactly :data:`scenarios.params.PARAMS`."""
-    start = README.index("`--set` names (see `list` for ranges):")
-    text = README[start:README.index("plus `controller.*`", start)]
-    listed = {re.sub(r"=.*", "", n) for n in re.findall(r"`([^`]+)`", text)} - {"--set", "list"}
-    assert listed == {p.name for p in PARAMS}
+def test_the_readme_fits_on_a_few_screens():
+    """Asserts that the README stays short (the reference is docs/)."""
+    assert len(README.splitlines()) <= 200
+
+
+def test_the_readme_python_runs_in_order():
+    """Asserts that the README's python blocks, run one after the other in one namespace with
+    short loops, run and end with a finite state and the batch's (4, 2) actions."""
+    blocks = _blocks(README, "python")
+    assert len(blocks) >= 3
+    ns: dict = {"__name__": "readme"}
+    for i, code in enumerate(blocks):
+        exec(compile(_shortened(code), f"README.md python block {i}", "exec"), ns)
+    assert ns["policy"](ns["obs"]).shape == (4, 2)
+    assert ns["obs"]["gyro"].shape == (4, 3)
+
+
+def test_the_shortening_touches_every_long_loop():
+    """Asserts that every range(...) in the README's python is one the test shortens."""
+    loops = set(re.findall(r"range\(\d+\)", "\n".join(_blocks(README, "python"))))
+    assert loops <= set(SHORTER)
+
+
+def _cli_lines() -> list[str]:
+    lines = []
+    for block in _blocks(README, "bash"):
+        for line in block.splitlines():
+            line = line.split("#")[0].strip()
+            if line.startswith("wheelchair-testbed "):
+                lines.append(line)
+    return lines
+
+
+def test_the_readme_shows_a_scenario_a_sweep_and_the_benchmark():
+    """Asserts one CLI line each for run, sweep and bench."""
+    assert sorted(shlex.split(line)[1] for line in _cli_lines()) == ["bench", "run", "sweep"]
+
+
+@pytest.mark.parametrize("line", _cli_lines())
+def test_readme_command_lines_parse(line):
+    """Asserts that each README command line is accepted by the CLI's parser."""
+    argv = shlex.split(line)[1:]
+    if argv[0] == "bench":  # bench has its own parser
+        parser = argparse.ArgumentParser()
+        add_bench_parser(parser.add_subparsers(dest="command", required=True))
+        parser.parse_args(argv)
+    else:
+        build_parser().parse_args(argv)
+
+
+def test_the_readme_set_up_commands_are_makefile_targets():
+    """Asserts that `make demo` and `make test` are targets of the Makefile."""
+    makefile = (ROOT / "Makefile").read_text(encoding="utf-8")
+    commands = re.findall(r"^make (\w+)", "\n".join(_blocks(README, "bash")), re.MULTILINE)
+    assert commands == ["demo", "test"]
+    for target in commands:
+        assert re.search(rf"^{target}:", makefile, re.MULTILINE), target
+
+
+@pytest.mark.parametrize("target", sorted(set(re.findall(r"\]\(([^)#]+)\)", README))))
+def test_readme_links_exist(target):
+    """Asserts that every file the README links to (the picture included) exists."""
+    assert (ROOT / target).exists(), target
