@@ -89,3 +89,19 @@ def test_env_api_has_one_home():
     assert not (DOCS / "ENV_API.md").exists()
     for page in PAGES:
         assert "ENV_API.md" not in page.read_text(encoding="utf-8"), page.name
+
+
+def _scenario_command_lines() -> list[str]:
+    blocks = re.findall(r"^```bash\n(.*?)^```$", SCENARIOS_MD, flags=re.MULTILINE | re.DOTALL)
+    return [line.split("#")[0].strip() for b in blocks for line in b.splitlines()
+            if line.startswith("wheelchair-testbed ")]
+
+
+@pytest.mark.parametrize("line", _scenario_command_lines())
+def test_scenario_page_command_lines_parse(line):
+    """Asserts that each command line of docs/scenarios.md is accepted by the CLI's parser."""
+    import shlex
+
+    from scenarios.cli import build_parser
+
+    build_parser().parse_args(shlex.split(line)[1:])
