@@ -12,7 +12,7 @@ what the machine gives this work) and bare ``mj_step`` in two processes for as l
 ``--jobs 1`` run (:func:`benchmarks.parallel_reference.matched_bare_ratio`). Rounds alternate
 the measurements (this VM's two-process throughput swings within minutes, see
 ``benchmarks/sweep.py``); the median of the rounds is the result. Whole episodes run in worker
-processes, so the target on 2 free cores is a speed-up ≥ 1.8× (issue 5). The modules an episode
+processes, so the target on 2 free cores is a speed-up ≥ 1.8×. The modules an episode
 needs are imported before any timing starts.
 
 Why the default workload: a pool's last episode runs alone on one core while the other idles.

@@ -1,4 +1,4 @@
-"""The ``bench`` sub-command: parser, leaderboard files, determinism over --jobs (issue 5)."""
+"""The ``bench`` sub-command: parser, leaderboard files, determinism over --jobs."""
 
 from __future__ import annotations
 

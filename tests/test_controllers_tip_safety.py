@@ -1,4 +1,4 @@
-"""Closed-loop tests: the α law and the compensators together do not tip the chair (issue 3).
+"""Closed-loop tests: the α law and the compensators together do not tip the chair.
 
 The settings: the benchmark task ``WheelchairHillClimb-v0`` (1:12 ramp, scripted rider with
 30 N·m strokes, randomised rider and start per seed), the controller used as its policy; and
@@ -20,7 +20,7 @@ from wheelchair_env.push import CallablePush
 
 TASK = "WheelchairHillClimb-v0"
 #: Seeds whose riders the combined controller tipped before the gate and the monotone fade
-#: (all of 0-4 tipped, at 1.3-3 s). Seeds 2 and 3 still tip (see the report of issue 3: there
+#: (all of 0-4 tipped, at 1.3-3 s). Seeds 2 and 3 still tip (there
 #: the rider's own stroke, with the motor at 0, carries the chair into region C).
 SEEDS = (0, 1, 4)
 
@@ -123,7 +123,7 @@ def test_beta_3_lifts_the_casters_over_the_curb_where_beta_half_tips():
     rear wheels, the casters land on the step at 1.32 s and the rear wheels climb it. From the
     curb itself (casters already blocked) nothing tried got over: periodic strokes of 30 and
     45 N·m stay blocked, 60 and 80 N·m tip; single strokes of 30-60 N·m at 1.3-1.7 s stay
-    blocked, roll back or tip (report of issue 3).
+    blocked, roll back or tip.
     Measured (seeds 0-2 alike): β = 3 2.5-2.8 m, φ ≤ −0.22; β = 0.5 tipped at ≈ 0.8 m. Without
     assistance the same rider rolls back off the step (−0.66 m).
     """

@@ -1,4 +1,4 @@
-"""The Gymnasium env: API, determinism, bad input, rendering (issue 2)."""
+"""The Gymnasium env: API, determinism, bad input, rendering."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The evaluation harness and its policy adapters (issue 5)."""
+"""The evaluation harness and its policy adapters."""
 
 from __future__ import annotations
 

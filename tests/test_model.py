@@ -1,4 +1,4 @@
-"""Menagerie-style checks of the MJCF model (issue 2)."""
+"""Menagerie-style checks of the MJCF model."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Physics of the simulated chair against closed-form analysis (issue 2)."""
+"""Physics of the simulated chair against closed-form analysis."""
 
 from __future__ import annotations
 
@@ -57,7 +57,7 @@ def test_static_rear_tipping_angle_braked_matches_centre_of_mass():
         mid = 0.5 * (lo + hi)
         lo, hi = (lo, mid) if _tips_braked(mid) else (mid, hi)
     assert abs(0.5 * (lo + hi) - predicted) < 0.3
-    # The default chair lies in the published range of occupied manual chairs (issue 2).
+    # The default chair lies in the published range of occupied manual chairs.
     assert 10.0 <= predicted <= 30.0
 
 

@@ -22,7 +22,7 @@ ID_KEYS = ("scenario", "controller", "params", "seed")
 
 
 def test_the_seven_scenarios_of_the_issue_are_built_in():
-    """Asserts that every scenario named in issue 4 is a built-in."""
+    """Asserts that every scenario the paper implies (SPEC §7) is a built-in."""
     expected = {"tip-over", "hill-climb", "hold-on-hill", "descent", "cross-slope", "observer",
                 "course"}
     assert expected <= set(builtin_names())
