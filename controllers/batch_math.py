@@ -7,8 +7,8 @@ one. Chair i's numbers must not depend on N (``docs/ARCHITECTURE.md``), so:
 * every operation is elementwise along the batch axis (IEEE +, −, ×, ÷ are correctly rounded
   whatever the SIMD width, so an elementwise result does not depend on the array's length);
 * a matrix-vector product over the batch is :func:`matvec`, a sum of elementwise products in a
-  fixed order, never BLAS (``@``, ``np.dot``, ``einsum`` may block, and so round, differently
-  with N).
+  fixed (pairwise) order, never BLAS (``@``, ``np.dot``, ``einsum`` may block, and so round,
+  differently with N).
 
 Inside a step the filters keep their per-chair vectors and matrices *batch-last*
 (:func:`columns`), so that every elementwise operation runs over N contiguous numbers; their
@@ -25,35 +25,54 @@ from wheelchair_env.chair_summary import ChairSummary
 from wheelchair_env.errors import ConfigError
 
 
-def columns(M: np.ndarray) -> np.ndarray:
+def columns(M: np.ndarray, width: int | None = None) -> np.ndarray:
     """The batch-last column layout of per-chair matrices for :func:`matvec`.
 
     Args:
         M: (N, m, n) per-chair matrices.
+        width: the number of columns to lay out, ≥ n (default n); columns n, …, width − 1
+            are zero (the padding :func:`matvec`'s pairwise sum wants, a power of two).
 
     Returns:
-        (n, m, N), contiguous: entry [j, r, i] is M[i, r, j] (column j of every chair's matrix
-        is the (m, N) slab [j]).
+        (width, m, N), contiguous: entry [j, r, i] is M[i, r, j] (column j of every chair's
+        matrix is the (m, N) slab [j]).
     """
-    return np.ascontiguousarray(np.transpose(M, (2, 1, 0)))
+    n = M.shape[2]
+    out = np.zeros((n if width is None else width, M.shape[1], M.shape[0]))
+    out[:n] = np.transpose(M, (2, 1, 0))
+    return out
 
 
-def matvec(M: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """y = M x for every chair, as Σⱼ M[:, j]·x[j] summed in the order j = 0, 1, …, batch-last.
+def pairwise_width(n: int) -> int:
+    """The smallest power of two ≥ n: the column count :func:`matvec` sums pairwise."""
+    return 1 << max(n - 1, 0).bit_length()
+
+
+def matvec(M: np.ndarray, x: np.ndarray, products: np.ndarray | None = None) -> np.ndarray:
+    """y = M x for every chair, Σⱼ M[:, j]·x[j] summed as a fixed pairwise tree, batch-last.
+
+    With n = 2ᵏ columns the products are summed in halves, the first half plus the second,
+    k times: for n = 4, y = (p₀ + p₂) + (p₁ + p₃). The order is that of the column indices
+    alone, so chair i's y does not depend on N (every step is an elementwise +); zero columns
+    (the padding of :func:`columns`) add exact zeros.
 
     Args:
-        M: (n, m, N) per-chair matrices in the layout of :func:`columns`.
+        M: (n, m, N) per-chair matrices in the layout of :func:`columns`, n a power of two.
         x: (n, N) per-chair vectors (component j of every chair is the row x[j]).
+        products: optional (n, m, N) scratch array for M·x (reused across calls: no
+            allocation); its contents are overwritten.
 
     Returns:
-        (m, N), a new array: y[r, i] = ((M[i, r, 0]·x[i, 0] + M[i, r, 1]·x[i, 1]) + …) in
-        the matrix's own indices, whatever N.
+        (m, N), a new array.
     """
-    products = M * x[:, None, :]
-    y = products[0].copy()
-    for j in range(1, M.shape[0]):
-        y += products[j]
-    return y
+    products = np.multiply(M, x[:, None, :], out=products)
+    half = len(products) >> 1
+    if not half:
+        return products[0].copy()
+    while half > 1:
+        products = products[:half] + products[half:]
+        half >>= 1
+    return products[0] + products[1]
 
 
 def as_chairs(chair) -> tuple[tuple[ChairSummary, ...], bool]:

@@ -176,9 +176,8 @@ class PaperController(Controller):
         est = self.observer
         if est is not None:
             # the torque of the period that just ended: that push + the motor command held
-            total = push + self._prev
-            est.update(sig.gyro_pitch_rate, sig.encoder, sig.accel_forward,
-                       total[:, 0] + total[:, 1], 0.5 * (total[:, 0] - total[:, 1]))
+            est.update_wheels(sig.gyro_pitch_rate, sig.encoder, sig.accel_forward,
+                              push + self._prev)
         speed = self.speed.update(sig.encoder, est) if self._limited else np.nan
         pa = self.assistance
         assist = pa.torque(push, est, speed)

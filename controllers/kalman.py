@@ -13,7 +13,12 @@ Model, discrete at the control period (exact, :mod:`controllers.linear_model`)::
       ν  = z − H x⁻ − D u     (innovation)
       x  = x⁻ + K ν           (update)
 
-  with the matrix-vector products of :func:`controllers.batch_math.matvec`.
+  computed, as the same filter, in the one-product form obtained by substituting x⁻ and ν:
+
+      x = Ā x + b̄ u + K z,    Ā = (I − K H) F,   b̄ = (I − K H) G − K D
+
+  (Ā, b̄ per chair and per mask, precomputed at construction), i.e. x[k] = M (x, u, z) with
+  M = [Ā | b̄ | K], one :func:`controllers.batch_math.matvec` per step.
 * :class:`TimeVaryingKalman` — the reference, one chair: ``filterpy.kalman.KalmanFilter``
   (predict, then the Joseph-form update ``P = (I−KH)P(I−KH)ᵀ + KRKᵀ``, which keeps P symmetric
   positive definite for any gain), with P symmetrised after each step.
@@ -21,8 +26,13 @@ Model, discrete at the control period (exact, :mod:`controllers.linear_model`)::
 Missing measurements (NaN/inf entries of z) are dropped from that step's update. The
 steady-state filter uses, for each subset of valid channels (a mask, bit i set when z[i] is
 finite), the optimal one-step gain from the steady-state prior covariance, precomputed for every
-subset and selected per chair; the gain columns and the innovations of missing channels are 0.
-With none valid the step is predict-only.
+subset and selected per chair; the gain columns and the innovations of missing channels are 0
+(so a missing z[i] enters M's product as 0). With none valid the step is predict-only.
+
+Several independent models (the observer's mean and differential axes) can run as one
+steady-state filter (:meth:`SteadyStateKalman.stacked`): the block-diagonal model, each block's
+gains from its own Riccati equation, so the stacked filter is the separate filters side by side
+in one product.
 """
 
 from __future__ import annotations
@@ -33,7 +43,7 @@ import numpy as np
 from filterpy.kalman import KalmanFilter
 from scipy.linalg import solve_discrete_are
 
-from controllers.batch_math import columns, matvec
+from controllers.batch_math import columns, matvec, pairwise_width
 
 
 def steady_state_prior_covariance(F, H, Q, R) -> np.ndarray:
@@ -64,6 +74,17 @@ def masked_gains(P: np.ndarray, H: np.ndarray, R: np.ndarray) -> np.ndarray:
     return gains
 
 
+def _block_diagonal(blocks) -> np.ndarray:
+    """The block-diagonal matrix of 2-D ``blocks``."""
+    rows, cols = sum(b.shape[0] for b in blocks), sum(b.shape[1] for b in blocks)
+    out = np.zeros((rows, cols))
+    r = c = 0
+    for b in blocks:
+        out[r:r + b.shape[0], c:c + b.shape[1]] = b
+        r, c = r + b.shape[0], c + b.shape[1]
+    return out
+
+
 class SteadyStateKalman:
     """Constant-gain Kalman filter for N chairs (the converged gain of :class:`TimeVaryingKalman`).
 
@@ -73,47 +94,97 @@ class SteadyStateKalman:
             drop the batch axis), or of N chairs with a leading batch axis on each.
 
     Attributes:
-        F, G, H, D: the model, (N, n, n), (N, n), (N, nz, n), (N, nz) (G, D as vectors).
+        F, G, H, D: the model, (N, n, n), (N, n, nu), (N, nz, n), (N, nz, nu) (nu = 1 but for a
+            :meth:`stacked` filter).
         gains: (N, 2^nz, n, nz), the gain of each valid-channel mask (bit i set = z[i] finite).
         gain: the gain with every channel valid, (n, nz) unbatched, (N, n, nz) batched.
         P: the converged posterior covariance, (n, n) unbatched, (N, n, n) batched.
         valid_mask: the mask of the last step, an int unbatched, (N,) ints batched.
+        inputs: the step's input rows, batch-last (nu + nz, N): u, then z (written by the
+            caller before :meth:`advance`; :meth:`step` does it for you).
     """
 
     def __init__(self, F, G, H, D, Q, R) -> None:
         F = np.asarray(F, dtype=float)
-        self.batched = F.ndim == 3
+        self._build([(F, G, H, D, Q, R)], F.ndim == 3)
+
+    @classmethod
+    def stacked(cls, models) -> SteadyStateKalman:
+        """One filter of several independent models (F, G, H, D, Q, R), each of N chairs
+        (leading batch axis): states, inputs and channels in the order of ``models``, each
+        block's gains from its own model (module docstring)."""
+        self = cls.__new__(cls)
+        self._build(list(models), True)
+        return self
+
+    def _build(self, models, batched: bool) -> None:
+        self.batched = batched
 
         def stack(m):
             m = np.asarray(m, dtype=float)
-            return m if self.batched else m[None]
+            return m if batched else m[None]
 
-        F, G, H, D, Q, R = (stack(m) for m in (F, G, H, D, Q, R))
-        self.N, self.n, self.nz = F.shape[0], F.shape[1], H.shape[1]
-        self.F, self.G, self.H, self.D = F, G.reshape(self.N, self.n), H, D.reshape(self.N,
-                                                                                   self.nz)
-        self._prior = np.array([steady_state_prior_covariance(*m)
-                                for m in zip(F, H, Q, R, strict=True)])
-        self.gains = np.array([masked_gains(P, h, r)
-                               for P, h, r in zip(self._prior, H, R, strict=True)])
+        blocks = []
+        for F, G, H, D, Q, R in models:
+            F, G, H, D, Q, R = (stack(m) for m in (F, G, H, D, Q, R))
+            N, n, nz = F.shape[0], F.shape[1], H.shape[1]
+            G, D = G.reshape(N, n, -1), D.reshape(N, nz, -1)
+            prior = np.array([steady_state_prior_covariance(*m)
+                              for m in zip(F, H, Q, R, strict=True)])
+            gains = np.array([masked_gains(P, h, r) for P, h, r in zip(prior, H, R, strict=True)])
+            blocks.append((F, G, H, D, R, prior, gains))
+        N = blocks[0][0].shape[0]
+        self.N = N
+
+        def diag(index):
+            return np.array([_block_diagonal([b[index][i] for b in blocks]) for i in range(N)])
+
+        self.F, self.G, self.H, self.D = diag(0), diag(1), diag(2), diag(3)
+        R, self._prior = diag(4), diag(5)
+        self.n, self.nz, nu = self.F.shape[1], self.H.shape[1], self.G.shape[2]
+        # the gain of each mask of all channels: each block's gain of its own bits
+        offsets = np.cumsum([0] + [b[2].shape[1] for b in blocks])
+        self.gains = np.zeros((N, 1 << self.nz, self.n, self.nz))
+        for mask in range(1 << self.nz):
+            for i in range(N):
+                self.gains[i, mask] = _block_diagonal(
+                    [b[6][i, (mask >> offsets[k]) & ((1 << b[2].shape[1]) - 1)]
+                     for k, b in enumerate(blocks)])
         full = (1 << self.nz) - 1
         posterior = []
-        for P, h, r, K in zip(self._prior, H, R, self.gains[:, full], strict=True):
+        for P, h, r, K in zip(self._prior, self.H, R, self.gains[:, full], strict=True):
             IKH = np.eye(self.n) - K @ h
             Pp = IKH @ P @ IKH.T + K @ r @ K.T  # Joseph form
             posterior.append(0.5 * (Pp + Pp.T))
         self._posterior = np.array(posterior)
-        # the step's batch-last copies (controllers.batch_math.columns): (n, n, N), (n, N), …;
-        # the gains of every mask side by side, chair i's gain of mask m at m·N + i
-        self._F, self._H = columns(self.F), columns(self.H)
-        self._G, self._D = self.G.T.copy(), self.D.T.copy()
-        self._gains = np.concatenate([columns(self.gains[:, mask])
+        # the step: x = M (x, u, z) with M = [Ā | b̄ | K] per chair and mask (module docstring),
+        # batch-last (controllers.batch_math.columns), the columns padded to a power of two;
+        # every mask's matrices side by side, chair i's of mask m at m·N + i
+        width = pairwise_width(self.n + nu + self.nz)
+        fused = np.zeros((N, 1 << self.nz, self.n, self.n + nu + self.nz))
+        eye = np.eye(self.n)
+        for i in range(N):
+            F, G, H, D = self.F[i], self.G[i], self.H[i], self.D[i]
+            for mask in range(1 << self.nz):
+                K = self.gains[i, mask]
+                IKH = eye - K @ H
+                fused[i, mask] = np.hstack((IKH @ F, IKH @ G - K @ D, K))
+        self._fused = np.concatenate([columns(fused[:, mask], width)
                                       for mask in range(1 << self.nz)], axis=2)
-        self._full_gain = columns(self.gains[:, full])
-        self._chairs = np.arange(self.N)
+        self._full = np.ascontiguousarray(self._fused[:, :, full * N:(full + 1) * N])
+        self._products = np.empty_like(self._full)
+        self._chairs = np.arange(N)
         self._bits = (1 << np.arange(self.nz))[:, None]
-        self._x = np.zeros((self.n, self.N))  # batch-last: component j of every chair in row j
-        self._valid = np.ones((self.nz, self.N), dtype=bool)
+        # the product's operand (x, u, z, zero padding), batch-last; x is copied in at each
+        # step from the state (row j of the state: component j of every chair)
+        self._operand = np.zeros((width, N))
+        self._state_rows = self._operand[:self.n]
+        self.inputs = self._operand[self.n:self.n + nu + self.nz]
+        self._u = self._operand[self.n:self.n + nu]
+        self._z = self._operand[self.n + nu:self.n + nu + self.nz]
+        self._x = np.zeros((self.n, N))  # batch-last: component j of every chair in row j
+        self._all_valid = np.ones((self.nz, N), dtype=bool)
+        self._valid = self._all_valid
 
     def _out(self, a: np.ndarray):
         return a if self.batched else a[0]
@@ -146,7 +217,8 @@ class SteadyStateKalman:
 
     @property
     def valid(self) -> np.ndarray:
-        """Whether each channel was valid (finite) at the last step, batch-last (nz, N)."""
+        """Whether each channel was valid (finite) at the last step, batch-last (nz, N)
+        (never written into: a step replaces it)."""
         return self._valid
 
     @property
@@ -160,28 +232,32 @@ class SteadyStateKalman:
         """Set the state estimate, (n,) or (N, n)."""
         x0 = np.broadcast_to(np.asarray(x0, dtype=float), (self.N, self.n))
         self._x = np.ascontiguousarray(x0.T)
-        self._valid = np.ones((self.nz, self.N), dtype=bool)
+        self._valid = self._all_valid
 
     def step(self, u, z) -> None:
         """Predict with u[k−1] and update with z[k], NaN/inf entries of z dropped.
 
         Args:
-            u: the input over the period that just ended, scalar or (N,).
+            u: the input over the period that just ended, scalar or (N,) (a stacked filter:
+                batch-last (nu, N)).
             z: the measurement, batch-last (nz, N) (one chair: (nz,) also).
         """
-        u, z = np.asarray(u, dtype=float), np.asarray(z, dtype=float)
-        if z.shape != (self.nz, self.N):
-            z = np.broadcast_to(z.reshape(self.nz, -1), (self.nz, self.N))
+        self._u[...] = np.reshape(u, (1, -1)) if np.ndim(u) < 2 else u
+        self._z[...] = np.reshape(z, (self.nz, -1))
+        self.advance()
+
+    def advance(self) -> None:
+        """:meth:`step` with the input rows already written into :attr:`inputs`."""
+        z = self._z
+        self._state_rows[...] = self._x
         valid = self._valid = np.isfinite(z)
-        prior = matvec(self._F, self._x) + self._G * u  # x⁻ = F x + G u
-        innovation = z - matvec(self._H, prior) - self._D * u  # ν = z − H x⁻ − D u
-        if valid.all():
-            gain = self._full_gain
-        else:  # each chair's gain of its own mask (the full one is among them: same numbers)
-            innovation = np.where(valid, innovation, 0.0)  # missing: ν = 0, gain column 0
+        if np.logical_and.reduce(valid, axis=None):  # every channel valid (the usual case)
+            fused = self._full
+        else:  # each chair's matrix of its own mask (the full one is among them: same numbers)
+            np.copyto(z, 0.0, where=~valid)  # missing: z = 0 (its gain column is 0)
             mask = (valid * self._bits).sum(axis=0)
-            gain = self._gains[:, :, mask * self.N + self._chairs]
-        self._x = prior + matvec(gain, innovation)  # x = x⁻ + K ν
+            fused = self._fused[:, :, mask * self.N + self._chairs]
+        self._x = matvec(fused, self._operand, self._products)  # x = Ā x + b̄ u + K z
 
 
 class TimeVaryingKalman:

@@ -173,10 +173,12 @@ class KalmanObserver:
     :meth:`step`) once per control period with that period's sample and the torques applied
     during the period that just ended.
 
-    Both filters are :class:`~controllers.kalman.SteadyStateKalman` over the batch in the
-    steady-state mode (``mean_filter`` and ``diff_filter``: each chair its own F, G, H, D and
-    gains); in the time-varying mode ``mean_filter`` and ``diff_filter`` are tuples of one
-    filterpy filter per chair.
+    In the steady-state mode both axes run as one
+    :class:`~controllers.kalman.SteadyStateKalman` over the batch (``filter``,
+    :meth:`~controllers.kalman.SteadyStateKalman.stacked`: the mean axis's 6 states, inputs
+    and channels, then the differential axis's 3; each chair its own F, G, H, D and gains, each
+    axis's from its own Riccati equation); in the time-varying mode ``mean_filter`` and
+    ``diff_filter`` are tuples of one filterpy filter per chair (and ``filter`` is None).
 
     Args:
         params: :class:`ObserverParams`.
@@ -195,18 +197,28 @@ class KalmanObserver:
 
     def __init__(self, params: ObserverParams | None = None) -> None:
         self.params = params if params is not None else ObserverParams()
-        self.mean_filter: SteadyStateKalman | tuple[TimeVaryingKalman, ...] | None = None
-        self.diff_filter: SteadyStateKalman | tuple[TimeVaryingKalman, ...] | None = None
+        self.filter: SteadyStateKalman | None = None
+        self.mean_filter: tuple[TimeVaryingKalman, ...] | None = None
+        self.diff_filter: tuple[TimeVaryingKalman, ...] | None = None
         self.batched = False
         self.n_chairs = 1
         self._started = False
         self._g = np.full(1, 9.81)
         self._enc_pitch = 0.0
+        self._start(1)
+
+    def _start(self, n: int) -> None:
+        """Estimates at zero and every channel valid, for n chairs."""
         # batch-last, as the filters keep them (controllers.batch_math): row j holds state j of
-        # every chair
-        self._x = np.zeros((6, 1))  # mean state, state order of linear_model
-        self._xd = np.zeros((3, 1))  # differential state (ωΔ, θΔ, dΔ)
-        self._valid = np.ones((3, 1), dtype=bool)  # (gyro, encoder, accelerometer) valid
+        # every chair: the mean states (linear_model's order), then (ωΔ, θΔ, dΔ)
+        self._x = np.zeros((9, n))
+        self._valid = np.ones((3, n), dtype=bool)  # (gyro, encoder, accelerometer) valid
+        # the step's inputs, batch-last: (τf, τΔ, gyro ωp, encoder mean, a_x, encoder θΔ),
+        # the filter's own input rows in the steady-state mode
+        inputs = self.filter.inputs if self.filter is not None else np.zeros((6, n))
+        self._inputs = inputs
+        self._rows = tuple(inputs)
+        self._halves = inputs[1::2]  # τΔ, encoder mean, θΔ: the half-sums and half-differences
 
     def reset(self, chair, dt: float) -> None:
         """Build both filters for ``chair`` (a ChairSummary, or a sequence of N) at control
@@ -220,18 +232,18 @@ class KalmanObserver:
         mean = [build_discrete_model(a, p.tuning, p.encoder_form, dt) for a in axes]
         diff = [build_differential_model(a, p.tuning, dt) for a in axes]
         if p.mode == "steady_state":
-            self.mean_filter = SteadyStateKalman(*(np.array(m) for m in zip(*mean, strict=True)))
-            self.diff_filter = SteadyStateKalman(*(np.array(m) for m in zip(*diff, strict=True)))
+            self.filter = SteadyStateKalman.stacked(
+                [tuple(np.array(m) for m in zip(*model, strict=True)) for model in (mean, diff)])
+            self.mean_filter = self.diff_filter = None
         else:
             s = p.initial_std
             p0 = np.diag(np.square(s))
             p0_diff = np.diag(np.square([s[OMEGA_F], s[THETA_F], s[D_F] / 2.0]))
+            self.filter = None
             self.mean_filter = tuple(TimeVaryingKalman(*m, P0=p0) for m in mean)
             self.diff_filter = tuple(TimeVaryingKalman(*m, P0=p0_diff) for m in diff)
         self._started = False
-        self._x = np.zeros((6, n))
-        self._xd = np.zeros((3, n))
-        self._valid = np.ones((3, n), dtype=bool)
+        self._start(n)
 
     def step(self, m: Measurements, torque_total, torque_diff) -> None:
         """:meth:`update` from :class:`~controllers.measurements.Measurements` (one chair) or
@@ -265,27 +277,47 @@ class KalmanObserver:
             torque_total: τf over the period that just ended, N·m, (N,).
             torque_diff: τΔ over the same period, N·m, (N,).
         """
-        left, right = encoder[:, 0], encoder[:, 1]
-        enc_mean = 0.5 * (left + right)
-        enc_diff = 0.5 * (left - right)
+        tau_f, tau_diff = self._rows[:2]
+        tau_f[...] = torque_total
+        tau_diff[...] = torque_diff
+        self._advance(gyro_pitch_rate, encoder, accel_forward, False)
+
+    def update_wheels(self, gyro_pitch_rate: np.ndarray, encoder: np.ndarray,
+                      accel_forward: np.ndarray, torques: np.ndarray) -> None:
+        """:meth:`update` with the wheels' torques (N, 2) (left, right), N·m, over the period
+        that just ended: τf = τL + τR and τΔ = (τL − τR)/2."""
+        tau_f, tau_diff = self._rows[:2]
+        wheels = torques.T
+        np.add(wheels[0], wheels[1], out=tau_f)
+        np.subtract(wheels[0], wheels[1], out=tau_diff)  # halved with the encoder's below
+        self._advance(gyro_pitch_rate, encoder, accel_forward, True)
+
+    def _advance(self, gyro_pitch_rate, encoder, accel_forward, halve_torque: bool) -> None:
+        """Fill the measurement rows (encoder mean and θΔ from the two encoders) and step."""
+        _, tau_diff, gyro, enc_mean, accel, enc_diff = self._rows
+        gyro[...] = gyro_pitch_rate
+        accel[...] = accel_forward
+        wheels = encoder.T
+        np.add(wheels[0], wheels[1], out=enc_mean)
+        np.subtract(wheels[0], wheels[1], out=enc_diff)
+        if halve_torque:  # τΔ, encoder mean, θΔ: (·)/2 of the sums and differences above
+            np.multiply(self._halves, 0.5, out=self._halves)
+        else:
+            np.multiply(self._halves[1:], 0.5, out=self._halves[1:])
         if not self._started:
-            self._initialise(gyro_pitch_rate, accel_forward, enc_mean, enc_diff)
+            self._initialise(gyro, accel, enc_mean, enc_diff)
             return
-        z = np.empty((3, self.n_chairs))  # (gyro, encoder mean, a_x), batch-last
-        z[0], z[1], z[2] = gyro_pitch_rate, enc_mean, accel_forward
-        z_diff = enc_diff[None]
-        if isinstance(self.mean_filter, SteadyStateKalman):
-            self.mean_filter.step(torque_total, z)
-            self.diff_filter.step(torque_diff, z_diff)
-            self._x = self.mean_filter.state
-            self._xd = self.diff_filter.state
-            self._valid = self.mean_filter.valid
+        if self.filter is not None:
+            self.filter.advance()
+            self._x = self.filter.state
+            self._valid = self.filter.valid[:3]
             return
+        tau_f, z, z_diff = self._rows[0], self._inputs[2:5], self._inputs[5:6]
         for i, (mean, diff) in enumerate(zip(self.mean_filter, self.diff_filter, strict=True)):
-            mean.step(float(torque_total[i]), z[:, i])
-            diff.step(float(torque_diff[i]), z_diff[:, i])
-        self._x = np.array([f.x for f in self.mean_filter]).T
-        self._xd = np.array([f.x for f in self.diff_filter]).T
+            mean.step(float(tau_f[i]), z[:, i])
+            diff.step(float(tau_diff[i]), z_diff[:, i])
+        self._x = np.vstack((np.array([f.x for f in self.mean_filter]).T,
+                             np.array([f.x for f in self.diff_filter]).T))
         self._valid = np.array([f.valid for f in self.mean_filter]).T
 
     def _initialise(self, gyro: np.ndarray, accel: np.ndarray, enc_mean: np.ndarray,
@@ -301,14 +333,13 @@ class KalmanObserver:
                                   enc_mean - self._enc_pitch * x0[:, THETA_P], 0.0)
         xd0 = np.zeros((n, 3))
         xd0[:, 1] = np.where(np.isfinite(enc_diff), enc_diff, 0.0)
-        if isinstance(self.mean_filter, SteadyStateKalman):
-            self.mean_filter.initialise(x0)
-            self.diff_filter.initialise(xd0)
+        if self.filter is not None:
+            self.filter.initialise(np.hstack((x0, xd0)))
         else:
             for i in range(n):
                 self.mean_filter[i].initialise(x0[i])
                 self.diff_filter[i].initialise(xd0[i])
-        self._x, self._xd = np.ascontiguousarray(x0.T), np.ascontiguousarray(xd0.T)
+        self._x = np.ascontiguousarray(np.hstack((x0, xd0)).T)
         self._started = True
 
     # ---- estimates -----------------------------------------------------------------------
@@ -349,29 +380,29 @@ class KalmanObserver:
     @property
     def omega_diff(self):
         """ω̂Δ = (ω̂L − ω̂R)/2, rad/s."""
-        return self._out(self._xd[0])
+        return self._out(self._x[6])
 
     @property
     def theta_diff(self):
         """θ̂Δ = (θ̂L − θ̂R)/2, rad."""
-        return self._out(self._xd[1])
+        return self._out(self._x[7])
 
     @property
     def d_diff(self):
         """d̂Δ = (d̂L − d̂R)/2, N·m."""
-        return self._out(self._xd[2])
+        return self._out(self._x[8])
 
     @property
     def state(self) -> np.ndarray:
         """(ωp, ωf, θp, θf, dp, df): rad/s, rad/s, rad, rad, N·m, N·m; (6,) unbatched, (N, 6)
         batched (a copy)."""
-        return self._x.T.copy() if self.batched else self._x[:, 0].copy()
+        return self._x[:6].T.copy() if self.batched else self._x[:6, 0].copy()
 
     @property
     def d_wheels(self):
         """(d̂L, d̂R) = (d̂f/2 + d̂Δ, d̂f/2 − d̂Δ), N·m: a tuple of floats unbatched, (N, 2)
         batched."""
-        half, dd = 0.5 * self._x[D_F], self._xd[2]
+        half, dd = 0.5 * self._x[D_F], self._x[8]
         wheels = np.stack((half + dd, half - dd), axis=1)
         return wheels if self.batched else (float(wheels[0, 0]), float(wheels[0, 1]))
 
