@@ -115,6 +115,7 @@ class SwitchedLag:
         self._deadband = params.switch_deadband_nm
         self._a_rise = math.exp(-dt / params.rise_time_constant_s)
         self._a_fall = math.exp(-dt / params.fall_time_constant_s)
+        self._c_rise, self._c_fall = 1.0 - self._a_rise, 1.0 - self._a_fall  # 1 − a
         self.reset()
 
     def reset(self) -> None:
@@ -130,9 +131,10 @@ class SwitchedLag:
         a push inside the deadband (sensor noise about zero) only lets the lag fade.
         """
         x = np.asarray(x, dtype=float)
-        rising = self.rising = (np.abs(x) > self._deadband) & (x * (x - self.y) > 0.0)
-        a = np.where(rising, self._a_rise, self._a_fall)
-        self.y = a * self.y + (1.0 - a) * x
+        toward = x - self.y
+        rising = self.rising = (np.abs(x) > self._deadband) & (x * toward > 0.0)
+        # y[k] = a·y[k−1] + (1 − a)·x[k], written y[k−1] + (1 − a)·(x[k] − y[k−1])
+        self.y = self.y + np.where(rising, self._c_rise, self._c_fall) * toward
         return self.y
 
 
@@ -290,6 +292,7 @@ class PowerAssist:
             without one α/α_max with α_max its ``max_ratio`` read at :meth:`reset` (1 when
             that is 0; a constant ratio, which ignores pitch, always 1).
         speed_factor: g(v) of the speed limit (1 without one).
+        limiting: whether g(v) < 1 for some chair (a bool; False without a limit).
     """
 
     def __init__(self, law: RatioLaw, lag: LagParams | None = None,
@@ -307,9 +310,24 @@ class PowerAssist:
         n = len(self._ones)
         self.lag.reset()
         self._last = np.zeros((n, 2))  # the last assist torques, N·m
-        self.alpha = np.zeros(n)
-        self.safety = np.full(n, 0.0 if self._has_safety or self._top > 0.0 else 1.0)
+        self._ratio = np.zeros(n)  # the law's last α: (N,) or one float for every chair
+        self._safety = np.full(n, 0.0 if self._has_safety or self._top > 0.0 else 1.0)
         self.speed_factor = np.ones(n)
+        self.limiting = False
+
+    @property
+    def alpha(self) -> np.ndarray:
+        """α of the last :meth:`torque`, (N,)."""
+        return self._ones * self._ratio
+
+    @property
+    def safety(self) -> np.ndarray:
+        """s of the last :meth:`torque`, (N,) (see the class docstring)."""
+        if self._has_safety:
+            return self.law.safety
+        if self._top > 0.0:
+            return self.alpha / self._top
+        return self._safety
 
     def reset(self, chair, dt: float) -> None:
         """Rebuild the lags at period dt (s) and reset the law for ``chair`` (one or N)."""
@@ -330,19 +348,18 @@ class PowerAssist:
                 limit; NaN, the default, then gives no assistance along either direction).
         """
         lagged = self.lag.step(push)
-        alpha = self.alpha = self._ones * self.law.ratio(estimate)
-        if self._has_safety:
-            self.safety = self.law.safety
-        elif self._top > 0.0:
-            self.safety = alpha / self._top
-        torque = alpha[:, None] * lagged
+        alpha = self._ratio = self.law.ratio(estimate)
+        torque = (alpha[:, None] if isinstance(alpha, np.ndarray) else alpha) * lagged
         if self.speed_limit is not None:
-            speed = self._ones * speed_m_s
+            speed = speed_m_s if isinstance(speed_m_s, np.ndarray) else self._ones * speed_m_s
             g = self.speed_factor = self.speed_limit.factor(speed)
-            # along the motion (or unknown speed): tapered; against it (braking): kept
-            torque = np.where(torque * speed[:, None] < 0.0, torque, torque * g[:, None])
+            self.limiting = bool(np.logical_or.reduce(g < 1.0))
+            if self.limiting:  # else g = 1 for every chair: nothing to taper
+                # along the motion (or unknown speed): tapered; against it (braking): kept
+                torque = np.where(torque * speed[:, None] < 0.0, torque, torque * g[:, None])
         if self.lag_params.monotone_fade:  # while fading, |T| never grows (module docstring)
-            grows = ~self.lag.rising & (np.abs(torque) > np.abs(self._last))
-            torque = np.where(grows, np.copysign(self._last, torque), torque)
+            grows = np.abs(torque) > np.abs(self._last)
+            # grows > rising: grows and not rising (booleans)
+            torque = np.where(grows > self.lag.rising, np.copysign(self._last, torque), torque)
         self._last = torque
         return torque

@@ -63,7 +63,7 @@ from controllers.assistance import PowerAssist
 from controllers.base import Controller, ControllerRecord
 from controllers.batch_math import as_chairs, per_chair
 from controllers.measurements import read_signals
-from controllers.observer import KalmanObserver
+from controllers.observer import KalmanObserver, axis_torques
 from controllers.phase_plane import balance_offset, region
 from controllers.speed import EncoderSpeed, ObserverSpeed, SpeedSource
 from wheelchair_env.errors import ConfigError
@@ -118,6 +118,7 @@ class PaperController(Controller):
             raise ConfigError("compensators", [c.name for c in compensators],
                               "none without an observer")
         self.observer = observer
+        self._update_wheels = None  # the observer's update_wheels, if it has one (at reset)
         self.assistance = assistance
         self.compensators = tuple(compensators)
         self.gate_compensators = gate_compensators
@@ -134,7 +135,8 @@ class PaperController(Controller):
         self._theta_tip = self._k = np.zeros(0)
         self._wheel_limits = (np.zeros((0, 1)), np.zeros((0, 1)))  # (−peak, peak), N·m
         self._prev = np.zeros((0, 2))
-        self._last: dict | None = None
+        self._none_saturated = np.zeros(0, dtype=bool)
+        self._last: tuple | None = None
 
     def reset(self, chair, dt: float) -> None:
         """Reset every part for ``chair`` (one ChairSummary, or a sequence of N) at period
@@ -147,6 +149,7 @@ class PaperController(Controller):
         self._wheel_limits = (-peak, peak)  # each wheel's motor, N·m, (N, 1)
         if self.observer is not None:
             self.observer.reset(chair, dt)
+        self._update_wheels = getattr(self.observer, "update_wheels", None)
         self.assistance.reset(chair, dt)
         if self.gate_law is not None:
             self.gate_law.reset(chair)
@@ -154,6 +157,7 @@ class PaperController(Controller):
         for c in self.compensators:
             c.reset(chair, dt)
         self._prev = np.zeros((self._n, 2))
+        self._none_saturated = np.zeros(self._n, dtype=bool)  # shared, never written into
         self._last = None
 
     @property
@@ -176,42 +180,57 @@ class PaperController(Controller):
         est = self.observer
         if est is not None:
             # the torque of the period that just ended: that push + the motor command held
-            est.update_wheels(sig.gyro_pitch_rate, sig.encoder, sig.accel_forward,
-                              push + self._prev)
+            if self._update_wheels is not None:
+                self._update_wheels(sig.gyro_pitch_rate, sig.encoder, sig.accel_forward,
+                                    push + self._prev)
+            else:  # an observer with update() only
+                est.update(sig.gyro_pitch_rate, sig.encoder, sig.accel_forward,
+                           *axis_torques(push + self._prev))
         speed = self.speed.update(sig.encoder, est) if self._limited else np.nan
         pa = self.assistance
         assist = pa.torque(push, est, speed)
-        parts = [c.torque(est, push, assist) for c in self.compensators]
-        comp = sum(parts[1:], parts[0]) if parts else np.zeros((self._n, 2))
-        # the anti-tip gate: forward compensation times the safety factor s
-        gate = 1.0
-        if self.gate_compensators and parts:
-            if self.gate_law is None:
-                safety = pa.safety
-            else:
-                self.gate_law.ratio(est)
-                safety = self.gate_law.safety
-            gate = np.where(comp > 0.0, safety[:, None], 1.0)
-        # hard limits (reported to the compensators): the speed limit along the motion
-        # (or at an unknown speed) ...
-        hard = 1.0
-        if self._limited:
-            hard = np.where(comp * speed[:, None] < 0.0, 1.0, pa.speed_factor[:, None])
-        gated = gate * hard * comp
-        wanted = assist + gated
         low, high = self._wheel_limits
+        parts = [c.torque(est, push, assist) for c in self.compensators]
+        gate = hard = room = 1.0
+        if not parts:
+            wanted = assist
+            if pa.limiting:  # recorded: g(v) on the (zero) compensation, as with parts
+                hard = pa.speed_factor[:, None]
+        else:
+            comp = parts[0] if len(parts) == 1 else sum(parts[1:], parts[0])
+            # the anti-tip gate: forward compensation times the safety factor s
+            if self.gate_compensators:
+                if self.gate_law is None:
+                    safety = pa.safety
+                else:
+                    self.gate_law.ratio(est)
+                    safety = self.gate_law.safety
+                gate = np.where(comp > 0.0, safety[:, None], 1.0)
+            # hard limits (reported to the compensators): the speed limit along the motion
+            # (or at an unknown speed; only where it cuts: g < 1 for some chair) ...
+            if pa.limiting:
+                hard = np.where(comp * speed[:, None] < 0.0, 1.0, pa.speed_factor[:, None])
+                gated = gate * hard * comp
+            else:
+                gated = gate * comp
+            wanted = assist + gated
         total = np.minimum(np.maximum(wanted, low), high)
-        saturated = (total != wanted).any(axis=1)
-        # ... and the motor room: the share of the compensation the motors deliver once the
-        # assistance, itself clipped to ± peak, has had its part (only on a saturated chair)
-        room = 1.0
-        if saturated.any():
-            given = np.minimum(np.maximum(assist, low), high)
-            share = np.divide(total - given, gated, out=np.ones((self._n, 2)),
-                              where=gated != 0.0)
-            room = np.where(saturated[:, None], np.minimum(np.maximum(share, 0.0), 1.0), 1.0)
-            hard = hard * room
-        if parts and np.any(hard != 1.0):
+        cut = total != wanted
+        saturated = self._none_saturated
+        if np.logical_or.reduce(cut, axis=None):
+            saturated = cut[:, 0] | cut[:, 1]
+            if parts:
+                # ... and the motor room: the share of the compensation the motors deliver
+                # once the assistance, itself clipped to ± peak, has had its part (only on a
+                # saturated chair)
+                given = np.minimum(np.maximum(assist, low), high)
+                share = np.divide(total - given, gated, out=np.ones((self._n, 2)),
+                                  where=gated != 0.0)
+                room = np.where(saturated[:, None], np.minimum(np.maximum(share, 0.0), 1.0),
+                                1.0)
+                hard = hard * room
+        if parts and not isinstance(hard, float) and np.logical_or.reduce(hard != 1.0,
+                                                                          axis=None):
             for c, part in zip(self.compensators, parts, strict=True):
                 applied = getattr(c, "applied", None)
                 if applied is None:
@@ -222,28 +241,26 @@ class PaperController(Controller):
                 delivered = factor * part
                 applied(delivered[:, 0], delivered[:, 1])
         self._prev = total
-        self._last = {"push_missing": sig.push_missing, "assist": assist, "parts": parts,
-                      "gate": gate, "hard": hard, "saturated": saturated, "speed": speed}
+        self._last = (sig.push_missing, assist, parts, gate, hard, saturated, speed)
         return total.copy() if self._batched else total[0].copy()  # ours stays ours
 
     @property
     def record(self) -> ControllerRecord:
         """Snapshot of the last :meth:`act`, built when read (see :class:`ControllerRecord`
         for the unbatched and batched forms)."""
-        last = self._last
-        if last is None:
+        if self._last is None:
             return ControllerRecord()
+        push_missing, assist, parts, gate, hard, saturated, speed = self._last
         n = self._n
         # the factor on each wheel's compensation, as applied
-        factor = np.broadcast_to(last["gate"] * last["hard"], (n, 2))
+        factor = np.broadcast_to(gate * hard, (n, 2))
         low, high = self._wheel_limits
-        assist = last["assist"]
         applied = {c.name: factor * part
-                   for c, part in zip(self.compensators, last["parts"], strict=True)}
+                   for c, part in zip(self.compensators, parts, strict=True)}
         zeros = np.zeros((n, 2))
         fields = dict(
             alpha=self.assistance.alpha,
-            speed_m_s=np.broadcast_to(last["speed"], (n,)),
+            speed_m_s=np.broadcast_to(speed, (n,)),
             speed_factor=self.assistance.speed_factor,
             gate=factor,
             torque_assist=np.minimum(np.maximum(assist, low), high),  # delivered first
@@ -251,7 +268,7 @@ class PaperController(Controller):
             torque_gravity=applied.get("gravity", zeros),
             torque_lateral=applied.get("lateral", zeros),
             torque_total=self._prev,
-            saturated=last["saturated"],
+            saturated=saturated,
         )
         est = self.observer
         if est is not None:
@@ -267,5 +284,5 @@ class PaperController(Controller):
             fields.update(theta_p=nan, omega_p=nan, omega_f=nan, d_p=nan, d_f=nan,
                           d_wheels=np.full((n, 2), np.nan), phi=nan, region=np.full(n, ""))
             missing = np.zeros((n, 3), dtype=bool)
-        fields["missing"] = np.concatenate((missing, last["push_missing"][:, None]), axis=1)
+        fields["missing"] = np.concatenate((missing, push_missing[:, None]), axis=1)
         return ControllerRecord.from_batch(fields, self._batched)

@@ -200,8 +200,8 @@ class AttenuationFilter:
 
 REALISATIONS: tuple[str, ...] = ("direct", "disturbance")
 
-#: Half of u on each wheel: (N,) half-torques times this give (N, 2) (× 1 is exact).
-_BOTH_WHEELS = np.array([1.0, 1.0])
+#: Half of u on each wheel: (N,) torques times this give (N, 2) (× 0.5 is exact).
+_HALVES = np.array([0.5, 0.5])
 
 #: Gain margin the direct form's discrete loop must keep, dimensionless: the loop must stay
 #: stable with Bd, Jd, Kd all multiplied by it. Reason: the discrete loop gain is ≈ dt/J times
@@ -391,9 +391,10 @@ class GravityCompensator:
         if not self._direct:
             u = np.minimum(np.maximum(self.total(estimate.d_f), -lim), lim)
             self._u = u
-            return (0.5 * u)[:, None] * _BOTH_WHEELS
+            return u[:, None] * _HALVES
         # direct form: u = C (Pn r − ω̂f) = Bd e + Jd ė + Kd ∫e, e = ωn − ω̂f
-        omega_hat, theta_hat = estimate.omega_f, estimate.theta_f
+        omega_hat = estimate.omega_f
+        kd = p.stiffness_nm_rad
         # r over the period that just ended: that push + last step's assist as the motors gave it
         r = push[:, 0] + push[:, 1] + self._r_prev
         low, high = self._wheel_limits
@@ -402,31 +403,35 @@ class GravityCompensator:
         if not self._started:
             n = len(self._u)
             self._wn = np.broadcast_to(np.asarray(omega_hat, dtype=float), (n,)).copy()
-            self._thn = np.broadcast_to(np.asarray(theta_hat, dtype=float), (n,)).copy()
+            self._thn = np.broadcast_to(np.asarray(estimate.theta_f, dtype=float), (n,)).copy()
             self._started = True
         else:
-            # xn = F xn + G r  (Pn driven by the reference; linear_model.discretize_wheel)
+            # xn = F xn + G r  (Pn driven by the reference; linear_model.discretize_wheel);
+            # θn enters only the Kd term, so it is advanced only with Kd > 0
             a, c, g_w, g_th = self._pn
             wn = self._wn
             self._wn = a * wn + g_w * r
-            self._thn = self._thn + c * wn + g_th * r
+            if kd > 0.0:
+                self._thn = self._thn + c * wn + g_th * r
         e = self._wn - omega_hat
         self._e_before, self._d_before = self._e_prev, self._d_term
-        self._d_term = self._d_pole * self._d_before + p.inertia_kgm2 * (
-            (e - self._e_before) / self._d_span)
+        self._d_term = p.inertia_kgm2 * ((e - self._e_before) / self._d_span)
+        if self._d_pole:  # τ > 0: D = τ/(τ+dt)·D₋₁ + Jd/(τ+dt)·(e − e₋₁)
+            self._d_term = self._d_pole * self._d_before + self._d_term
         self._e_prev = e
         self._w_hat = omega_hat
         u = p.damping_nms * e + self._d_term
-        if p.stiffness_nm_rad > 0.0:
-            self._k_term = p.stiffness_nm_rad * (self._thn - theta_hat)
+        if kd > 0.0:
+            self._k_term = kd * (self._thn - estimate.theta_f)
             u = u + self._k_term
-        finite = np.isfinite(u)
-        if not finite.all():  # NaN/inf estimate: no compensation, and none carried on in D
-            self._d_term = np.where(finite | np.isfinite(self._d_term), self._d_term, 0.0)
-            u = np.where(finite, u, 0.0)
-        over = np.abs(u) > lim  # beyond the clamp: clamp and back-calculate
-        if over.any():
-            u = np.where(over, np.copysign(lim, u), u)
-            self._back_calculate(u, over)
+        if not np.logical_and.reduce(np.abs(u) <= lim):  # NaN/inf or beyond the clamp
+            finite = np.isfinite(u)
+            if not finite.all():  # NaN/inf estimate: no compensation, and none carried on in D
+                self._d_term = np.where(finite | np.isfinite(self._d_term), self._d_term, 0.0)
+                u = np.where(finite, u, 0.0)
+            over = np.abs(u) > lim  # beyond the clamp: clamp and back-calculate
+            if over.any():
+                u = np.where(over, np.copysign(lim, u), u)
+                self._back_calculate(u, over)
         self._u = u
-        return (0.5 * u)[:, None] * _BOTH_WHEELS  # split equally between the wheels
+        return u[:, None] * _HALVES  # split equally between the wheels

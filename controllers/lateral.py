@@ -147,7 +147,8 @@ class LateralCompensator:
         # PnΔ discretised per chair: (a, c, gω, gθ) of linear_model.discretize_wheel
         self._pn = tuple(np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in pn)
         self._wn, self._thn = zeros, zeros  # the nominal state (ωnΔ, θnΔ), rad/s, rad
-        self._r_prev = zeros  # the last assistance half-difference, N·m
+        self._zeros = zeros  # a zero reference, N·m (never written into)
+        self._assist_prev = np.zeros((n, 2))  # the last assistance (left, right), N·m
         self._started = False
         self._peak = peak if self.anti_windup else np.full(n, math.inf)  # |τΔ| limit, N·m
         self._u = zeros  # the last τΔ returned, N·m
@@ -211,7 +212,6 @@ class LateralCompensator:
         p = self.params
         w_hat, th_hat = estimate.omega_diff, estimate.theta_diff
         db = p.reference_deadband_nm
-        steer = 0.5 * (push[:, 0] - push[:, 1])
         if not self._started:  # align the nominal model with the chair's first reading
             n = len(self._peak)
             self._wn = np.zeros(n)
@@ -220,24 +220,31 @@ class LateralCompensator:
         else:
             # the reference over the period that just ended: that push + last step's assist,
             # only while the rider steers (module docstring, "saturation and steering")
-            r = steer + self._r_prev
-            if self.anti_windup:  # the reference only while the rider steers
-                r = np.where(np.abs(steer) > db, r, 0.0)
-            r = np.copysign(np.maximum(np.abs(r) - db, 0.0), r)  # soft threshold: r ∓ db or 0
+            steer = push[:, 0] - push[:, 1]  # twice the push half-difference
+            steering = np.abs(steer) > 2.0 * db  # |push half-difference| > db
+            if self.anti_windup and not np.logical_or.reduce(steering):
+                r = self._zeros  # nobody steers: the reference is 0 for every chair
+            else:
+                last = self._assist_prev
+                r = 0.5 * steer + 0.5 * (last[:, 0] - last[:, 1])
+                if self.anti_windup:  # the reference only while the rider steers
+                    r = np.where(steering, r, 0.0)
+                r = np.copysign(np.maximum(np.abs(r) - db, 0.0), r)  # soft threshold: r ∓ db or 0
             a, c, g_w, g_th = self._pn
             wn = self._wn
             self._thn = self._thn + c * wn + g_th * r
             self._wn = a * wn + g_w * r
         self._w_hat, self._th_hat = w_hat, th_hat
-        self._r_prev = 0.5 * (assist[:, 0] - assist[:, 1])
+        self._assist_prev = assist  # its half-difference is the next step's assist reference
         u = p.stiffness_nm_rad * (self._thn - th_hat) + p.damping_nms * (self._wn - w_hat)
-        nan = np.isnan(u)
-        if nan.any():  # NaN estimate: no lateral torque
-            u = np.where(nan, 0.0, u)
-        over = np.abs(u) > self._peak  # what a motor can give: clamp
-        if over.any():
-            share = np.divide(self._peak, np.abs(u), out=np.ones_like(u), where=over)
-            self._rescale(share, over)
-            u = np.where(over, u * share, u)
+        if not np.logical_and.reduce(np.abs(u) <= self._peak):  # NaN or beyond the clamp
+            nan = np.isnan(u)
+            if nan.any():  # NaN estimate: no lateral torque
+                u = np.where(nan, 0.0, u)
+            over = np.abs(u) > self._peak  # what a motor can give: clamp
+            if over.any():
+                share = np.divide(self._peak, np.abs(u), out=np.ones_like(u), where=over)
+                self._rescale(share, over)
+                u = np.where(over, u * share, u)
         self._u = u
         return u[:, None] * _DIFFERENTIAL

@@ -77,7 +77,7 @@ def read_signals(observation: Mapping[str, np.ndarray], n: int, batched: bool) -
         ValueError: when an entry's shape is not the one expected (an unbatched observation
             given to a batched controller with N > 1, or the reverse).
     """
-    arrays = {}
+    arrays = []
     for key, width in OBSERVATION_SHAPES.items():
         value = np.asarray(observation[key], dtype=float)
         expected = (n, width) if batched else (width,)
@@ -85,15 +85,18 @@ def read_signals(observation: Mapping[str, np.ndarray], n: int, batched: bool) -
             mode = f"batched over N = {n} chairs" if batched else "unbatched (one chair)"
             raise ValueError(f"observation[{key!r}] has shape {value.shape}; the controller "
                              f"was reset {mode} and expects {expected}")
-        arrays[key] = value.reshape(n, width)
-    push = arrays["pushrim_torque"]
+        arrays.append(value if batched else value[None])
+    encoder, gyro, accel, push = arrays
     push_finite = np.isfinite(push)
-    return Signals(
-        gyro_pitch_rate=-arrays["gyro"][:, 1],  # ωp = −gyro[1]
-        encoder=arrays["encoder"],
-        accel_forward=arrays["accelerometer"][:, 0],  # a_x
-        push=np.where(push_finite, push, 0.0),
-        push_missing=~(push_finite[:, 0] & push_finite[:, 1]))
+    if np.logical_and.reduce(push_finite, axis=None):  # the usual case: nothing to replace
+        push_missing = np.zeros(n, dtype=bool)
+    else:
+        push = np.where(push_finite, push, 0.0)
+        push_missing = ~(push_finite[:, 0] & push_finite[:, 1])
+    return Signals(gyro_pitch_rate=-gyro[:, 1],  # ωp = −gyro[1]
+                   encoder=encoder,
+                   accel_forward=accel[:, 0],  # a_x
+                   push=push, push_missing=push_missing)
 
 
 @dataclass(frozen=True)

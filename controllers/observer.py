@@ -166,6 +166,24 @@ def build_differential_model(params: AxisParameters, tuning: KalmanTuning, dt: f
     return F, G, H, np.zeros((1, 1)), Q, R
 
 
+def axis_torques(torques: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """(τf, τΔ) = (τL + τR, (τL − τR)/2) of the wheels' torques, N·m.
+
+    Args:
+        torques: (N, 2) (left, right), N·m, + forward.
+        out: optional batch-last (2, N) array to write into.
+
+    Returns:
+        batch-last (2, N): τf in row 0, τΔ in row 1.
+    """
+    wheels = torques.T
+    out = np.empty(wheels.shape) if out is None else out
+    np.add(wheels[0], wheels[1], out=out[0])
+    np.subtract(wheels[0], wheels[1], out=out[1])
+    np.multiply(out[1], 0.5, out=out[1])
+    return out
+
+
 class KalmanObserver:
     """Estimates (ωp, ωf, θp, θf, dp, df) and the per-wheel disturbances (SPEC §3, §6).
 
@@ -218,7 +236,7 @@ class KalmanObserver:
         inputs = self.filter.inputs if self.filter is not None else np.zeros((6, n))
         self._inputs = inputs
         self._rows = tuple(inputs)
-        self._halves = inputs[1::2]  # τΔ, encoder mean, θΔ: the half-sums and half-differences
+        self._halves = inputs[3::2]  # encoder mean and θΔ: half-sum and half-difference
 
     def reset(self, chair, dt: float) -> None:
         """Build both filters for ``chair`` (a ChairSummary, or a sequence of N) at control
@@ -280,30 +298,24 @@ class KalmanObserver:
         tau_f, tau_diff = self._rows[:2]
         tau_f[...] = torque_total
         tau_diff[...] = torque_diff
-        self._advance(gyro_pitch_rate, encoder, accel_forward, False)
+        self._advance(gyro_pitch_rate, encoder, accel_forward)
 
     def update_wheels(self, gyro_pitch_rate: np.ndarray, encoder: np.ndarray,
                       accel_forward: np.ndarray, torques: np.ndarray) -> None:
         """:meth:`update` with the wheels' torques (N, 2) (left, right), N·m, over the period
-        that just ended: τf = τL + τR and τΔ = (τL − τR)/2."""
-        tau_f, tau_diff = self._rows[:2]
-        wheels = torques.T
-        np.add(wheels[0], wheels[1], out=tau_f)
-        np.subtract(wheels[0], wheels[1], out=tau_diff)  # halved with the encoder's below
-        self._advance(gyro_pitch_rate, encoder, accel_forward, True)
+        that just ended (:func:`axis_torques` gives τf and τΔ)."""
+        axis_torques(torques, self._inputs[:2])
+        self._advance(gyro_pitch_rate, encoder, accel_forward)
 
-    def _advance(self, gyro_pitch_rate, encoder, accel_forward, halve_torque: bool) -> None:
+    def _advance(self, gyro_pitch_rate, encoder, accel_forward) -> None:
         """Fill the measurement rows (encoder mean and θΔ from the two encoders) and step."""
-        _, tau_diff, gyro, enc_mean, accel, enc_diff = self._rows
+        tau_f, tau_diff, gyro, enc_mean, accel, enc_diff = self._rows
         gyro[...] = gyro_pitch_rate
         accel[...] = accel_forward
         wheels = encoder.T
         np.add(wheels[0], wheels[1], out=enc_mean)
         np.subtract(wheels[0], wheels[1], out=enc_diff)
-        if halve_torque:  # τΔ, encoder mean, θΔ: (·)/2 of the sums and differences above
-            np.multiply(self._halves, 0.5, out=self._halves)
-        else:
-            np.multiply(self._halves[1:], 0.5, out=self._halves[1:])
+        np.multiply(self._halves, 0.5, out=self._halves)  # mean and θΔ: (L ± R)/2
         if not self._started:
             self._initialise(gyro, accel, enc_mean, enc_diff)
             return
@@ -312,7 +324,7 @@ class KalmanObserver:
             self._x = self.filter.state
             self._valid = self.filter.valid[:3]
             return
-        tau_f, z, z_diff = self._rows[0], self._inputs[2:5], self._inputs[5:6]
+        z, z_diff = self._inputs[2:5], self._inputs[5:6]
         for i, (mean, diff) in enumerate(zip(self.mean_filter, self.diff_filter, strict=True)):
             mean.step(float(tau_f[i]), z[:, i])
             diff.step(float(tau_diff[i]), z_diff[:, i])
