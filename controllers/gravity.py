@@ -58,7 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import cont2discrete, tf2ss
 
-from controllers.batch_math import as_chairs, columns, matvec, per_chair
+from controllers.batch_math import PairwiseProduct, as_chairs, columns, per_chair
 from controllers.linear_model import discretize_wheel
 from wheelchair_env.errors import ConfigError, check_choice, check_range
 
@@ -187,14 +187,15 @@ class AttenuationFilter:
         self.A, self.B, self.C, self.D = A, Bv, C, D
         self._A, self._C = columns(A), columns(C[:, None, :])  # (m, m, N), (m, 1, N)
         self._B = Bv.T.copy()  # (m, N)
+        self._outputs, self._states = PairwiseProduct(self._C.shape), PairwiseProduct(self._A.shape)
         self._z = np.zeros(self._B.shape)
 
     def step(self, d_hat):
         """Advance with d̂ (N·m, (N,); NaN read as 0) and return the compensation −F·d̂, N·m,
         (N,)."""
         d_hat = np.where(np.isfinite(d_hat), d_hat, 0.0)
-        y = matvec(self._C, self._z)[0] + self.D * d_hat
-        self._z = matvec(self._A, self._z) + self._B * d_hat
+        y = self._outputs(self._C, self._z)[0] + self.D * d_hat
+        self._z = self._states(self._A, self._z) + self._B * d_hat
         return -y
 
 

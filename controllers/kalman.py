@@ -18,7 +18,7 @@ Model, discrete at the control period (exact, :mod:`controllers.linear_model`)::
       x = Ā x + b̄ u + K z,    Ā = (I − K H) F,   b̄ = (I − K H) G − K D
 
   (Ā, b̄ per chair and per mask, precomputed at construction), i.e. x[k] = M (x, u, z) with
-  M = [Ā | b̄ | K], one :func:`controllers.batch_math.matvec` per step.
+  M = [Ā | b̄ | K], one :class:`controllers.batch_math.PairwiseProduct` per step.
 * :class:`TimeVaryingKalman` — the reference, one chair: ``filterpy.kalman.KalmanFilter``
   (predict, then the Joseph-form update ``P = (I−KH)P(I−KH)ᵀ + KRKᵀ``, which keeps P symmetric
   positive definite for any gain), with P symmetrised after each step.
@@ -43,7 +43,7 @@ import numpy as np
 from filterpy.kalman import KalmanFilter
 from scipy.linalg import solve_discrete_are
 
-from controllers.batch_math import columns, matvec, pairwise_width
+from controllers.batch_math import PairwiseProduct, columns, pairwise_width
 
 
 def steady_state_prior_covariance(F, H, Q, R) -> np.ndarray:
@@ -172,7 +172,7 @@ class SteadyStateKalman:
         self._fused = np.concatenate([columns(fused[:, mask], width)
                                       for mask in range(1 << self.nz)], axis=2)
         self._full = np.ascontiguousarray(self._fused[:, :, full * N:(full + 1) * N])
-        self._products = np.empty_like(self._full)
+        self._product = PairwiseProduct(self._full.shape)
         self._chairs = np.arange(N)
         self._bits = (1 << np.arange(self.nz))[:, None]
         # the product's operand (x, u, z, zero padding), batch-last; x is copied in at each
@@ -257,7 +257,7 @@ class SteadyStateKalman:
             np.copyto(z, 0.0, where=~valid)  # missing: z = 0 (its gain column is 0)
             mask = (valid * self._bits).sum(axis=0)
             fused = self._fused[:, :, mask * self.N + self._chairs]
-        self._x = matvec(fused, self._operand, self._products)  # x = Ā x + b̄ u + K z
+        self._x = self._product(fused, self._operand)  # x = Ā x + b̄ u + K z
 
 
 class TimeVaryingKalman:
