@@ -21,7 +21,12 @@ Timing: the minimum over ``--repeats`` runs of ``--steps`` steps (other processe
 machine only ever add time, so the minimum is the best estimate of the cost itself), and the
 median of the per-run ratios.
 
-Run: ``python -m benchmarks.controller_step [--steps N] [--repeats R]``
+Then ``act()`` of each named controller reset with a batch of N copies of the env's chair
+(``--sizes``, default 1 16 64 256), per call and per chair, on observations the env gave under
+the paper controller (chair i of a batch sees that run 37·i steps later, so the chairs push,
+saturate and roll at different moments; the minimum over ``--repeats`` passes).
+
+Run: ``python -m benchmarks.controller_step [--steps N] [--repeats R] [--sizes 1 16 64 256]``
 """
 
 from __future__ import annotations
@@ -89,10 +94,43 @@ def _run(env: gym.Env, stepper, make_policy: Callable[[], Callable] | None, step
     return min(env_times), min(bare_times), median
 
 
+def _recorded_observations(u, steps: int) -> list[dict[str, np.ndarray]]:
+    """``steps`` observations of the unwrapped env ``u`` under the paper controller."""
+    policy = _paper_policy(u)
+    obs, _ = u.reset(seed=0)
+    out = []
+    for _ in range(steps):
+        obs, *_ = u.step(policy(obs))
+        out.append({k: np.array(v, dtype=float) for k, v in obs.items()})
+    return out
+
+
+def batched_act(u, sizes, repeats: int, calls: int = 1000) -> None:
+    """Print act() per call and per chair for batches of each size in ``sizes``."""
+    recorded = _recorded_observations(u, calls + 37 * max(sizes) + 50)
+    for name in ("none", "conventional", "paper"):
+        for n in sizes:
+            stream = [{k: np.stack([recorded[j + 37 * i][k] for i in range(n)]) for k in
+                       recorded[0]} for j in range(calls + 50)]
+            best = float("inf")
+            for _ in range(repeats):
+                act = make_controller(name, [u.chair] * n, u.control_dt).act
+                for ob in stream[:50]:
+                    act(ob)
+                t0 = time.perf_counter()
+                for ob in stream[50:]:
+                    act(ob)
+                best = min(best, (time.perf_counter() - t0) / calls)
+            print(f"act() {name:12s} N = {n:4d}: {best * 1e6:8.1f} µs per call, "
+                  f"{best * 1e6 / n:7.2f} µs per chair")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--steps", type=int, default=3000, help="env steps per run")
     parser.add_argument("--repeats", type=int, default=5, help="runs (minimum kept)")
+    parser.add_argument("--sizes", type=int, nargs="+", default=[1, 16, 64, 256],
+                        help="batch sizes for the batched act() lines")
     args = parser.parse_args()
     n, rep = args.steps, args.repeats
     slow = max(1, n // 5), max(1, rep // 2)  # filterpy: fewer steps are enough
@@ -124,6 +162,7 @@ def main() -> None:
     for label, t, bare_t, median in rows:
         print(f"{label:36s}: {t * 1e6:8.1f} µs  ({t / bare_t:5.2f}× its bare {bare_t * 1e6:.1f}"
               f" µs; median of paired ratios {median:.2f}×)")
+    batched_act(u, args.sizes, rep)
     env.close()
 
 

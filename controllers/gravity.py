@@ -375,7 +375,7 @@ class GravityCompensator:
             return
         u_applied = left + right
         cut = u_applied != self._u
-        if cut.any():
+        if np.logical_or.reduce(cut):
             self._back_calculate(u_applied, cut)
             self._u = np.where(cut, u_applied, self._u)
 
@@ -427,11 +427,12 @@ class GravityCompensator:
             u = u + self._k_term
         if not np.logical_and.reduce(np.abs(u) <= lim):  # NaN/inf or beyond the clamp
             finite = np.isfinite(u)
-            if not finite.all():  # NaN/inf estimate: no compensation, and none carried on in D
+            if not np.logical_and.reduce(finite):
+                # NaN/inf estimate: no compensation, and none carried on in D
                 self._d_term = np.where(finite | np.isfinite(self._d_term), self._d_term, 0.0)
                 u = np.where(finite, u, 0.0)
             over = np.abs(u) > lim  # beyond the clamp: clamp and back-calculate
-            if over.any():
+            if np.logical_or.reduce(over):
                 u = np.where(over, np.copysign(lim, u), u)
                 self._back_calculate(u, over)
         self._u = u

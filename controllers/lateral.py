@@ -187,9 +187,9 @@ class LateralCompensator:
             return
         u = self._u
         active = u != 0.0
-        share = np.divide(0.5 * (left - right), u, out=np.ones_like(u), where=active)
+        share = np.divide(0.5 * (left - right), u, out=np.ones(u.shape), where=active)
         cut = active & (share < 1.0)
-        if cut.any():
+        if np.logical_or.reduce(cut):
             share = np.maximum(share, 0.0)
             self._rescale(share, cut)
             self._u = np.where(cut, share * u, u)
@@ -239,11 +239,11 @@ class LateralCompensator:
         u = p.stiffness_nm_rad * (self._thn - th_hat) + p.damping_nms * (self._wn - w_hat)
         if not np.logical_and.reduce(np.abs(u) <= self._peak):  # NaN or beyond the clamp
             nan = np.isnan(u)
-            if nan.any():  # NaN estimate: no lateral torque
+            if np.logical_or.reduce(nan):  # NaN estimate: no lateral torque
                 u = np.where(nan, 0.0, u)
             over = np.abs(u) > self._peak  # what a motor can give: clamp
-            if over.any():
-                share = np.divide(self._peak, np.abs(u), out=np.ones_like(u), where=over)
+            if np.logical_or.reduce(over):
+                share = np.divide(self._peak, np.abs(u), out=np.ones(u.shape), where=over)
                 self._rescale(share, over)
                 u = np.where(over, u * share, u)
         self._u = u
