@@ -58,7 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import cont2discrete, tf2ss
 
-from controllers.batch_math import as_chairs, columns, matvec, per_chair
+from controllers.batch_math import PairwiseProduct, as_chairs, columns, per_chair
 from controllers.linear_model import discretize_wheel
 from wheelchair_env.errors import ConfigError, check_choice, check_range
 
@@ -187,21 +187,22 @@ class AttenuationFilter:
         self.A, self.B, self.C, self.D = A, Bv, C, D
         self._A, self._C = columns(A), columns(C[:, None, :])  # (m, m, N), (m, 1, N)
         self._B = Bv.T.copy()  # (m, N)
+        self._outputs, self._states = PairwiseProduct(self._C.shape), PairwiseProduct(self._A.shape)
         self._z = np.zeros(self._B.shape)
 
     def step(self, d_hat):
         """Advance with d̂ (N·m, (N,); NaN read as 0) and return the compensation −F·d̂, N·m,
         (N,)."""
         d_hat = np.where(np.isfinite(d_hat), d_hat, 0.0)
-        y = matvec(self._C, self._z)[0] + self.D * d_hat
-        self._z = matvec(self._A, self._z) + self._B * d_hat
+        y = self._outputs(self._C, self._z)[0] + self.D * d_hat
+        self._z = self._states(self._A, self._z) + self._B * d_hat
         return -y
 
 
 REALISATIONS: tuple[str, ...] = ("direct", "disturbance")
 
-#: Half of u on each wheel: (N,) half-torques times this give (N, 2) (× 1 is exact).
-_BOTH_WHEELS = np.array([1.0, 1.0])
+#: Half of u on each wheel: (N,) torques times this give (N, 2) (× 0.5 is exact).
+_HALVES = np.array([0.5, 0.5])
 
 #: Gain margin the direct form's discrete loop must keep, dimensionless: the loop must stay
 #: stable with Bd, Jd, Kd all multiplied by it. Reason: the discrete loop gain is ≈ dt/J times
@@ -374,7 +375,7 @@ class GravityCompensator:
             return
         u_applied = left + right
         cut = u_applied != self._u
-        if cut.any():
+        if np.logical_or.reduce(cut):
             self._back_calculate(u_applied, cut)
             self._u = np.where(cut, u_applied, self._u)
 
@@ -391,9 +392,10 @@ class GravityCompensator:
         if not self._direct:
             u = np.minimum(np.maximum(self.total(estimate.d_f), -lim), lim)
             self._u = u
-            return (0.5 * u)[:, None] * _BOTH_WHEELS
+            return u[:, None] * _HALVES
         # direct form: u = C (Pn r − ω̂f) = Bd e + Jd ė + Kd ∫e, e = ωn − ω̂f
-        omega_hat, theta_hat = estimate.omega_f, estimate.theta_f
+        omega_hat = estimate.omega_f
+        kd = p.stiffness_nm_rad
         # r over the period that just ended: that push + last step's assist as the motors gave it
         r = push[:, 0] + push[:, 1] + self._r_prev
         low, high = self._wheel_limits
@@ -402,31 +404,36 @@ class GravityCompensator:
         if not self._started:
             n = len(self._u)
             self._wn = np.broadcast_to(np.asarray(omega_hat, dtype=float), (n,)).copy()
-            self._thn = np.broadcast_to(np.asarray(theta_hat, dtype=float), (n,)).copy()
+            self._thn = np.broadcast_to(np.asarray(estimate.theta_f, dtype=float), (n,)).copy()
             self._started = True
         else:
-            # xn = F xn + G r  (Pn driven by the reference; linear_model.discretize_wheel)
+            # xn = F xn + G r  (Pn driven by the reference; linear_model.discretize_wheel);
+            # θn enters only the Kd term, so it is advanced only with Kd > 0
             a, c, g_w, g_th = self._pn
             wn = self._wn
             self._wn = a * wn + g_w * r
-            self._thn = self._thn + c * wn + g_th * r
+            if kd > 0.0:
+                self._thn = self._thn + c * wn + g_th * r
         e = self._wn - omega_hat
         self._e_before, self._d_before = self._e_prev, self._d_term
-        self._d_term = self._d_pole * self._d_before + p.inertia_kgm2 * (
-            (e - self._e_before) / self._d_span)
+        self._d_term = p.inertia_kgm2 * ((e - self._e_before) / self._d_span)
+        if self._d_pole:  # τ > 0: D = τ/(τ+dt)·D₋₁ + Jd/(τ+dt)·(e − e₋₁)
+            self._d_term = self._d_pole * self._d_before + self._d_term
         self._e_prev = e
         self._w_hat = omega_hat
         u = p.damping_nms * e + self._d_term
-        if p.stiffness_nm_rad > 0.0:
-            self._k_term = p.stiffness_nm_rad * (self._thn - theta_hat)
+        if kd > 0.0:
+            self._k_term = kd * (self._thn - estimate.theta_f)
             u = u + self._k_term
-        finite = np.isfinite(u)
-        if not finite.all():  # NaN/inf estimate: no compensation, and none carried on in D
-            self._d_term = np.where(finite | np.isfinite(self._d_term), self._d_term, 0.0)
-            u = np.where(finite, u, 0.0)
-        over = np.abs(u) > lim  # beyond the clamp: clamp and back-calculate
-        if over.any():
-            u = np.where(over, np.copysign(lim, u), u)
-            self._back_calculate(u, over)
+        if not np.logical_and.reduce(np.abs(u) <= lim):  # NaN/inf or beyond the clamp
+            finite = np.isfinite(u)
+            if not np.logical_and.reduce(finite):
+                # NaN/inf estimate: no compensation, and none carried on in D
+                self._d_term = np.where(finite | np.isfinite(self._d_term), self._d_term, 0.0)
+                u = np.where(finite, u, 0.0)
+            over = np.abs(u) > lim  # beyond the clamp: clamp and back-calculate
+            if np.logical_or.reduce(over):
+                u = np.where(over, np.copysign(lim, u), u)
+                self._back_calculate(u, over)
         self._u = u
-        return (0.5 * u)[:, None] * _BOTH_WHEELS  # split equally between the wheels
+        return u[:, None] * _HALVES  # split equally between the wheels
