@@ -22,7 +22,8 @@ class RiderConfig:
             dummies are 25, 50, 75, 100 kg; 75 kg is the "adult" dummy).
         com_forward_m: rider CoM ahead of the rear axle, frame level, m. Default 0.15 m: seated
             CoM over the front third of the seat pan (a 0.42 m seat starting 0.0 m behind the axle),
-            giving a static rear stability of the occupied chair of about 11° (README).
+            giving a static rear stability of the occupied chair of about 11°
+            (``models/wheelchair/README.md``).
         com_height_m: rider CoM above the rear axle, frame level, m. Default 0.45 m: seat 0.50 m
             above ground, axle 0.305 m, seated CoM about 0.25 m above the seat (Winter, Biomechanics
             and Motor Control of Human Movement, segment tables).
@@ -68,7 +69,7 @@ class ChairConfig:
             action's full scale). Default 40 N·m: order of the rated peak of power-assist hub drives
             (e-motion M25: about 40 N·m at the wheel; JW II class similar).
         wheel_damping_nms: viscous drag of one wheel hinge, N·m·s/rad. Default 0.45: rolling
-            resistance coefficient 0.01 of 100 kg at 1 m/s (about 5 N per wheel... see README)
+            resistance coefficient 0.01 of 100 kg at 1 m/s (``models/wheelchair/README.md``)
             lumped with hub-motor drag as viscous drag.
         anti_tip: add rear anti-tip bars (off by default, as on most delivered chairs).
         anti_tip_clearance_m: anti-tip wheel clearance above level ground, m. Default 0.05 m.
