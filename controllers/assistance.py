@@ -56,7 +56,7 @@ import numpy as np
 
 from controllers import phase_plane
 from controllers.batch_math import as_chairs, per_chair
-from wheelchair_env.errors import ConfigError, check_range
+from wheelchair_core.errors import ConfigError, check_range
 
 _INF = math.inf
 

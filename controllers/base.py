@@ -1,7 +1,7 @@
 """The controller interface and its logging record.
 
 A controller sees only the observation, the control period and the chair summaries
-(:class:`wheelchair_env.chair_summary.ChairSummary`); it never imports MuJoCo.
+(:class:`wheelchair_core.chair_summary.ChairSummary`); it never imports MuJoCo.
 
 Batch-first: :meth:`Controller.reset` takes one chair (unbatched) or a sequence of N chairs
 (batched, each with its own parameters); see :class:`Controller`.

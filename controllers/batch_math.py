@@ -21,8 +21,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from wheelchair_env.chair_summary import ChairSummary
-from wheelchair_env.errors import ConfigError
+from wheelchair_core.chair_summary import ChairSummary
+from wheelchair_core.errors import ConfigError
 
 
 def columns(M: np.ndarray, width: int | None = None) -> np.ndarray:

@@ -66,7 +66,7 @@ from controllers.measurements import read_signals
 from controllers.observer import KalmanObserver, axis_torques
 from controllers.phase_plane import balance_offset, region
 from controllers.speed import EncoderSpeed, ObserverSpeed, SpeedSource
-from wheelchair_env.errors import ConfigError
+from wheelchair_core.errors import ConfigError
 
 
 class Compensator(Protocol):

@@ -21,7 +21,7 @@ from controllers.gravity import GravityCompensator, GravityParams
 from controllers.lateral import LateralCompensator, LateralParams
 from controllers.observer import KalmanObserver, KalmanTuning, ObserverParams
 from controllers.speed import EncoderSpeed, EncoderSpeedParams
-from wheelchair_env.errors import ConfigError, check_choice
+from wheelchair_core.errors import ConfigError, check_choice
 
 
 def _field_names(cls) -> tuple[str, ...]:

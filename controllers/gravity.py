@@ -56,11 +56,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import cont2discrete, tf2ss
 
 from controllers.batch_math import PairwiseProduct, as_chairs, columns, per_chair
 from controllers.linear_model import discretize_wheel
-from wheelchair_env.errors import ConfigError, check_choice, check_range
+from wheelchair_core.errors import ConfigError, check_choice, check_range
 
 _INF = math.inf
 
@@ -180,6 +179,8 @@ class AttenuationFilter:
             if not np.any(num):  # C = 0: no compensation
                 models.append((np.zeros((1, 1)), np.zeros(1), np.zeros(1), 0.0))
                 continue
+            from scipy.signal import cont2discrete, tf2ss  # 0.6 s of imports, at reset only
+
             A, Bm, C, D = tf2ss(num, den)
             Ad, Bd, Cd, Dd, _ = cont2discrete((A, Bm, C, D), dt, method="zoh")
             models.append((Ad, Bd[:, 0], Cd[0], float(Dd[0, 0])))

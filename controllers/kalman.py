@@ -40,7 +40,6 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
-from filterpy.kalman import KalmanFilter
 from scipy.linalg import solve_discrete_are
 
 from controllers.batch_math import PairwiseProduct, columns, pairwise_width
@@ -271,6 +270,8 @@ class TimeVaryingKalman:
     def __init__(self, F, G, H, D, Q, R, P0) -> None:
         n, nz = F.shape[0], H.shape[0]
         self.n, self.nz = n, nz
+        from filterpy.kalman import KalmanFilter  # only this mode needs it (0.7 s of imports)
+
         kf = KalmanFilter(dim_x=n, dim_z=nz, dim_u=1)
         kf.F = np.array(F, dtype=float)  # state transition
         kf.B = np.array(G, dtype=float).reshape(n, 1)  # input matrix

@@ -64,7 +64,7 @@ import numpy as np
 from controllers.batch_math import as_chairs, per_chair
 from controllers.gravity import check_direct_loop
 from controllers.linear_model import discretize_wheel
-from wheelchair_env.errors import ConfigError, check_range
+from wheelchair_core.errors import ConfigError, check_range
 
 
 @dataclass(frozen=True)

@@ -32,7 +32,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from controllers.measurements import ENCODER_PITCH_SIGN
-from wheelchair_env.errors import check_choice, check_range
+from wheelchair_core.errors import check_choice, check_range
 
 #: Allowed encoder measurement equations.
 ENCODER_FORMS: tuple[str, ...] = ("relative", "paper")

@@ -36,7 +36,7 @@ from controllers.linear_model import (
     discretize_noise,
 )
 from controllers.measurements import ENCODER_PITCH_SIGN, Measurements
-from wheelchair_env.errors import ConfigError, check_choice, check_range
+from wheelchair_core.errors import ConfigError, check_choice, check_range
 
 #: Filter implementations.
 FILTER_MODES: tuple[str, ...] = ("steady_state", "time_varying")

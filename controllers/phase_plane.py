@@ -1,7 +1,7 @@
 """The pitch phase plane of SPEC §4 (Fig. 8): balance-point offset, regions, the α law.
 
 Pure functions (no state, no MuJoCo) of scalars or arrays (a batch of chairs: shape (N,)).
-The regions come from :mod:`wheelchair_env.phase_plane` (also pure), re-exported here.
+The regions come from :mod:`wheelchair_core.phase_plane` (also pure), re-exported here.
 
 Coordinates: φ = θp − θtip (rad; negative in normal stance, 0 at the balance point) and ωp
 (rad/s, + nose-up). Linearised about the balance point with τf = 0, φ̈ = k²φ; the stable
@@ -16,14 +16,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from wheelchair_env.phase_plane import REGIONS, classify_region, separatrix_margin
+from wheelchair_core.phase_plane import REGIONS, classify_region, separatrix_margin
 
 __all__ = ["REGIONS", "alpha_law", "balance_offset", "classify_region", "region",
            "separatrix_margin"]
 
 #: The region logic exists once, in the env's pure module (no MuJoCo): the controllers' estimate
 #: and the env's ground truth are classified by the same function. ``region(φ, ωp, k)`` is
-#: :func:`wheelchair_env.phase_plane.classify_region`: C above the separatrix (ωp > −kφ),
+#: :func:`wheelchair_core.phase_plane.classify_region`: C above the separatrix (ωp > −kφ),
 #: below it A when ωp < 0, else B.
 region = classify_region
 

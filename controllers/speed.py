@@ -19,7 +19,7 @@ from typing import Protocol
 import numpy as np
 
 from controllers.batch_math import as_chairs, per_chair
-from wheelchair_env.errors import check_range
+from wheelchair_core.errors import check_range
 
 _INF = math.inf
 

@@ -22,7 +22,7 @@ from controllers.linear_model import (
     discretize,
 )
 from controllers.measurements import ENCODER_PITCH_SIGN
-from wheelchair_env.chair_summary import ChairSummary
+from wheelchair_core.chair_summary import ChairSummary
 
 
 def synthetic_chair(**overrides) -> ChairSummary:

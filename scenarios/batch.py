@@ -10,7 +10,7 @@ from scenarios.params import apply_params
 from scenarios.pool import process_pool
 from scenarios.runner import RunResult, run_scenarios
 from scenarios.scenario import Scenario
-from wheelchair_env.errors import ConfigError
+from wheelchair_core.errors import ConfigError
 
 
 def _run(items: Sequence[tuple[Scenario, tuple]], body_every: int) -> list[RunResult]:

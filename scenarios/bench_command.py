@@ -34,7 +34,7 @@ from scenarios.evaluation import (
 )
 from scenarios.leaderboard import LEADERBOARD_FILES, rows, to_markdown, write_leaderboard
 from scenarios.paths import check_output_dir, check_output_file
-from wheelchair_env.errors import ConfigError, check_choice, check_int
+from wheelchair_core.errors import ConfigError, check_choice, check_int
 from wheelchair_env.tasks.specs import TASK_IDS
 
 PROG = "wheelchair-testbed"

@@ -15,7 +15,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from wheelchair_env.errors import ConfigError
+from wheelchair_core.errors import ConfigError
 
 PROG = "wheelchair-testbed"
 EXIT_USAGE = 2

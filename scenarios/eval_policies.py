@@ -35,7 +35,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from wheelchair_env.errors import ConfigError
+from wheelchair_core.errors import ConfigError
 
 BASELINES: tuple[str, ...] = ("none", "conventional", "paper", "random")
 """The shipped baselines, in leaderboard order."""

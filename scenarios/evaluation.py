@@ -36,7 +36,7 @@ import gymnasium as gym
 import numpy as np
 
 from scenarios.eval_policies import batchable, make_policy, policy_name
-from wheelchair_env.errors import ConfigError, check_int, check_range
+from wheelchair_core.errors import ConfigError, check_int, check_range
 from wheelchair_env.tasks.episode_stats import EPISODE_METRICS, EpisodeStats
 
 MAX_SEED = 2**63 - 1

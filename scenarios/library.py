@@ -6,7 +6,7 @@ from importlib import resources
 from pathlib import Path
 
 from scenarios.scenario import Scenario, load_scenario_file
-from wheelchair_env.errors import ConfigError
+from wheelchair_core.errors import ConfigError
 
 
 def _builtin_dir() -> Path:

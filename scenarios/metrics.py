@@ -139,7 +139,7 @@ def compute_metrics(series: Mapping[str, np.ndarray], dt: float, k_rad_s: float,
             <wheelchair_env.tasks.episode_stats.EpisodeStats.metrics>`, streamed over the
             valid steps of the series; None: streamed here (:func:`stream_episode`).
     """
-    from wheelchair_env.phase_plane import separatrix_margin
+    from wheelchair_core.phase_plane import separatrix_margin
 
     t = series["time_s"]
     n = len(t)

@@ -1,7 +1,7 @@
 """The documented ``--set`` / ``--grid`` names and how they change a scenario.
 
 Each :class:`Param` has a range (or choices) checked before anything runs: an out-of-range value
-raises :class:`~wheelchair_env.errors.ConfigError` naming the parameter and the allowed values.
+raises :class:`~wheelchair_core.errors.ConfigError` naming the parameter and the allowed values.
 Besides the names in :data:`PARAMS`, dotted names reach every field directly:
 ``controller.<param>``, ``terrain.<param>``, ``rider.<field>``, ``chair.<field>``,
 ``sensors.<field>`` and ``push.<field>`` (the first ``[[push]]`` entry); the parts validate
@@ -17,7 +17,7 @@ from typing import Any
 
 from controllers import PARAMETERS
 from scenarios.scenario import Scenario
-from wheelchair_env.errors import ConfigError, check_choice, check_range
+from wheelchair_core.errors import ConfigError, check_choice, check_range
 
 _ONOFF = {"on": True, "off": False, "true": True, "false": False, "1": True, "0": False}
 

@@ -7,7 +7,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from wheelchair_env.errors import ConfigError
+from wheelchair_core.errors import ConfigError
 
 
 def _existing_ancestor(path: Path) -> Path:

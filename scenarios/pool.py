@@ -37,7 +37,7 @@ from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 from scenarios.blas_threads import set_blas_threads
-from wheelchair_env.errors import check_range
+from wheelchair_core.errors import check_range
 
 WARM_MODULES: tuple[str, ...] = (
     "numpy", "mujoco", "gymnasium", "controllers", "scenarios.runner", "scenarios.evaluation",

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wheelchair_env.errors import ConfigError
+from wheelchair_core.errors import ConfigError
 from wheelchair_env.push import CruisingRider, NoPush, PushModel, PushStrokes
 
 PUSH_TYPES: tuple[str, ...] = ("strokes", "single", "cruise", "none")

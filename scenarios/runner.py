@@ -25,8 +25,8 @@ from gymnasium.utils.seeding import np_random
 
 from scenarios.metrics import REGION_CODES, START_KEYS, compute_metrics
 from scenarios.scenario import Scenario
+from wheelchair_core.errors import ConfigError, check_int
 from wheelchair_env.batch import ChairBatch, ChairSetup
-from wheelchair_env.errors import ConfigError, check_int
 from wheelchair_env.tasks.episode_stats import EpisodeStats
 
 #: Truth keys copied from ``info`` every step, and their width (1 = scalar).

@@ -2,7 +2,7 @@
 
 Scenarios are frozen dataclasses, loaded from TOML files (the built-ins live in
 ``scenarios/builtin/*.toml``; users add their own files without touching code). Every key is
-checked: an unknown key raises :class:`~wheelchair_env.errors.ConfigError` naming the key and
+checked: an unknown key raises :class:`~wheelchair_core.errors.ConfigError` naming the key and
 listing the allowed ones. :meth:`Scenario.validate` builds every part (terrain, rider, sensors,
 push, controller) so that a bad value fails before anything runs or is written.
 
@@ -41,8 +41,8 @@ from typing import Any
 from controllers import CONTROLLERS, make_controller
 from scenarios.metrics import METRIC_NAMES
 from scenarios.push_script import PUSH_TYPES, build_push
+from wheelchair_core.errors import ConfigError, check_choice, check_number, check_range
 from wheelchair_env.chair_config import ChairConfig, RiderConfig
-from wheelchair_env.errors import ConfigError, check_choice, check_number, check_range
 from wheelchair_env.faults import BiasStep, Dropout, NoiseBurst, Stuck
 from wheelchair_env.sensors import SensorConfig
 from wheelchair_env.terrain import PRESETS, make_terrain

@@ -48,7 +48,7 @@ from scenarios.metrics import METRIC_NAMES
 from scenarios.params import apply_params, parse_value
 from scenarios.pool import process_pool
 from scenarios.scenario import Scenario
-from wheelchair_env.errors import ConfigError, check_int
+from wheelchair_core.errors import ConfigError, check_int
 
 RESULTS_FILE = "results.csv"
 SWEEP_FILE = "sweep.json"

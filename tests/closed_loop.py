@@ -22,8 +22,8 @@ import numpy as np
 from gymnasium.utils import seeding
 
 from controllers import Controller, as_policy, make_controller
+from wheelchair_core.chair_summary import ChairSummary
 from wheelchair_env.batch import ChairBatch, ChairSetup
-from wheelchair_env.chair_summary import ChairSummary
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ import pytest
 
 from scenarios.cli import main
 from scenarios.metrics import METRIC_NAMES
-from wheelchair_env.errors import ConfigError
+from wheelchair_core.errors import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 

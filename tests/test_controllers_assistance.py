@@ -18,7 +18,7 @@ from controllers.assistance import (
 from controllers.phase_plane import alpha_law, region
 from controllers.speed import EncoderSpeed
 from controllers.synthetic import synthetic_chair
-from wheelchair_env.errors import ConfigError
+from wheelchair_core.errors import ConfigError
 
 DT = 1e-3
 CHAIR = synthetic_chair()
@@ -74,7 +74,7 @@ def test_regions_follow_the_separatrix():
 
 def test_controller_regions_are_the_env_truth_regions():
     """Asserts that the controllers' region is the env's classify_region (one implementation)."""
-    from wheelchair_env.phase_plane import classify_region
+    from wheelchair_core.phase_plane import classify_region
 
     assert region is classify_region
 

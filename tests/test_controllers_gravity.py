@@ -19,7 +19,7 @@ from controllers.linear_model import OMEGA_F, THETA_F
 from controllers.measurements import read_measurements
 from controllers.observer import KalmanObserver
 from controllers.synthetic import LinearPlant, synthetic_chair
-from wheelchair_env.errors import ConfigError
+from wheelchair_core.errors import ConfigError
 
 DT = 1e-3
 CHAIR = synthetic_chair()

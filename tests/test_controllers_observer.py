@@ -31,7 +31,7 @@ from controllers.observer import (
     build_discrete_model,
 )
 from controllers.synthetic import LinearPlant, synthetic_chair
-from wheelchair_env.errors import ConfigError
+from wheelchair_core.errors import ConfigError
 
 DT = 1e-3
 CHAIR = synthetic_chair()

@@ -14,11 +14,11 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import wheelchair_env
+from wheelchair_core.errors import ConfigError
+from wheelchair_core.phase_plane import classify_region
 from wheelchair_env.chair_config import RiderConfig
 from wheelchair_env.env import WheelchairEnv
-from wheelchair_env.errors import ConfigError
 from wheelchair_env.faults import gyro_noise_burst
-from wheelchair_env.phase_plane import classify_region
 from wheelchair_env.push import PushModel
 from wheelchair_env.sensors import SensorConfig
 from wheelchair_env.terrain import PRESETS

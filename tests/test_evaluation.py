@@ -26,7 +26,7 @@ from scenarios.evaluation import (
     unit_cost,
 )
 from scenarios.pool import start_method
-from wheelchair_env.errors import ConfigError
+from wheelchair_core.errors import ConfigError
 
 TASK = "WheelchairCrossSlope-v0"
 STEPS = 200

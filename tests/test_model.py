@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from models import WHEELCHAIR_DIR, scene_path, wheelchair_path
+from wheelchair_core.errors import ConfigError
 from wheelchair_env import names
 from wheelchair_env.chair_config import ChairConfig, RiderConfig
 from wheelchair_env.chair_model import build_chair_spec, check_standing
-from wheelchair_env.errors import ConfigError
 from wheelchair_env.physics import ChairPhysics
 from wheelchair_env.terrain import PRESETS, make_terrain
 

@@ -8,7 +8,7 @@ import pickle
 import numpy as np
 import pytest
 
-from wheelchair_env.errors import ConfigError
+from wheelchair_core.errors import ConfigError
 from wheelchair_env.push import (
     SPEED_PERCEPTION_TIME_S,
     CallablePush,

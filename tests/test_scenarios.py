@@ -12,7 +12,7 @@ from scenarios.metrics import METRIC_NAMES, compute_metrics
 from scenarios.params import PARAMS, apply_params
 from scenarios.runner import run_scenario, run_scenarios
 from scenarios.scenario import load_scenario_file, scenario_from_dict
-from wheelchair_env.errors import ConfigError
+from wheelchair_core.errors import ConfigError
 
 SHORT_S = "0.3"
 """Horizon of the smoke runs, s: long enough for the observer and the push to start (0.3 s =

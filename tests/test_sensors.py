@@ -10,7 +10,7 @@ import pickle
 import numpy as np
 import pytest
 
-from wheelchair_env.errors import ConfigError
+from wheelchair_core.errors import ConfigError
 from wheelchair_env.faults import (
     CHANNEL_SIZES,
     BiasStep,

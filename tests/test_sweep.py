@@ -19,7 +19,7 @@ from scenarios.sweep import (
     scenario_hash,
     split_batches,
 )
-from wheelchair_env.errors import ConfigError
+from wheelchair_core.errors import ConfigError
 
 GRID = [("beta", ["0.5", "3"])]
 FIXED = [("duration_s", "0.2")]

@@ -15,9 +15,9 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 from gymnasium.wrappers import FlattenObservation
 
+from wheelchair_core.errors import ConfigError
 from wheelchair_env.chair_config import RiderConfig
 from wheelchair_env.env import WheelchairEnv
-from wheelchair_env.errors import ConfigError
 from wheelchair_env.tasks import TASK_IDS, TASKS, get_task, register_tasks
 from wheelchair_env.tasks.episode_stats import EpisodeStats, SuccessCriteria
 from wheelchair_env.tasks.rewards import (

@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from wheelchair_env.errors import ConfigError
+from wheelchair_core.errors import ConfigError
 from wheelchair_env.terrain import (
     PRESETS,
     CrossSlope,

@@ -8,9 +8,9 @@ import pytest
 from gymnasium.vector import AutoresetMode
 
 import wheelchair_env  # noqa: F401 (registers the ids)
+from wheelchair_core.errors import ConfigError
 from wheelchair_env.chair_config import RiderConfig
 from wheelchair_env.env import WheelchairEnv
-from wheelchair_env.errors import ConfigError
 from wheelchair_env.faults import BiasStep, Dropout, NoiseBurst, Stuck
 from wheelchair_env.push import PushStrokes
 from wheelchair_env.sensors import SensorConfig

@@ -1,7 +1,7 @@
 """Gymnasium env of a power-assisted wheelchair on slopes; ``import wheelchair_env`` registers it.
 
-Registration only: no MuJoCo import happens here, so ``controllers`` may import the pure modules
-(``wheelchair_env.chair_summary``, ``wheelchair_env.errors``, ``wheelchair_env.phase_plane``).
+Registration only: no MuJoCo import happens here. The pure pieces the controllers share with
+the env live in ``wheelchair_core``.
 """
 
 from __future__ import annotations

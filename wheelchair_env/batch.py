@@ -21,10 +21,10 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from wheelchair_core.errors import ConfigError, check_number, check_range
+from wheelchair_core.phase_plane import REGIONS, region_code
 from wheelchair_env import names
 from wheelchair_env.chair_config import ChairConfig, RiderConfig, make_chair_config, rider_config
-from wheelchair_env.errors import ConfigError, check_number, check_range
-from wheelchair_env.phase_plane import REGIONS, region_code
 from wheelchair_env.physics import (
     MAX_PHYSICS_TIMESTEP_S,
     ChairPhysics,

@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 
-from wheelchair_env.errors import ConfigError, check_range
+from wheelchair_core.errors import ConfigError, check_range
 
 
 @dataclass(frozen=True)

@@ -11,9 +11,9 @@ import mujoco
 import numpy as np
 
 from models import scene_path
+from wheelchair_core.errors import ConfigError
 from wheelchair_env import names
 from wheelchair_env.chair_config import ChairConfig
-from wheelchair_env.errors import ConfigError
 
 REFERENCE_WHEEL_RADIUS_M = 0.305
 """Wheel radius the MJCF is drawn for, m; other radii move the casters (to keep the frame level)

@@ -14,6 +14,8 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from wheelchair_core.chair_summary import ChairSummary
+from wheelchair_core.errors import ConfigError, check_range
 from wheelchair_env.batch import (
     MAX_INITIAL_SPEED_M_S,
     RESET_OPTIONS,
@@ -24,8 +26,6 @@ from wheelchair_env.batch import (
     start_options,
 )
 from wheelchair_env.chair_config import ChairConfig, RiderConfig
-from wheelchair_env.chair_summary import ChairSummary
-from wheelchair_env.errors import ConfigError, check_range
 from wheelchair_env.physics import ChairPhysics
 from wheelchair_env.push import PushModel
 from wheelchair_env.reward import RewardConfig

@@ -36,7 +36,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
 
-from wheelchair_env.errors import ConfigError, check_choice, check_range
+from wheelchair_core.errors import ConfigError, check_choice, check_range
 
 #: Number of axes of each sensor channel, in observation order.
 CHANNEL_SIZES: Mapping[str, int] = MappingProxyType(

@@ -12,11 +12,11 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
+from wheelchair_core.chair_summary import ChairSummary
+from wheelchair_core.errors import ConfigError, check_range
 from wheelchair_env import names, rider_update
 from wheelchair_env.chair_config import ChairConfig, RiderConfig
 from wheelchair_env.chair_model import build_chair_spec, check_standing
-from wheelchair_env.chair_summary import ChairSummary
-from wheelchair_env.errors import ConfigError, check_range
 from wheelchair_env.summarize import summarize
 from wheelchair_env.terrain import Terrain, add_terrain
 

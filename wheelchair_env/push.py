@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from wheelchair_env.errors import ConfigError, check_choice, check_range
+from wheelchair_core.errors import ConfigError, check_choice, check_range
 
 _array = np.array
 _NO_TORQUE = (0.0, 0.0)  # (left, right), N·m

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from wheelchair_env.errors import check_number
+from wheelchair_core.errors import check_number
 
 
 @dataclass(frozen=True)

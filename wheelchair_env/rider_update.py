@@ -17,11 +17,11 @@ from typing import TYPE_CHECKING
 
 import mujoco
 
+from wheelchair_core.chair_summary import ChairSummary
+from wheelchair_core.errors import ConfigError
 from wheelchair_env import names
 from wheelchair_env.chair_config import RiderConfig
 from wheelchair_env.chair_model import check_standing
-from wheelchair_env.chair_summary import ChairSummary
-from wheelchair_env.errors import ConfigError
 from wheelchair_env.summarize import summarize
 
 if TYPE_CHECKING:  # physics.py calls this module

@@ -41,7 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wheelchair_env.errors import ConfigError, check_range
+from wheelchair_core.errors import ConfigError, check_range
 from wheelchair_env.faults import (
     CHANNEL_SIZES,
     CHANNELS,

@@ -10,8 +10,8 @@ import math
 import mujoco
 import numpy as np
 
+from wheelchair_core.chair_summary import ChairSummary
 from wheelchair_env import names
-from wheelchair_env.chair_summary import ChairSummary
 
 
 def _home_data(model: mujoco.MjModel) -> mujoco.MjData:

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from wheelchair_env.errors import ConfigError, check_choice, check_range
+from wheelchair_core.errors import ConfigError, check_choice, check_range
 from wheelchair_env.terrain_build import add_terrain
 from wheelchair_env.terrain_profile import INFINITE_EXTENT_M, Piece, TerrainProfile
 from wheelchair_env.terrain_segments import (

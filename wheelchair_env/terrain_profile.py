@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wheelchair_env.errors import ConfigError
+from wheelchair_core.errors import ConfigError
 from wheelchair_env.terrain_segments import (
     CrossSlope,
     Ramp,

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from wheelchair_env.errors import ConfigError, check_range
+from wheelchair_core.errors import ConfigError, check_range
 
 MAX_RAMP_ANGLE_RAD = 0.35
 """Steepest ramp, rad (≈ 20°). Far beyond ADA's 1:12 (4.8°); above it a loaded manual chair

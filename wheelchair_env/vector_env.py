@@ -18,10 +18,10 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from wheelchair_core.errors import ConfigError, check_int, check_range
 from wheelchair_env.batch import ChairBatch, ChairSetup, start_options
 from wheelchair_env.chair_config import ChairConfig, RiderConfig
 from wheelchair_env.env import observation_space
-from wheelchair_env.errors import ConfigError, check_int, check_range
 from wheelchair_env.push import PushModel
 from wheelchair_env.reward import RewardConfig
 from wheelchair_env.sensors import CHANNEL_SLICES, SensorConfig

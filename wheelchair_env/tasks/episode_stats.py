@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from wheelchair_env.errors import check_int, check_range
+from wheelchair_core.errors import check_int, check_range
 
 EPISODE_METRICS: tuple[str, ...] = (
     "distance_m", "rollback_m", "rider_work_j", "motor_work_j", "max_speed_m_s",

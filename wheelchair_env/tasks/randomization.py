@@ -13,8 +13,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from wheelchair_core.errors import ConfigError, check_range
 from wheelchair_env.chair_config import RiderConfig
-from wheelchair_env.errors import ConfigError, check_range
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from wheelchair_env.errors import check_range
+from wheelchair_core.errors import check_range
 
 
 @dataclass(frozen=True)

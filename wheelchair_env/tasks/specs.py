@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
 
-from wheelchair_env.errors import ConfigError, check_range
+from wheelchair_core.errors import ConfigError, check_range
 from wheelchair_env.push import NoPush, PushModel, PushStrokes
 from wheelchair_env.tasks.episode_stats import SuccessCriteria
 from wheelchair_env.tasks.randomization import Randomization

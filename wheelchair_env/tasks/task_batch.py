@@ -13,10 +13,10 @@ from typing import Any
 
 import numpy as np
 
+from wheelchair_core.errors import ConfigError, check_number, check_range
 from wheelchair_env.batch import RESET_OPTIONS as ROLLING_START_OPTIONS
 from wheelchair_env.batch import ChairBatch, ChairSetup, reset_options, start_options
 from wheelchair_env.chair_config import ChairConfig, RiderConfig
-from wheelchair_env.errors import ConfigError, check_number, check_range
 from wheelchair_env.push import PushStrokes
 from wheelchair_env.tasks.episode_stats import EpisodeStats
 from wheelchair_env.tasks.randomization import EpisodeDraw, Randomization

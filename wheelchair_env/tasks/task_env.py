@@ -13,9 +13,9 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from wheelchair_core.errors import ConfigError
 from wheelchair_env.chair_config import ChairConfig
 from wheelchair_env.env import WheelchairEnv, single_info
-from wheelchair_env.errors import ConfigError
 from wheelchair_env.sensors import SensorConfig
 from wheelchair_env.tasks.episode_stats import EpisodeStats
 from wheelchair_env.tasks.randomization import EpisodeDraw, Randomization
