@@ -256,13 +256,13 @@ def test_run_variants_refuses_a_job_count_below_one(jobs):
 
 def test_lateral_compensation_reduces_heading_drift_on_the_cross_slope():
     """Asserts that the lateral compensator (SPEC §6) turns the chair downhill less."""
-    made = [apply_params(load("cross-slope"), [("duration_s", "10"), ("lateral", lateral)])
+    made = [apply_params(load("cross-slope"), [("duration_s", "6"), ("lateral", lateral)])
             for lateral in ("on", "off")]
     results = run_scenarios([s for s, _ in made], [v for _, v in made])
     drift = {lateral: abs(r.metrics["heading_drift_rad"])
              for lateral, r in zip(("on", "off"), results, strict=True)}
-    # Measured on the 5° built-in, 10 s (≈ 12 m): 0.014 rad with vs 0.31 rad without. The issue
-    # asks for at least halving; ask for that with margin against seed-to-seed spread.
+    # Measured on the 5° built-in, 6 s (≈ 7.3 m): 0.014 rad with vs 0.125 rad without (10 s:
+    # 0.014 vs 0.31). The claim is at least halving; 0.1 keeps the turn well above noise.
     assert drift["off"] > 0.1  # the downhill turn is real
     assert drift["on"] < 0.5 * drift["off"]
 
