@@ -1,49 +1,13 @@
 """Power assistance, eq. 8, with the assistance-ratio laws (SPEC §4).
 
-Per wheel: T_assist = α · L(s) · T_human with L(s) = 1/(1 + τ s), τ = ``rise_time_constant_s``
-while the lagged push grows in magnitude toward its target and ``fall_time_constant_s`` while it
-fades, so the assist follows a push quickly and decays slowly, like inertia.
-
-**[decision]** α multiplies the *output* of the lag (T_assist = α · L·T_human), not its input:
-eq. 8 is ambiguous for a time-varying α, and only this order lets the α law cut assistance
-instantly when the chair heads for the balance point (inside the lag the cut would fade with
-τ = 1 s). For a constant α (the conventional unit) the two orders are identical.
-
-**[decision] monotone fade.** While the lag fades (no push rising, see :meth:`SwitchedLag.step`)
-the assist torque of a wheel never grows in magnitude: |T_assist[k]| ≤ |T_assist[k−1]|
-(``LagParams.monotone_fade``, default on). Reason: with α outside the lag, the lag keeps the
-whole push in memory while the α law cuts the assist; when the pitch rate settles (a lift held
-by the wheel torque, ωp ≈ 0) α returns to α_max and the withheld assist was delivered *after*
-the push, with no hand on the rim: measured on the 1:12 ramp with 30 N·m strokes, 20 N·m per
-wheel for 0.6 s after each stroke, which held the casters up until the next stroke tipped the
-chair (3 of 3 seeds, ``gravity=False``). Assist cut by the α law is gone, not postponed. For a
-constant α (conventional unit) the fade is monotone anyway, so nothing changes there.
-Cost with a steadily *held* push: rim noise makes about half the steps "fading" (x < y), and a
-noise dip of α on such a step is kept until the next rising step (a millisecond or so later),
-so the dips do not accumulate (about 1 % less mean assist on a held push, in the env). With a
-noise-free held push the lag rises toward x at every step and the fade never applies.
-
-**[decision] assisted-speed limit** (:class:`AssistSpeedLimit`, not in the paper). Real
-power-assist units cut assistance above a legal speed: Japanese power-assisted wheelchairs
-(JIS T 9208; the Road Traffic Act treats a wheelchair as a pedestrian, 6 km/h) and EN 12184
-class A/B practice taper assistance to zero at 6 km/h = 1.67 m/s. Without it, α = 3 on the
-env's default strokes (15 N·m at 1 Hz) drove the paper's controller to 9.6 m/s on level ground
-(52 m in 10 s) and the conventional unit at α = 1.5 to 6.7 m/s. It is a property of the *unit*,
-not of the paper's laws, so it applies to every ratio law alike (the conventional baseline and
-eq. 9): the ratio is multiplied by a factor g(|v|) ∈ [0, 1] that is 1 below
-``full_assist_below_m_s``, falls linearly to 0 at ``no_assist_above_m_s`` and stays 0 above.
-It only cuts assist that *drives along the motion* (T_assist·v > 0): a rider braking a fast
-chair (push against the motion) keeps the assisted braking. The speed v comes from the unit's
-own sensors (:mod:`controllers.speed`): R·ω̂f with the observer, a low-pass-filtered encoder
-speed without it. The same factor also scales the compensators' torque along the motion
-(:mod:`controllers.composed`); braking is never cut.
-
-The lag is discretised exactly for a push held over each control period:
-y[k] = a·y[k−1] + (1 − a)·x[k], a = exp(−dt/τ), with x[k] the push measured at step k (the push
-applied over the period that just ended), so y[k] is the continuous lag's value at t_k.
-
-Every part works on a batch of N chairs (:mod:`controllers.batch_math`): per-chair values are
-arrays of shape (N,) or (N, 2) (left, right), the branches masks.
+Per wheel: T_assist = α · L(s) · T_human, N·m, with L(s) = 1/(1 + τ s), τ =
+``rise_time_constant_s`` while the lagged push grows in magnitude and ``fall_time_constant_s``
+while it fades; discretised exactly for a push held over each period,
+y[k] = a·y[k−1] + (1 − a)·x[k], a = exp(−dt/τ). α multiplies the lag's output; while a lag
+fades its assist never grows (``LagParams.monotone_fade``); an assisted-speed limit
+(:class:`AssistSpeedLimit`) tapers the assist that drives along the motion above 1.2 m/s to 0
+at 1.67 m/s. Each decision, its reason and its measurements:
+``docs/controllers.md``, "assistance.py".
 """
 
 from __future__ import annotations

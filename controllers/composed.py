@@ -1,55 +1,14 @@
 """The paper's controller, assembled from replaceable parts (observer, assistance, compensators).
 
-    motor torque = assist + Σ compensators, clipped to ±peak_motor_torque_nm per wheel.
+    motor torque = assist + Σ compensators, clipped to ±peak_motor_torque_nm per wheel (N·m).
 
-**[decision] the anti-tip gate on the compensators.** The α law (eq. 9) protects only the
-assistance; the paper studies it and the gravity compensator separately. Combined, the
-compensator undid it: in a caster lift the real wheels accelerate less than the nominal model
-Pn driven by the push, so C(Pn r − ω̂f) adds *forward* torque, whose reaction pitches the frame
-further nose-up (on the 1:12 ramp with 30 N·m strokes it drove the chair over in region C with
-α = 0); held at a curb the same loop amplifies the push by up to Bd/B ≈ 44. So the law's
-safety factor s ∈ [0, 1], eq. 9's
-normalised value exp(β ω̂p/φ̂) (= α/α_max, but defined for α_max = 0 too: 0 at or past the
-balance point; :attr:`PowerAssist.safety`; with a constant ratio, which has none, the
-``gate_law``'s) scales the *forward* part of each wheel's compensation
-(Σ compensators, per wheel); braking (negative) compensation passes unchanged, since it pitches
-the frame nose-down. Reason for this choice over a separate φ̂ limit: s is already the
-controller's one statement of "how close to the balance point, how fast", from the same φ̂, ω̂p
-and β, so assistance and compensation fade together and β still sets the trade-off; in normal
-stance (ω̂p ≈ 0) s ≈ 1 and eq. 11 is untouched. ``gate_compensators=False`` restores the
-ungated sum (the paper's parts side by side). The recorded ``torque_gravity`` and
-``torque_lateral`` are the applied values (gate, speed limit and motor room below), and so
-is ``torque_assist`` (clipped to ± peak; ``torque_assist_commanded`` is eq. 8's value): the
-three add up to ``torque_total`` per wheel.
-
-**[decision] the assisted-speed limit on the compensators.** The speed limit of the unit
-(:class:`~controllers.assistance.AssistSpeedLimit`) tapers the assistance above 1.2 m/s to 0 at
-1.67 m/s. On level ground the 2-DOF gravity compensator is assistance too: its nominal model
-Pn = 1/(Jf s + Bf) has only the bearing damping Bf ≈ 1 N·m·s/rad, so the rider's strokes alone
-(≈ 7.6 N·m mean) give Pn a speed of ≈ 2.3 m/s and C(Pn r − ω̂f) makes up the chair's rolling
-losses toward it. So each wheel's compensation that drives *along the motion*
-(compensation · v > 0) is multiplied by the same factor g(v); compensation against the motion
-(gravity braking on a descent, a chair rolling back on a climb) is never cut. With the anti-tip
-gate, forward compensation of a forward-rolling chair is scaled by s·g.
-
-**[decision] motor room and the applied compensation.** After the motor clip (±peak per wheel)
-the assistance has priority: the compensation a wheel actually receives is the clipped total
-minus the clipped assist, shared among the compensators in proportion to their (gated) torques.
-Each compensator that has an ``applied(left, right)`` method is told what the *hard* limits
-left of it (speed limit and motor room; only on steps where they cut), so that its internal
-model can track it (anti-windup, see :mod:`controllers.gravity`). The anti-tip gate is not
-reported: it is a deliberate scaling, and in normal stance the gyro noise on ω̂p keeps
-s = α/α_max at ≈ 0.9-1; a nominal model that tracked that small persistent cut leaked toward
-the measured speed, and on the 5° ramp the chair crept back faster than d/(B+Bd).
-
-Timing. At step k the observation holds the sensors at t_k and the push applied over
-[t_{k−1}, t_k]; the observer is advanced with the total torque of that period (that push plus the
-motor torque commanded at step k−1, as clipped here), then the parts compute the torque held
-over [t_k, t_{k+1}].
-
-Batch. Every step is done for N chairs at once, (N,) and (N, 2) arrays, each decision above a
-mask per chair and wheel (:mod:`controllers.batch_math`); one chair is the batch of one, and
-chair i of a batch gets exactly the numbers it gets alone.
+Each wheel's forward compensation is scaled by the α law's safety factor s ∈ [0, 1] (the
+anti-tip gate) and, along the motion, by the assisted-speed limit's g(v); after the motor clip
+the assistance has priority and the compensators share the room left, each told what the hard
+limits left of it (``applied``). At step k the observer is advanced with the total torque of
+the period that just ended (the push measured now plus the motor torque commanded at k − 1);
+the parts then compute the torque held over [t_k, t_{k+1}]. Each decision, its reason and its
+measurements: ``docs/controllers.md``, "composed.py".
 """
 
 from __future__ import annotations

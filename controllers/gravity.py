@@ -1,53 +1,17 @@
 """Gravity compensation by flexible disturbance attenuation (SPEC §5, Fig. 13, eq. 10-11).
 
 Two-degree-of-freedom structure u = r + C(s)(Pn r − y), P = Pn = 1/(J s + B), C = Jd s + Bd
-(+ Kd/s, optional). With Pn = P the response to r is untouched and the disturbance sees
+(+ Kd/s, optional), torques in N·m, speeds in rad/s. With Pn = P the response to r is
+untouched and the disturbance sees
 
     y = 1/((J + Jd) s + (B + Bd)) · d          (Kd = 0, eq. 11)
     y = s/((J + Jd) s² + (B + Bd) s + Kd) · d  (Kd > 0: the chair is held on the hill)
 
-**Realisations.** Default: the direct form above with ω̂f, θ̂f from the observer (see
-:class:`GravityCompensator` for why). Alternative: from the observer's wheel-axis
-disturbance d̂f, whose model *is* Pn (Jf, Bf from the chair summary) and whose input is the
-total applied torque (so u does not leak into d̂f):
-
-    u_fb = −F(s) d̂f,   F = C Pn/(1 + C Pn) = (Jd s + Bd)/((J+Jd) s + (B+Bd))
-                       (Kd > 0: (Jd s² + Bd s + Kd)/((J+Jd) s² + (B+Bd) s + Kd)).
-
-Then P(d − F d) = d/(Pn⁻¹ + C) exactly when d̂f = d; with the observer the response equals eq. 11
-within the observer's disturbance bandwidth (tens of Hz with the default tuning, far above
-(B+Bd)/(J+Jd)). F is biproper and discretised by zero-order hold at the control period
-(d̂f is held between samples); the output at step k uses d̂f[k], so it is causal.
-The compensation is split equally between the wheels.
-
-**[decision] anti-windup.** Held against a curb the chair does not move while Pn, driven by
-push + assist, keeps accelerating: the direct form's u = C(Pn r − ω̂f) winds up without bound
-(the motors saturated throughout, between strokes too, and would keep pushing for Pn's J/B,
-10-20 s, after the rider stopped). Two standard measures, both on the direct form:
-
-* the compensation is clamped to ± ``peak_motor_torque_nm`` per wheel (what a motor can give);
-* back-calculation: whenever less than the law's u is delivered (this clamp, or what
-  :class:`~controllers.composed.PaperController` reports through :meth:`applied`: the speed
-  limit and the motor room left by the assistance; not the anti-tip gate, see there), the
-  nominal state ωn is reset
-  so that the law gives exactly the delivered torque, Bd e + Jd (e − e₋₁)/dt + Kd ∫e = u_applied,
-  e = ωn − ω̂f (with the derivative filter, its output D = τ/(τ+dt)·D₋₁ + Jd/(τ+dt)·(e − e₋₁)
-  in place of the difference). So Pn never runs away from the measured speed by more than the
-  motors can make up; with nothing delivered (u = 0, Kd = 0) e relaxes to 0 with Jd/Bd = 0.125 s
-  at the defaults when ``derivative_filter_s`` = 0 (with τ > 0 the relation is
-  Bd e + D = 0, D the filtered difference: e decays with the roots of that first-order pair).
-
-The reference r fed to Pn is the rider's push plus the assistance as the motor can give it
-(clipped to ± peak per wheel), not as commanded. When nothing is cut the back-calculation is
-the identity (u_applied = u), so eq. 10-11 are untouched. The disturbance form has no model
-driven by r (F is a stable filter of d̂f, whose input is the applied torque): it is clamped only.
-
-What this realisation does not do: it acts on d̂f only, never on the wheel speed itself, so the
-plant's own modes (Jf/Bf ≈ 19 s for the synthetic chair of the unit tests, ≈ 10.7 s for the
-env's) are those of the bare chair. The residue of the estimate's lag
-therefore decays with J/B: with Kd > 0 the chair stops to within ≈ 1e-3 rad/s and then creeps
-on slowly (≈ 0.01 rad over 10 s in the unit test). The direct form u = r + C(Pn r − ω̂f) would
-also act on those modes.
+Realisations: ``"direct"`` (default, u = C(Pn r − ω̂f) from the observer's ω̂f, θ̂f) and
+``"disturbance"`` (u = −F(z)·d̂f, F = C Pn/(1 + C Pn) discretised by zero-order hold). The
+direct form is clamped to ± peak per wheel with back-calculation of its nominal model
+(anti-windup). Each decision, its reason and its measurements: ``docs/controllers.md``,
+"gravity.py".
 """
 
 from __future__ import annotations
