@@ -32,7 +32,7 @@ import numpy as np
 
 import wheelchair_env  # noqa: F401  (registers the ids)
 from benchmarks.bare_replay import replay_seconds, snapshot
-from controllers import make_controller
+from controllers import as_policy, make_controller
 
 
 def _closed_loop(vec, steps: int, record: bool) -> tuple[float, list[np.ndarray] | None,
@@ -40,18 +40,17 @@ def _closed_loop(vec, steps: int, record: bool) -> tuple[float, list[np.ndarray]
     """(seconds of ``steps`` closed-loop steps from ``reset(seed=0)``; per chair its
     recorded controls (steps, nu) and start state, when ``record``)."""
     obs, _ = vec.reset(seed=0)
-    chairs = vec.unwrapped.chairs
-    ctrl = make_controller("paper", chairs, vec.unwrapped.control_dt)
-    scale = np.array([c.torque_to_action(1.0) for c in chairs])[:, None]
+    policy = as_policy(make_controller("paper"), vec.unwrapped.chairs,
+                       vec.unwrapped.control_dt)
     starts = [snapshot(m, d) for m, d in zip(vec.unwrapped.models, vec.unwrapped.datas,
                                               strict=True)] if record else None
     controls = [np.empty((steps, d.ctrl.size)) for d in vec.unwrapped.datas] if record \
         else None
     datas = vec.unwrapped.datas
-    step, act = vec.step, ctrl.act
+    step = vec.step
     t0 = time.perf_counter()
     for k in range(steps):
-        obs, _, terminated, truncated, _ = step(np.clip(act(obs) * scale, -1.0, 1.0))
+        obs, _, terminated, truncated, _ = step(policy(obs))
         if controls is not None:
             for i, d in enumerate(datas):
                 controls[i][k] = d.ctrl
@@ -91,13 +90,12 @@ def measure_single(steps: int, repeats: int) -> tuple[float, float, float]:
         times = []
         for record in (False, True):
             obs, _ = env.reset(seed=0)
-            ctrl = make_controller("paper", u.chair, u.control_dt)
-            scale = u.chair.torque_to_action(1.0)
+            policy = as_policy(make_controller("paper"), u.chair, u.control_dt)
             start = snapshot(u.model, u.data)
             controls = np.empty((steps, u.data.ctrl.size))
             t0 = time.perf_counter()
             for k in range(steps):
-                obs, *_ = env.step(np.clip(ctrl.act(obs) * scale, -1.0, 1.0))
+                obs, *_ = env.step(policy(obs))
                 if record:
                     controls[k] = u.data.ctrl
             times.append(time.perf_counter() - t0)
