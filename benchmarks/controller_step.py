@@ -1,30 +1,10 @@
-"""Cost of the controllers against bare physics (issue 3, "Speed").
+"""Cost of the controllers against bare physics, per control period at 1 kHz.
 
-Prints, per control period at 1 kHz: bare ``mujoco.mj_step`` (n_substeps calls), one ``act()``
-of each controller, and the closed loop (``env.step`` + paper controller as a policy), each also
-as a ratio to bare physics. Targets (issue 3): closed loop (env + full controller) ≤ 2× bare
-physics; the issue's reference cost of a numpy steady-state Kalman step is ≈ 0.4×.
-
-The bare physics of each line is the very physics steps that line's run took: every run is done
-twice from ``reset(seed=0)`` with a fresh controller (the same run, bit for bit), the first
-timed, the second with its controls recorded, which bare ``mj_step`` then replays from the same
-start state (``benchmarks/bare_replay.py``, checked to end where the env did). A step's physics
-cost depends on the state (≈ 14 to 27 µs here), so a bare loop on some other state would not
-measure the same work. ``act()`` is timed on the observation of the env-alone run's end and
-divided by that run's bare step.
-
-The env is timed twice: through ``gym.make``'s wrappers (what a Gymnasium user calls) and
-unwrapped (``env.unwrapped.step``: the env and the controller alone, the ratio issue 3 asks
-for); the difference of the two lines is the wrappers' overhead per step.
-
-Timing: the minimum over ``--repeats`` runs of ``--steps`` steps (other processes on a shared
-machine only ever add time, so the minimum is the best estimate of the cost itself), and the
-median of the per-run ratios.
-
-Then ``act()`` of each named controller reset with a batch of N copies of the env's chair
-(``--sizes``, default 1 16 64 256), per call and per chair, on observations the env gave under
-the paper controller (chair i of a batch sees that run 37·i steps later, so the chairs push,
-saturate and roll at different moments; the minimum over ``--repeats`` passes).
+Prints bare ``mujoco.mj_step`` on the run's own physics steps, one ``act()`` of each named
+controller, the closed loop (``env.step`` + the paper controller as a policy, through
+``gym.make``'s wrappers and unwrapped), each as a ratio to bare physics, and batched
+``act()`` per call and per chair at N = ``--sizes`` (µs). How it measures:
+``benchmarks/README.md``, "How the scripts measure".
 
 Run: ``python -m benchmarks.controller_step [--steps N] [--repeats R] [--sizes 1 16 64 256]``
 """
@@ -142,7 +122,7 @@ def main() -> None:
             ("env.step alone (gym.make wrappers)", None, env),
             ("env.step alone (unwrapped)", None, u),
             ("env + paper (gym.make wrappers)", {}, env),
-            ("env + paper (unwrapped: issue 3)", {}, u),
+            ("env + paper (unwrapped)", {}, u),
             ("env + paper (filterpy, wrappers)", {"mode": "time_varying"}, env)):
         make = None if params is None else lambda p=params: _paper_policy(u, **p)
         t, bare, median = _run(env, stepper, make, *(slow if "mode" in (params or {})

@@ -1,24 +1,12 @@
-"""Benchmark: the env's step against bare ``mujoco.mj_step`` on the very same physics steps.
+"""The env's step against bare ``mujoco.mj_step`` on the very same physics steps.
 
-Measured: the single env (``WheelchairEnv.step``, and ``gym.make("WheelchairSlope-v0")`` with
-Gymnasium's wrappers), the batch core (``ChairBatch.step``) and the native vector env
-(``WheelchairVectorEnv.step``) at N chairs (``--sizes``, default 1, 16, 64). Same model, 1 kHz
-control (1 physics step per env step), all sensors and noise on, the default push, a constant
-action. Each repeat resets with the same seed (so every repeat is the same run), warms up (the
-chair rolling, casters aligned), times ``--steps`` steps (``--steps // N`` for the vector env, at
-least 200; no env may end during them: the vector env must not autoreset), then replays the
-controls that run applied on bare ``mj_step`` from the same start state
-(``benchmarks/bare_replay.py``; every chair's replay is checked to end where the env did; the
-vector env's chairs are replayed in turn per step, as the batch steps them). Printed per env:
-µs per step and per chair, bare µs per chair, the ratio of the fastest env run to the fastest
-replay, and the median of the per-repeat ratios. Gymnasium's InvertedPendulum-v5 spends about
-2.1× its bare physics time per step at ``frame_skip=1`` (``benchmarks/gymnasium_reference.py``).
+Prints, per env (``WheelchairEnv``, ``gym.make("WheelchairSlope-v0")``, ``ChairBatch`` and the
+vector env at N = ``--sizes``): µs per step and per chair, bare µs per chair, the ratio of the
+fastest run to the fastest replay and the median of the per-repeat ratios. How it measures:
+``benchmarks/README.md``, "How the scripts measure".
 
 Run: ``python -m benchmarks.env_step [--steps N] [--repeats R] [--terrain NAME] [--seed S]
-[--sizes 1,16,64]``.
-
-Wall-clock times on a shared machine are noisy: the minimum over repeats and the bare replay
-timed in the same repeat, right after, keep the ratio meaningful.
+[--sizes 1,16,64]``
 """
 
 from __future__ import annotations

@@ -1,25 +1,10 @@
-"""Hardware reference for the parallel benchmarks: two processes of bare ``mj_step`` vs one.
+"""References for the parallel benchmarks: what the machine gives two processes.
 
-The best ``--jobs 2`` can do is what the machine gives two processes doing pure physics at
-once: two vCPUs of a VM may share a physical core or cache and memory bandwidth, so that ratio
-is below 2. ``benchmarks/sweep.py`` and ``benchmarks/tasks.py`` print it next to their own
-ratio, measured in the same run, so the two can be compared under the same load, in two forms:
-:func:`matched_bare_ratio`, one sample per round as long as the round's one-process run (the
-fair reference: this project's 2-core VM has phases of seconds to minutes in which bare physics
-gets 1.35-1.5×, and others in which it gets 1.8-2.0×), and :func:`hardware_line`, the best of
-three short samples (the ceiling in the VM's good moments).
-
-Bare ``mj_step`` has a tiny working set; a run of this testbed also has the interpreter, numpy
-and the controller in the caches. :func:`same_work_ratio` is the reference for that: the
-benchmark's own work split in two halves, run one after the other in this process and then by
-two independent forked processes at once (no pool, no inter-process traffic, no shared
-results). Its halves are fixed before it runs, balanced by an estimate of each item's cost
-(for ``bench``, the episode's spec length; episodes that end early make that estimate wrong),
-so a pool that hands out the next item as a worker frees can beat it: over ``bench``'s 120
-default episodes it did in four of six rounds (by up to 0.47×).
-
-Also CPU-time accounting helpers: wall ratios are meaningless while other jobs share the
-machine; CPU seconds are steadier (sharing a core with them still inflates CPU seconds).
+:func:`matched_bare_ratio` (two processes of bare ``mj_step`` as long as the round's
+one-process run), :func:`hardware_line` (the best of three short samples) and
+:func:`same_work_ratio` (the benchmark's own work split in two fixed halves run by two
+independent forked processes), plus CPU-time helpers; ratios are dimensionless, times in s.
+Why three references: ``benchmarks/README.md``, "How the scripts measure".
 """
 
 from __future__ import annotations

@@ -3,25 +3,12 @@
     python -m benchmarks.sweep [--rounds 3] [--seeds 4] [--duration 10] [--jobs 2]
                                [--batch-size 32]
 
-The workload is what the project targets: a sweep of 64 ten-second runs of ``hill-climb``
-(slope_deg 2, 3, 4, 5 × rider_mass_kg 60, 75, 90, 105 × 4 seeds). Slope and rider change the
-terrain and the chair, not the controller, so all 64 runs share one controller spec and a
-worker steps each of its batches (``--batch-size``) as one lockstep ``ChairBatch`` with one
-batched controller.
-
-(a) Batching: wall time per simulated chair-step of the ``--jobs 1`` sweep (everything: models
-built, controllers made, resets, rows written), against bare ``mj_step`` replaying the very
-physics steps the runs took, on one core: the same batches are run again (the same seeds give
-the same runs, bit for bit) with a :data:`~scenarios.runner.RunHook` that copies each chair's
-start state and its ``data.ctrl`` after every control step, and
-:func:`benchmarks.bare_replay.replay_seconds` replays each chair's controls from that state
-(and checks the replay ends where the run did). Target: ≤ 1.4×.
-
-(b) Parallelism: ``--jobs N`` against ``--jobs 1`` in alternating rounds
-(:func:`benchmarks.parallel_reference.alternating_rounds`: each round also measures the
-same-work reference, the same batches split between two independent forked processes, and two
-processes of bare ``mj_step`` as long as the ``--jobs 1`` run). Target: ≥ 1.7×, or within 5 %
-of the bare two-process ratio of the same length. Rows must be identical between the two.
+The workload: 64 ten-second ``hill-climb`` runs (slope_deg 2-5 × rider_mass_kg 60-105 × 4
+seeds), one controller spec, so every worker batch is one lockstep ``ChairBatch``. Prints (a)
+µs per simulated chair-step of ``--jobs 1`` against bare ``mj_step`` replaying the runs'
+physics steps (target ≤ 1.4×) and (b) ``--jobs N`` against ``--jobs 1`` with the references
+of :mod:`benchmarks.parallel_reference` (target ≥ 1.7×, or within 5 % of bare). How it
+measures: ``benchmarks/README.md``, "How the scripts measure".
 """
 
 from __future__ import annotations

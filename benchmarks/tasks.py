@@ -1,34 +1,14 @@
-"""Benchmark: steps per second of each task (single env) and ``bench`` wall time, 1 vs 2 jobs.
+"""Steps per second of each task (single env) and ``bench`` wall time, 1 vs 2 jobs.
 
-Part 1 steps each task through ``gymnasium.make`` (TimeLimit/OrderEnforcing/PassiveEnvChecker
-wrappers included, as users run it) with motors off, and the ``paper`` controller's cost on top.
-Part 2 times ``scenarios.bench_command.bench`` with ``--jobs 1`` and with ``--jobs 2`` on the
-same workload, by default ``wheelchair-testbed bench``'s own (all six tasks × the four
-baselines × 5 full-length episodes = 120 episodes, ≈ 60-80 s on one core); it checks that the
-results are identical and prints both wall times, their ratio and the CPU seconds of each
-(parent for ``--jobs 1``, workers for ``--jobs 2``). Then, in the same round, two references:
-the same-work reference (the same episodes, half each in two independent processes, no pool:
-what the machine gives this work) and bare ``mj_step`` in two processes for as long as the
-``--jobs 1`` run (:func:`benchmarks.parallel_reference.matched_bare_ratio`). Rounds alternate
-the measurements (this VM's two-process throughput swings within minutes, see
-``benchmarks/sweep.py``); the median of the rounds is the result. Whole episodes run in worker
-processes, so the target on 2 free cores is a speed-up ≥ 1.8×. The modules an episode
-needs are imported before any timing starts.
+Part 1: steps/s of each task through ``gymnasium.make`` with motors off, and with the
+``paper`` controller. Part 2: ``bench --jobs 1`` against ``--jobs 2`` on ``bench``'s default
+workload (6 tasks × 4 baselines × 5 episodes), results checked identical, with the references
+of :mod:`benchmarks.parallel_reference`, in alternating rounds (median kept). Part 3:
+``AsyncVectorEnv`` per step against the single env. How it measures:
+``benchmarks/README.md``, "How the scripts measure".
 
-Why the default workload: a pool's last episode runs alone on one core while the other idles.
-With ``--episodes 1 --policies none paper`` (12 episodes of 0.4-1.5 s, the quick check) that
-tail (``--jobs 2`` wall time less half the workers' CPU seconds) was 5-6.5 % of the ``--jobs
-2`` wall time in five rounds; over ``bench``'s 120 default episodes it was 0.6-1 %, as in real
-use.
-
-Part 3 times ``AsyncVectorEnv`` per step against the single env: its inter-process traffic
-costs more than one 1 kHz step, so vectorisation is for API compatibility and processes running
-whole episodes are for speed.
-
-Run from the repository root: ``python benchmarks/tasks.py [--steps N] [--episodes N]
-[--policies NAME ...] [--bench-steps N] [--rounds N] [--skip-steps]`` (or ``python -m
-benchmarks.tasks``); ≈ 15 min in all on 2 idle cores (≈ 3 min with ``--episodes 1 --policies
-none paper``). Wall times are only meaningful on an otherwise idle machine.
+Run: ``python -m benchmarks.tasks [--steps N] [--episodes N] [--policies NAME ...]
+[--bench-steps N] [--rounds N] [--skip-steps]`` (≈ 15 min on 2 idle cores).
 """
 
 from __future__ import annotations
