@@ -210,11 +210,6 @@ def run_points(scenario: Scenario, fixed: tuple, points: Sequence[SweepPoint]
     return rows
 
 
-def run_point(scenario: Scenario, fixed: tuple, point: SweepPoint) -> dict[str, Any]:
-    """Run one point: :func:`run_points` of a batch of one."""
-    return run_points(scenario, fixed, [point])[0]
-
-
 def split_batches(points: Sequence[SweepPoint], jobs: int, batch_size: int
                   ) -> list[list[SweepPoint]]:
     """``points`` cut, in order, into the fewest batches of at most ``batch_size`` whose
